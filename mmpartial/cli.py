@@ -1,0 +1,69 @@
+"""The ``mmpartial`` command. Each subcommand lives beside the code it drives and registers itself
+through a ``register(subparsers)`` function listed in :data:`SUBCOMMAND_MODULES`."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+
+# modules with a register(subparsers) function; add one line per new module
+SUBCOMMAND_MODULES = [
+    "mmpartial.cli",
+]
+
+
+def _spectrum(args) -> int:
+    from .cache import operator_bundle
+    from .io import read_mesh
+
+    mesh = read_mesh(args.mesh)
+    bundle = operator_bundle(mesh, alpha=args.alpha, eps=args.eps, cache=args.cache)
+    ev, _ = bundle.spectrum(args.k, "lbo", args.bc)
+    ev_si, _ = bundle.spectrum(args.k, "si", args.bc)
+    if args.json:
+        print(json.dumps({"mesh": str(args.mesh), "n_vertices": mesh.n_vertices, "bc": args.bc,
+                          "alpha": args.alpha, "lbo": ev.tolist(), "si": ev_si.tolist()}))
+        return 0
+    print(f"{mesh.path}: {mesh.n_vertices} vertices, {mesh.n_faces} faces, "
+          f"{int(bundle.boundary.sum())} boundary vertices, bc={args.bc}, alpha={args.alpha}")
+    print(f"{'i':>3} {'LBO':>14} {'SI-LBO':>14}")
+    for i, (a, b) in enumerate(zip(ev, ev_si)):
+        print(f"{i:>3} {a:>14.6g} {b:>14.6g}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("spectrum", help="print the LBO and SI-LBO spectra of a mesh file")
+    p.add_argument("mesh", help="OFF/PLY/OBJ/STL file")
+    p.add_argument("--k", type=int, default=20, help="number of eigenvalues (default 20)")
+    p.add_argument("--alpha", type=float, default=0.33, help="SI metric exponent in [0, 1]")
+    p.add_argument("--eps", type=float, default=1e-8, help="SI metric regulariser")
+    p.add_argument("--bc", choices=["dirichlet", "neumann"], default="dirichlet",
+                   help="boundary condition on boundary vertices (default dirichlet)")
+    p.add_argument("--cache", default=None, help="operator cache folder (default: no cache)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_spectrum)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="mmpartial", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in SUBCOMMAND_MODULES:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    from .mesh import MeshError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except MeshError as exc:
+        print(f"mmpartial {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

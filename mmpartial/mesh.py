@@ -1,0 +1,207 @@
+"""Triangle meshes and their validation.
+
+A mesh is a pair of arrays: ``V`` (n, 3) float64 vertex positions and ``F`` (m, 3) int64 faces
+(0-based vertex indices). Validation never re-indexes vertices: ground truth refers to vertex and
+face indices, so every repair keeps vertex ``i`` as vertex ``i``.
+
+What validation does with each problem (see README, "Mesh validation"):
+
+============================  =========  ==============================================================
+problem                       action     repair / note
+============================  =========  ==============================================================
+NaN / inf coordinates         error      nothing sensible can be repaired
+face index out of range       error      ``F`` refers to vertices that do not exist
+non-triangle faces            warning    polygons are fan-triangulated (done by :mod:`mmpartial.io`)
+face with a repeated vertex   warning    face removed (it has no area); vertices untouched
+zero-area face (collinear)    warning    kept; its cotangent weights are zeroed by the operators
+unreferenced vertices         warning    kept (indices preserved); excluded from spectra (pinned)
+non-manifold edges            warning    kept; an edge with one face is boundary, >2 faces is not
+several connected components  warning    kept; Neumann spectra then have several zero eigenvalues
+empty mesh                    error      no vertices or no faces
+============================  =========  ==============================================================
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+
+class MeshError(ValueError):
+    """A mesh that cannot be used; the message says which file, what is wrong and where."""
+
+
+class MeshWarning(UserWarning):
+    """A mesh problem that was repaired or tolerated, as documented in :mod:`mmpartial.mesh`."""
+
+
+@dataclass
+class ValidationReport:
+    """What validation found. Index arrays are 0-based into the *original* ``V`` / ``F``."""
+
+    n_vertices: int = 0
+    n_faces: int = 0
+    removed_faces: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    zero_area_faces: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    unreferenced_vertices: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    nonmanifold_edges: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    n_components: int = 1
+    triangulated_polygons: int = 0
+    warnings: list = field(default_factory=list)
+
+    @property
+    def clean(self) -> bool:
+        return not self.warnings
+
+
+@dataclass
+class Mesh:
+    """A validated triangle mesh.
+
+    Attributes:
+        V: (n, 3) float64 vertex positions.
+        F: (m, 3) int64 faces, 0-based.
+        name: a label (file stem by default).
+        path: the file it came from, if any.
+        report: the :class:`ValidationReport`.
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    name: str = "mesh"
+    path: str | None = None
+    report: ValidationReport | None = None
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self.V.shape[0])
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.F.shape[0])
+
+    @classmethod
+    def from_arrays(cls, V, F, name="mesh", path=None, quiet=False) -> "Mesh":
+        """Validate ``V``, ``F`` and wrap them; see :func:`validate_mesh`."""
+        V, F, report = validate_mesh(V, F, source=path or name, quiet=quiet)
+        return cls(V=V, F=F, name=name, path=path, report=report)
+
+
+def _where(source) -> str:
+    return f"{source}: " if source else ""
+
+
+def _first(idx, n=5) -> str:
+    idx = np.asarray(idx)
+    head = ", ".join(str(x) for x in idx[:n].tolist())
+    return head + (", ..." if idx.size > n else "")
+
+
+def edge_face_counts(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unique undirected edges (e, 2) with ``e[:,0] < e[:,1]`` and how many faces use each."""
+    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    edges, counts = np.unique(E, axis=0, return_counts=True)
+    return edges, counts
+
+
+def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m,) triangle areas."""
+    return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+
+
+def n_components(n: int, F: np.ndarray, referenced: np.ndarray | None = None) -> int:
+    """Connected components among referenced vertices (unreferenced ones are not counted)."""
+    if F.size == 0:
+        return 0
+    rows = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    cols = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+    adj = sp.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n))
+    _, labels = connected_components(adj, directed=False)
+    if referenced is None:
+        referenced = np.zeros(n, bool)
+        referenced[F.ravel()] = True
+    return int(np.unique(labels[referenced]).size)
+
+
+def validate_mesh(V, F, source: str | None = None, quiet: bool = False):
+    """Check a triangle mesh and apply the documented repairs.
+
+    Args:
+        V: (n, 3) array-like of vertex positions.
+        F: (m, 3) array-like of 0-based triangle indices.
+        source: file name or label used in messages.
+        quiet: collect warnings in the report without emitting them.
+
+    Returns:
+        ``(V, F, report)``: V as (n, 3) float64 (unchanged), F as (m', 3) int64 with faces that have
+        a repeated vertex removed, and a :class:`ValidationReport`.
+
+    Raises:
+        MeshError: on NaN/inf coordinates, out-of-range or negative indices, wrong shapes, empty mesh.
+    """
+    where = _where(source)
+    V = np.asarray(V)
+    F = np.asarray(F)
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise MeshError(f"{where}vertices must have shape (n, 3), got {V.shape}")
+    if F.ndim != 2 or F.shape[1] != 3:
+        raise MeshError(f"{where}faces must have shape (m, 3) (triangles), got {F.shape}")
+    if V.shape[0] == 0 or F.shape[0] == 0:
+        raise MeshError(f"{where}empty mesh ({V.shape[0]} vertices, {F.shape[0]} faces)")
+    if not np.issubdtype(F.dtype, np.integer):
+        if not np.all(np.mod(F, 1) == 0):
+            raise MeshError(f"{where}face indices must be integers")
+    V = V.astype(np.float64, copy=False)
+    F = F.astype(np.int64, copy=False)
+    bad_v = np.flatnonzero(~np.isfinite(V).all(axis=1))
+    if bad_v.size:
+        raise MeshError(f"{where}{bad_v.size} vertices have NaN/inf coordinates (vertex {_first(bad_v)})")
+    n = V.shape[0]
+    bad_f = np.flatnonzero(((F < 0) | (F >= n)).any(axis=1))
+    if bad_f.size:
+        raise MeshError(
+            f"{where}{bad_f.size} faces index vertices outside [0, {n - 1}] "
+            f"(face {_first(bad_f)}: {F[bad_f[0]].tolist()})"
+        )
+
+    report = ValidationReport(n_vertices=n, n_faces=F.shape[0])
+
+    def warn(msg):
+        report.warnings.append(msg)
+        if not quiet:
+            warnings.warn(where + msg, MeshWarning, stacklevel=3)
+
+    repeated = np.flatnonzero((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0]))
+    if repeated.size:
+        report.removed_faces = repeated
+        warn(f"removed {repeated.size} faces with a repeated vertex (face {_first(repeated)})")
+        F = np.delete(F, repeated, axis=0)
+        if F.shape[0] == 0:
+            raise MeshError(f"{where}no valid faces left")
+
+    areas = face_areas(V, F)
+    tiny = np.flatnonzero(areas <= 1e-12 * max(areas.mean(), np.finfo(float).tiny))
+    if tiny.size:
+        report.zero_area_faces = tiny
+        warn(f"{tiny.size} zero-area faces kept, cotangent weights zeroed (face {_first(tiny)})")
+
+    referenced = np.zeros(n, bool)
+    referenced[F.ravel()] = True
+    unref = np.flatnonzero(~referenced)
+    if unref.size:
+        report.unreferenced_vertices = unref
+        warn(f"{unref.size} unreferenced vertices kept and pinned to zero in spectra (vertex {_first(unref)})")
+
+    edges, counts = edge_face_counts(F)
+    nm = edges[counts > 2]
+    if nm.shape[0]:
+        report.nonmanifold_edges = nm
+        warn(f"{nm.shape[0]} non-manifold edges (more than two faces), e.g. {nm[0].tolist()}")
+
+    report.n_components = n_components(n, F, referenced)
+    if report.n_components > 1:
+        warn(f"{report.n_components} connected components")
+    return V, F, report
