@@ -1,7 +1,40 @@
-"""Train the overlap network (issue 5). Not yet implemented."""
+"""Train the overlap network (DiffusionNet + DPFM-style head) on one SHREC'16 fold.
+
+    python train.py --config configs/train/default.yaml --fold 0 [--resume auto|PATH] [--section.key value ...]
+
+Every hyper-parameter is in the YAML config; any key can be overridden, e.g.
+``--trainer.max_epochs 5`` or ``--trainer.accelerator gpu --trainer.devices 2 --trainer.strategy ddp``.
+Writes CSV logs and checkpoints under ``output.dir/fold<k>/``, the fold report ``report.json`` there,
+and the best checkpoint (weights only) to ``checkpoint.export_dir/fold<k>.ckpt``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
 import sys
 
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--config", required=True, help="YAML config (configs/train/default.yaml)")
+    parser.add_argument("--fold", type=int, required=True, choices=[0, 1, 2], help="held-out test fold")
+    parser.add_argument("--resume", default=None,
+                        help="checkpoint to resume from, or 'auto' for the fold's last.ckpt if present")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    args, overrides = parser.parse_known_args(argv)
+    from mmpartial.models.training import ConfigError, load_config, run_fold
+
+    try:
+        cfg = load_config(args.config, overrides)
+    except ConfigError as exc:
+        print(f"train.py: {exc}", file=sys.stderr)
+        return 2
+    report = run_fold(cfg, args.fold, resume=args.resume, progress=not args.no_progress)
+    brief = {k: report.get(k) for k in ("fold", "mean_iou", "mean_iou_last_epoch", "per_class_iou", "fit_s",
+                                        "precompute_s", "epochs", "global_step", "exported_checkpoint")}
+    print(json.dumps(brief, indent=1))
+    return 0
+
+
 if __name__ == "__main__":
-    print("train.py: not yet implemented: the learned initialisation (DiffusionNet + DPFM head) "
-          "lands with issue 5", file=sys.stderr)
-    sys.exit(2)
+    sys.exit(main())

@@ -1,0 +1,133 @@
+"""Pairs at the network's working resolution, with every operator precomputed and cached.
+
+For each :class:`mmpartial.data.Sample`: the full shape is decimated to about ``n_full`` vertices
+(once per full shape: SHREC'16 has 8) and the partial to about ``n_partial``; the masks go to the
+coarse meshes with :mod:`mmpartial.decimate`; the network operators come from
+:func:`mmpartial.models.geometry.mesh_operators` through the :class:`mmpartial.cache.OperatorCache`.
+
+Normalisation (the same for any unit): both shapes of a pair are scaled by ``c = 1/sqrt(area of the
+coarse full shape)``, so the full shape has unit area and the partial keeps its relative size; xyz is
+centred on each shape's area-weighted centroid. The scale is applied analytically to the cached
+operators (:func:`mmpartial.models.geometry.rescale`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from ..decimate import Decimation, SurfaceMap, decimate
+from ..mesh import Mesh
+from .geometry import mesh_operators, rescale
+from .overlap import SHAPE_INPUTS
+
+DECIMATION_KIND = "models.decimation"
+INT_INPUTS = ("grad_rows", "grad_cols", "samples", "knn")
+
+
+@dataclass
+class DataSettings:
+    """Working resolution and operator sizes (all in the config's ``data`` section)."""
+
+    n_full: int = 2500
+    n_partial: int = 1500
+    k: int = 96
+    n_samples: int = 384
+
+
+def _map_arrays(m: SurfaceMap, prefix: str) -> dict:
+    return {f"{prefix}_faces": m.faces, f"{prefix}_weights": m.weights, f"{prefix}_distance": m.distance}
+
+
+def cached_decimation(mesh: Mesh, n_vertices: int, cache=None) -> Decimation:
+    """:func:`mmpartial.decimate.decimate`, its coarse mesh and maps stored in the operator cache."""
+
+    def compute():
+        d = decimate(mesh, n_vertices=n_vertices)
+        return {"V": d.coarse.V, "F": d.coarse.F, **_map_arrays(d.to_coarse, "to_coarse"),
+                **_map_arrays(d.to_fine, "to_fine")}
+
+    if cache is None:
+        a = compute()
+    else:
+        a = cache.get(mesh.V, mesh.F, DECIMATION_KIND, {"n_vertices": int(n_vertices)}, compute,
+                      lambda a: "V" in a and a["to_coarse_faces"].shape == (mesh.n_vertices,))
+    coarse = mesh if a["V"].shape == mesh.V.shape and np.array_equal(a["V"], mesh.V) else \
+        Mesh.from_arrays(a["V"], a["F"], name=f"{mesh.name}_dec{n_vertices}", quiet=True)
+    return Decimation(
+        coarse=coarse,
+        to_coarse=SurfaceMap(a["to_coarse_faces"], a["to_coarse_weights"], a["to_coarse_distance"], coarse.F),
+        to_fine=SurfaceMap(a["to_fine_faces"], a["to_fine_weights"], a["to_fine_distance"], mesh.F),
+    )
+
+
+def shape_tensors(mesh: Mesh, ops: dict, scale: float, suffix: str) -> dict:
+    """Network inputs of one shape (keys ``<name><suffix>`` for :data:`SHAPE_INPUTS`), float32/int64."""
+    ops = rescale(ops, scale)
+    V = mesh.V * scale
+    V = V - (ops["mass"][:, None] * V).sum(0) / ops["mass"].sum()
+    arrays = dict(ops, xyz=V)
+    out = {}
+    for name in SHAPE_INPUTS:
+        dtype = torch.int64 if name in INT_INPUTS else torch.float32
+        out[name + suffix] = torch.as_tensor(np.ascontiguousarray(arrays[name])).to(dtype)
+    return out
+
+
+class PairDataset(torch.utils.data.Dataset):
+    """Working-resolution pairs as dicts of tensors (one pair per item; use ``batch_size=None``).
+
+    Each item holds the :data:`SHAPE_INPUTS` of the partial (``_p``) and full (``_f``) coarse shapes,
+    the targets ``target_p`` / ``target_f`` (float 0/1 at working resolution), and, to score on the
+    original full shape, ``fine_idx`` (n_fine, 3) coarse vertices and ``fine_w`` (n_fine, 3) weights
+    of each original full vertex, ``fine_mass`` (n_fine,) and ``fine_gt`` (n_fine,) bool, plus
+    ``index``. ``names[i]`` and ``classes[i]`` label item ``i``.
+    """
+
+    def __init__(self, samples, settings: DataSettings, cache=None, progress: bool = False, desc="operators"):
+        self.settings = settings
+        self.names = [s.name for s in samples]
+        self.classes = [s.cls for s in samples]
+        self.items = []
+        full_cache = {}
+        it = tqdm(samples, desc=desc, disable=not progress, dynamic_ncols=True)
+        for i, s in enumerate(it):
+            key = id(s.full)
+            if key not in full_cache:
+                dec = cached_decimation(s.full, settings.n_full, cache)
+                ops = mesh_operators(dec.coarse, settings.k, settings.n_samples, cache)
+                full_cache[key] = (dec, ops)
+            dec_f, ops_f = full_cache[key]
+            dec_p = cached_decimation(s.partial, settings.n_partial, cache)
+            ops_p = mesh_operators(dec_p.coarse, settings.k, settings.n_samples, cache)
+            self.items.append(self._item(i, s, dec_p, ops_p, dec_f, ops_f))
+
+    @staticmethod
+    def _item(i, s, dec_p, ops_p, dec_f, ops_f) -> dict:
+        scale = 1.0 / np.sqrt(ops_f["mass"].sum())
+        item = {"index": torch.tensor(i)}
+        item.update(shape_tensors(dec_p.coarse, ops_p, scale, "_p"))
+        item.update(shape_tensors(dec_f.coarse, ops_f, scale, "_f"))
+        item["target_p"] = torch.as_tensor(dec_p.mask_to_coarse(s.gt_partial), dtype=torch.float32)
+        item["target_f"] = torch.as_tensor(dec_f.mask_to_coarse(s.gt_full), dtype=torch.float32)
+        m = dec_f.to_coarse
+        item["fine_idx"] = torch.as_tensor(m.target_F[m.faces], dtype=torch.int64)
+        item["fine_w"] = torch.as_tensor(m.weights, dtype=torch.float32)
+        from ..operators import lumped_mass
+
+        item["fine_mass"] = torch.as_tensor(lumped_mass(s.full.V, s.full.F), dtype=torch.float32)
+        item["fine_gt"] = torch.as_tensor(s.gt_full, dtype=torch.bool)
+        return item
+
+    def __len__(self):
+        return len(self.items)
+
+    def __getitem__(self, i):
+        return self.items[i]
+
+
+def to_fine(prob_coarse: torch.Tensor, fine_idx: torch.Tensor, fine_w: torch.Tensor) -> torch.Tensor:
+    """Coarse per-vertex values (n_coarse,) -> original full vertices (n_fine,) by barycentric weights."""
+    return (prob_coarse[fine_idx] * fine_w).sum(dim=1)

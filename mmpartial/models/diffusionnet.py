@@ -1,0 +1,95 @@
+"""DiffusionNet (Sharp, Attaiki, Crane, Ovsjanikov, ACM TOG 2022), written for this project.
+
+Plain-tensor interface, ONNX-friendly: every operator is a dense tensor or a COO index/value
+tensor; the sparse gradient is a gather followed by a scatter-add. For one mesh of n vertices:
+
+* ``x`` (n, C) features; ``mass`` (n,); ``evals`` (k,); ``evecs`` (n, k) mass-orthonormal;
+* ``grad_rows``, ``grad_cols`` (nnz,) int64 and ``grad_x``, ``grad_y`` (nnz,) float: the tangent
+  gradient operator (see :mod:`mmpartial.models.geometry`).
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+
+def sparse_apply(rows, cols, vals, x, n: int):
+    """``(G x)`` for a COO matrix G (n, n): ``x`` (n, C) -> (n, C), by gather and scatter-add."""
+    src = vals[:, None] * x.index_select(0, cols)
+    index = rows[:, None].expand(-1, x.shape[1])
+    return torch.zeros(n, x.shape[1], dtype=x.dtype, device=x.device).scatter_add(0, index, src)
+
+
+class SpectralDiffusion(nn.Module):
+    """Heat diffusion with a learned time per channel, in the truncated eigenbasis.
+
+    ``x -> Phi diag(exp(-lambda t_c)) Phi^T M x`` per channel c; ``t_c >= 0`` (clamped).
+    """
+
+    def __init__(self, channels: int, t_min: float = 1e-3, t_max: float = 1e-1):
+        super().__init__()
+        t0 = torch.logspace(math.log10(t_min), math.log10(t_max), channels)
+        self.time = nn.Parameter(t0)
+
+    def forward(self, x, mass, evals, evecs):
+        t = torch.clamp(self.time, min=1e-8)
+        spec = evecs.transpose(0, 1) @ (mass[:, None] * x)  # (k, C)
+        spec = spec * torch.exp(-evals[:, None] * t[None, :])
+        return evecs @ spec
+
+
+class GradientFeatures(nn.Module):
+    """``tanh(Re(conj(g) * (A g)))`` per channel, with g the complex tangent gradient and A complex-linear."""
+
+    def __init__(self, channels: int):
+        super().__init__()
+        self.A_re = nn.Linear(channels, channels, bias=False)
+        self.A_im = nn.Linear(channels, channels, bias=False)
+
+    def forward(self, gx, gy):
+        b_re = self.A_re(gx) - self.A_im(gy)
+        b_im = self.A_re(gy) + self.A_im(gx)
+        return torch.tanh(gx * b_re + gy * b_im)
+
+
+class DiffusionBlock(nn.Module):
+    """Diffusion, spatial gradient features, per-vertex MLP; residual."""
+
+    def __init__(self, channels: int, hidden: int, dropout: float = 0.0, t_min=1e-3, t_max=1e-1):
+        super().__init__()
+        self.diffusion = SpectralDiffusion(channels, t_min, t_max)
+        self.gradient = GradientFeatures(channels)
+        layers = [nn.Linear(3 * channels, hidden), nn.ReLU()]
+        if dropout > 0:
+            layers.append(nn.Dropout(dropout))
+        layers.append(nn.Linear(hidden, channels))
+        self.mlp = nn.Sequential(*layers)
+
+    def forward(self, x, mass, evals, evecs, grad_rows, grad_cols, grad_x, grad_y):
+        n = x.shape[0]
+        xd = self.diffusion(x, mass, evals, evecs)
+        gx = sparse_apply(grad_rows, grad_cols, grad_x, xd, n)
+        gy = sparse_apply(grad_rows, grad_cols, grad_y, xd, n)
+        g = self.gradient(gx, gy)
+        return x + self.mlp(torch.cat([x, xd, g], dim=1))
+
+
+class DiffusionNet(nn.Module):
+    """Linear in, ``n_blocks`` :class:`DiffusionBlock`, linear out. Shapes: (n, c_in) -> (n, c_out)."""
+
+    def __init__(self, c_in: int, c_out: int, width: int = 64, n_blocks: int = 4, dropout: float = 0.0,
+                 t_min: float = 1e-3, t_max: float = 1e-1):
+        super().__init__()
+        self.lin_in = nn.Linear(c_in, width)
+        self.blocks = nn.ModuleList(
+            DiffusionBlock(width, width, dropout, t_min, t_max) for _ in range(n_blocks)
+        )
+        self.lin_out = nn.Linear(width, c_out)
+
+    def forward(self, x, mass, evals, evecs, grad_rows, grad_cols, grad_x, grad_y):
+        x = self.lin_in(x)
+        for block in self.blocks:
+            x = block(x, mass, evals, evecs, grad_rows, grad_cols, grad_x, grad_y)
+        return self.lin_out(x)

@@ -1,0 +1,247 @@
+"""Config handling, data assembly, fitting and fold evaluation behind ``train.py``.
+
+A config is a YAML file with sections ``seed``, ``data``, ``model``, ``loss``, ``optim``, ``augment``,
+``trainer`` (passed to :class:`pytorch_lightning.Trainer` as is), ``checkpoint`` and ``output``;
+any key can be overridden on the command line as ``--section.key value`` (value parsed as YAML).
+"""
+from __future__ import annotations
+
+import copy
+import json
+import platform
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from .dataset import DataSettings, PairDataset
+
+REPO = Path(__file__).resolve().parents[2]
+SECTIONS = ("seed", "threads", "data", "model", "loss", "optim", "augment", "trainer", "checkpoint", "output")
+
+
+class ConfigError(ValueError):
+    """A config file or override that cannot be used (says which key and why)."""
+
+
+def load_config(path, overrides=()) -> dict:
+    """The YAML config at ``path`` with ``overrides`` (``["--a.b", "v", ...]`` or ``["--a.b=v"]``) applied."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such config file")
+    cfg = yaml.safe_load(path.read_text()) or {}
+    unknown = set(cfg) - set(SECTIONS)
+    if unknown:
+        raise ConfigError(f"{path}: unknown sections {sorted(unknown)}; expected {SECTIONS}")
+    args = list(overrides)
+    i = 0
+    while i < len(args):
+        a = args[i]
+        if not a.startswith("--"):
+            raise ConfigError(f"unexpected argument {a!r} (overrides look like --section.key value)")
+        if "=" in a:
+            key, val = a[2:].split("=", 1)
+            i += 1
+        else:
+            if i + 1 >= len(args):
+                raise ConfigError(f"override {a} has no value")
+            key, val = a[2:], args[i + 1]
+            i += 2
+        set_key(cfg, key, yaml.safe_load(val), source=str(path))
+    return cfg
+
+
+def set_key(cfg: dict, dotted: str, value, source: str = "config") -> None:
+    parts = dotted.split(".")
+    if parts[0] not in SECTIONS:
+        raise ConfigError(f"{source}: override --{dotted}: unknown section {parts[0]!r}; expected {SECTIONS}")
+    node = cfg
+    for p in parts[:-1]:
+        node = node.setdefault(p, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"{source}: override --{dotted}: {p!r} is not a section")
+    node[parts[-1]] = value
+
+
+def git_commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        return out.stdout.strip() or None
+    except Exception:
+        return None
+
+
+def load_samples(data_cfg: dict, progress: bool = True):
+    """Samples of the configured data set: ``shrec16`` (``root``) or ``synthetic`` (``synthetic`` kwargs)."""
+    kind = data_cfg.get("dataset", "shrec16")
+    if kind == "shrec16":
+        from ..data.shrec16 import load_shrec16
+
+        root = Path(data_cfg["root"])
+        if not root.is_absolute():
+            root = REPO / root
+        from ..data.shrec16 import list_cuts
+
+        names = list_cuts(root)
+        classes = data_cfg.get("classes")
+        if classes:
+            names = [n for n in names if n.split("_")[1] in set(classes)]
+        return load_shrec16(root, names, progress=progress)
+    if kind == "synthetic":
+        from ..data.synthetic import make_benchmark
+
+        return make_benchmark(**data_cfg.get("synthetic", {}))
+    raise ConfigError(f"data.dataset must be 'shrec16' or 'synthetic', got {kind!r}")
+
+
+def fold_split(samples, fold: int):
+    """(train, test) samples: test = fold ``fold`` of the SHREC'16 protocol (``Sample.fold``)."""
+    if any(s.fold is None for s in samples):
+        raise ConfigError("samples without a fold: the data set does not follow the 3-fold protocol")
+    return [s for s in samples if s.fold != fold], [s for s in samples if s.fold == fold]
+
+
+def settings_of(data_cfg: dict) -> DataSettings:
+    return DataSettings(n_full=int(data_cfg["n_full"]), n_partial=int(data_cfg["n_partial"]),
+                        k=int(data_cfg["k"]), n_samples=int(data_cfg["n_samples"]))
+
+
+def operator_cache(data_cfg: dict):
+    from ..cache import OperatorCache
+
+    return OperatorCache(data_cfg.get("cache"))
+
+
+def unwrap(batch):
+    """collate_fn for one pair per batch."""
+    return batch[0]
+
+
+def make_loader(dataset, shuffle: bool, num_workers: int = 0, seed: int = 0):
+    g = torch.Generator()
+    g.manual_seed(seed)
+    return torch.utils.data.DataLoader(dataset, batch_size=1, shuffle=shuffle, collate_fn=unwrap,
+                                       num_workers=num_workers, generator=g)
+
+
+@torch.no_grad()
+def evaluate(module, dataset, threshold: float = 0.5) -> list[dict]:
+    """Per-pair area-weighted IoU on the original full shape of the thresholded network mask."""
+    from .lightning import area_iou
+
+    module.eval()
+    rows = []
+    for i in range(len(dataset)):
+        pair = {k: v.to(module.device) for k, v in dataset[i].items()}
+        t0 = time.perf_counter()
+        prob = module.predict_full(pair)
+        dt = time.perf_counter() - t0
+        iou = area_iou(prob >= threshold, pair["fine_gt"], pair["fine_mass"])
+        rows.append({"name": dataset.names[i], "cls": dataset.classes[i], "iou": iou,
+                     "area_fraction_pred": float((pair["fine_mass"] * (prob >= threshold)).sum() / pair["fine_mass"].sum()),
+                     "area_fraction_gt": float((pair["fine_mass"] * pair["fine_gt"]).sum() / pair["fine_mass"].sum()),
+                     "inference_s": dt})
+    return rows
+
+
+def per_class(rows: list[dict], key: str = "iou") -> dict:
+    out = {}
+    for r in rows:
+        out.setdefault(r["cls"], []).append(r[key])
+    return {c: float(np.mean(v)) for c, v in sorted(out.items())}
+
+
+def export_checkpoint(ckpt_path, out_path, extra: dict) -> int:
+    """Write a small checkpoint (weights + hyper-parameters, no optimiser state); returns its bytes.
+
+    Loadable with ``OverlapModule.load_from_checkpoint(out_path)``.
+    """
+    ck = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+    small = {k: ck[k] for k in ("state_dict", "hyper_parameters", "pytorch-lightning_version", "epoch", "global_step")
+             if k in ck}
+    small["mmpartial"] = extra
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(small, out_path)
+    return out_path.stat().st_size
+
+
+def machine() -> dict:
+    import os
+
+    try:
+        load = os.getloadavg()
+    except OSError:
+        load = None
+    return {"platform": platform.platform(), "processor": platform.processor(), "cpu_count": os.cpu_count(),
+            "torch_threads": torch.get_num_threads(), "loadavg_at_end": load, "torch": torch.__version__}
+
+
+def run_fold(cfg: dict, fold: int, resume: str | None = None, progress: bool = True) -> dict:
+    """Train on the other folds, validate on ``fold``, evaluate the best checkpoint; returns the report."""
+    import pytorch_lightning as pl
+    from pytorch_lightning.callbacks import ModelCheckpoint, TQDMProgressBar
+    from pytorch_lightning.loggers import CSVLogger
+
+    from .lightning import OverlapModule
+
+    cfg = copy.deepcopy(cfg)
+    pl.seed_everything(int(cfg.get("seed", 0)), workers=True)
+    if cfg.get("threads"):
+        torch.set_num_threads(int(cfg["threads"]))
+    out_dir = Path(cfg["output"]["dir"])
+    if not out_dir.is_absolute():
+        out_dir = REPO / out_dir
+    fold_dir = out_dir / f"fold{fold}"
+    t0 = time.perf_counter()
+    samples = load_samples(cfg["data"], progress=progress)
+    train_s, test_s = fold_split(samples, fold)
+    cache = operator_cache(cfg["data"])
+    settings = settings_of(cfg["data"])
+    train_ds = PairDataset(train_s, settings, cache, progress=progress, desc=f"fold {fold} train operators")
+    test_ds = PairDataset(test_s, settings, cache, progress=progress, desc=f"fold {fold} test operators")
+    t_pre = time.perf_counter() - t0
+
+    module = OverlapModule(cfg["model"], cfg["loss"], cfg["optim"], cfg["augment"])
+    ck = ModelCheckpoint(dirpath=fold_dir / "checkpoints", filename="best-{epoch:03d}-{val_iou:.4f}",
+                         monitor="val_iou", mode="max", save_last=True, save_top_k=1)
+    trainer = pl.Trainer(**cfg["trainer"], logger=CSVLogger(out_dir, name=f"fold{fold}", version=0),
+                         callbacks=[ck, TQDMProgressBar(refresh_rate=10)], enable_progress_bar=progress,
+                         default_root_dir=fold_dir)
+    if resume == "auto":
+        last = fold_dir / "checkpoints" / "last.ckpt"
+        resume = str(last) if last.is_file() else None
+    nw = int(cfg["data"].get("num_workers", 0))
+    t1 = time.perf_counter()
+    trainer.fit(module, make_loader(train_ds, True, nw, int(cfg.get("seed", 0))), make_loader(test_ds, False, nw),
+                ckpt_path=resume)
+    t_fit = time.perf_counter() - t1
+    report = {"fold": fold, "resumed_from": resume, "precompute_s": t_pre, "fit_s": t_fit,
+              "epochs": trainer.current_epoch, "global_step": trainer.global_step,
+              "n_train": len(train_ds), "n_test": len(test_ds), "best_checkpoint": ck.best_model_path,
+              "best_val_iou": float(ck.best_model_score) if ck.best_model_score is not None else None}
+    if trainer.global_rank != 0:
+        return report
+    rows_last = evaluate(module, test_ds)
+    best = OverlapModule.load_from_checkpoint(ck.best_model_path, map_location="cpu") if ck.best_model_path else module
+    rows = evaluate(best, test_ds)
+    report.update({
+        "mean_iou": float(np.mean([r["iou"] for r in rows])), "per_class_iou": per_class(rows),
+        "mean_iou_last_epoch": float(np.mean([r["iou"] for r in rows_last])),
+        "per_shape": rows, "machine": machine(), "config": cfg, "commit": git_commit(),
+    })
+    export_dir = cfg["checkpoint"].get("export_dir")
+    if export_dir and ck.best_model_path:
+        dest = Path(export_dir)
+        dest = dest if dest.is_absolute() else REPO / dest
+        size = export_checkpoint(ck.best_model_path, dest / f"fold{fold}.ckpt",
+                                 {"fold": fold, "mean_iou": report["mean_iou"], "commit": report["commit"],
+                                  "data": cfg["data"]})
+        report["exported_checkpoint"] = str(dest / f"fold{fold}.ckpt")
+        report["exported_checkpoint_bytes"] = size
+    fold_dir.mkdir(parents=True, exist_ok=True)
+    (fold_dir / "report.json").write_text(json.dumps(report, indent=1))
+    return report
