@@ -1,0 +1,109 @@
+"""Training: a tiny run lowers the loss, checkpoints round-trip, resume continues, configs are checked."""
+from pathlib import Path
+
+import pytest
+import pytorch_lightning as pl
+import torch
+import yaml
+
+from mmpartial.models.dataset import DataSettings, PairDataset
+from mmpartial.models.lightning import OverlapModule
+from mmpartial.models.toy import toy_samples
+from mmpartial.models.training import ConfigError, evaluate, export_checkpoint, load_config, make_loader
+
+REPO = Path(__file__).resolve().parents[1]
+MODEL = dict(features="hks", width=16, n_blocks=2, head_blocks=1, n_attention=1, heads=2, n_hks=8)
+LOSS = {"bce": 1.0, "dice": 1.0, "partial_weight": 0.5}
+OPTIM = {"lr": 1e-2, "weight_decay": 0.0, "scheduler": "none"}
+AUG = {"rotation": "none", "independent": True}
+
+
+@pytest.fixture(scope="module")
+def data():
+    return PairDataset(toy_samples(4), DataSettings(n_full=400, n_partial=300, k=24, n_samples=48))
+
+
+def _trainer(tmp_path, **kw):
+    args = dict(accelerator="cpu", devices=1, logger=False, enable_progress_bar=False, enable_model_summary=False,
+                deterministic=True, num_sanity_val_steps=0, default_root_dir=tmp_path)
+    args.update(kw)
+    return pl.Trainer(**args)
+
+
+def _mean_loss(module, data):
+    with torch.no_grad():
+        return sum(module.pair_loss(data[i])[0].item() for i in range(len(data))) / len(data)
+
+
+def test_tiny_training_run_lowers_the_loss(data, tmp_path):
+    pl.seed_everything(0)
+    module = OverlapModule(MODEL, LOSS, OPTIM, AUG)
+    before = _mean_loss(module, data)
+    _trainer(tmp_path, max_steps=40, enable_checkpointing=False).fit(module, make_loader(data, True))
+    after = _mean_loss(module, data)
+    assert after < 0.7 * before, (before, after)
+
+
+def test_checkpoint_save_load_gives_identical_outputs(data, tmp_path):
+    pl.seed_everything(0)
+    module = OverlapModule({**MODEL, "features": "hks+xyz"}, LOSS, OPTIM, AUG)
+    trainer = _trainer(tmp_path, max_steps=3, enable_checkpointing=False)
+    trainer.fit(module, make_loader(data, True))
+    path = tmp_path / "m.ckpt"
+    trainer.save_checkpoint(path)
+    small = tmp_path / "small.ckpt"
+    export_checkpoint(path, small, {"note": "test"})
+    module.eval()
+    with torch.no_grad():
+        ref = module(data[1])
+    for p in (path, small):
+        loaded = OverlapModule.load_from_checkpoint(p, map_location="cpu").eval()
+        with torch.no_grad():
+            out = loaded(data[1])
+        assert all(torch.equal(a, b) for a, b in zip(ref, out))
+    assert small.stat().st_size < path.stat().st_size  # no optimiser state
+    rows = evaluate(loaded, data)
+    assert len(rows) == len(data) and all(0 <= r["iou"] <= 1 for r in rows)
+
+
+def test_resume_continues_the_step_count(data, tmp_path):
+    from pytorch_lightning.callbacks import ModelCheckpoint
+
+    pl.seed_everything(0)
+    ck = ModelCheckpoint(dirpath=tmp_path / "ck", save_last=True)
+    t1 = _trainer(tmp_path, max_epochs=1, callbacks=[ck])
+    t1.fit(OverlapModule(MODEL, LOSS, OPTIM, AUG), make_loader(data, True))
+    assert t1.global_step == len(data)
+    last = tmp_path / "ck" / "last.ckpt"
+    assert last.is_file()
+    steps = []
+
+    class Record(pl.Callback):
+        def on_train_batch_start(self, trainer, *args):
+            steps.append(trainer.global_step)
+
+    t2 = _trainer(tmp_path, max_epochs=2, callbacks=[Record()], enable_checkpointing=False)
+    t2.fit(OverlapModule(MODEL, LOSS, OPTIM, AUG), make_loader(data, True), ckpt_path=str(last))
+    assert steps[0] == len(data) and t2.global_step == 2 * len(data)
+
+
+def test_default_config_has_every_section_and_overrides_apply():
+    cfg = load_config(REPO / "configs/train/default.yaml", ["--trainer.max_epochs", "3", "--model.width=32"])
+    assert cfg["trainer"]["max_epochs"] == 3 and cfg["model"]["width"] == 32
+    OverlapModule(cfg["model"], cfg["loss"], cfg["optim"], cfg["augment"])  # every model key is accepted
+    assert {"data", "model", "loss", "optim", "augment", "trainer", "checkpoint", "output"} <= set(cfg)
+
+
+def test_bad_config_and_overrides_are_rejected(tmp_path):
+    with pytest.raises(ConfigError, match="no such config"):
+        load_config(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"modle": {}}))
+    with pytest.raises(ConfigError, match="unknown sections"):
+        load_config(bad)
+    with pytest.raises(ConfigError, match="unknown section"):
+        load_config(REPO / "configs/train/default.yaml", ["--nope.x", "1"])
+    with pytest.raises(ConfigError, match="no value"):
+        load_config(REPO / "configs/train/default.yaml", ["--trainer.max_epochs"])
+    with pytest.raises(ValueError, match="features"):
+        OverlapModule({**MODEL, "features": "shot"}, LOSS, OPTIM, AUG)
