@@ -10,6 +10,7 @@ import sys
 # modules with a register(subparsers) function; add one line per new module
 SUBCOMMAND_MODULES = [
     "mmpartial.cli",
+    "mmpartial.descriptors",
 ]
 
 
