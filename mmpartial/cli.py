@@ -11,6 +11,7 @@ import sys
 SUBCOMMAND_MODULES = [
     "mmpartial.cli",
     "mmpartial.descriptors",
+    "mmpartial.data.inspect",
 ]
 
 

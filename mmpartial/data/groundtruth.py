@@ -320,3 +320,37 @@ def mask_boundary_vertices(F, mask) -> np.ndarray:
     mask = np.asarray(mask, bool)
     A = _adjacency(np.asarray(F), mask.shape[0])
     return mask & ((A @ (~mask).astype(np.int8)) > 0)
+
+
+def boundary_agreement(full: Mesh, mask, X, Fp) -> dict:
+    """How well the mask's boundary follows the mapped partial boundary.
+
+    ``forward``: distance of each mapped partial boundary point (corners and edge midpoints of the
+    image's boundary edges) to the nearest mask-boundary vertex (a mask vertex with a neighbour
+    outside the mask, or on the full shape's own boundary); ``backward``: distance of each
+    mask-boundary vertex not on the full shape's own boundary to the nearest such point. Both in
+    units of the full shape's median edge length ``h``. Returns medians, 95th percentiles and
+    maxima (``nan`` when there is no boundary).
+    """
+    V, F = full.V, full.F
+    mask = np.asarray(mask, bool)
+    edges, counts = edge_face_counts(F)
+    h = float(np.median(np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)))
+    own_boundary = np.zeros(V.shape[0], bool)
+    own_boundary[edges[counts == 1].ravel()] = True
+    # the partial boundary may also map onto the full shape's own boundary (SHREC'16 cat and dog
+    # have open eyes), so mask vertices there count as mask boundary for the forward distance
+    mb_cut = mask_boundary_vertices(F, mask)
+    mb = np.flatnonzero(mb_cut | (mask & own_boundary))
+    bedges, _ = image_boundary(np.asarray(Fp), X.shape[0])
+    pts = np.concatenate([X[np.unique(bedges)], 0.5 * (X[bedges[:, 0]] + X[bedges[:, 1]])]) if bedges.size else np.zeros((0, 3))
+    out = {"h": h}
+    for key, src, dst in (("forward", pts, V[mb]), ("backward", V[mb_cut & ~own_boundary], pts)):
+        if src.shape[0] == 0 or dst.shape[0] == 0:
+            out.update({f"{key}_median": float("nan"), f"{key}_p95": float("nan"), f"{key}_max": float("nan")})
+            continue
+        d, _ = cKDTree(dst).query(src)
+        d = d / h
+        out.update({f"{key}_median": float(np.median(d)), f"{key}_p95": float(np.percentile(d, 95)),
+                    f"{key}_max": float(d.max())})
+    return out

@@ -1,0 +1,217 @@
+"""``mmpartial inspect --data-root ...``: check and show the SHREC'16 cuts ground truth.
+
+Prints, per class, shape and vertex counts, the ground-truth area ratios (mass-weighted area of
+the full-shape region over the partial shape's area), boundary agreement and fold membership;
+writes ``gt_area.json`` (per-shape numbers and a summary) and a PNG of partial shapes beside
+their full shapes with the ground-truth region coloured. Also ``python -m mmpartial.data.inspect``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..operators import face_areas, lumped_mass
+from . import groundtruth as G
+from .folds import fold_of
+from .shrec16 import list_cuts, parse_name, read_file_faces, read_full, read_partial_gt
+
+
+def resolve_root(path) -> Path:
+    """Accept the SHREC'16 folder itself or a data folder holding ``shrec16/``."""
+    path = Path(path)
+    if (path / "cuts").is_dir():
+        return path
+    if (path / "shrec16" / "cuts").is_dir():
+        return path / "shrec16"
+    raise FileNotFoundError(f"{path}: neither it nor {path / 'shrec16'} holds SHREC'16 cuts/ and null/")
+
+
+def shape_record(full, file_F, partial, gt, mass_full) -> tuple[dict, np.ndarray, np.ndarray]:
+    """Numbers of one cut for one ground truth: (record, mask, mapped points)."""
+    X = G.points_from_barycentric(full.V, file_F, gt.tri, gt.weights)
+    mask, info = G.region_from_image(full, X, partial.F, return_info=True)
+    pa = float(face_areas(partial.V, partial.F).sum())
+    rec = {
+        "area_ratio": float(mass_full[mask].sum() / pa),
+        "image_area_ratio": info.image_area / pa,
+        "region_fraction": float(mass_full[mask].sum() / mass_full.sum()),
+        "holes_filled": info.holes_filled,
+        "islands_removed": info.islands_removed,
+    }
+    rec.update({f"boundary_{k}": v for k, v in G.boundary_agreement(full, mask, X, partial.F).items() if k != "h"})
+    return rec, mask, X
+
+
+def inspect_shrec16(root, names=None, sym: bool = True, progress: bool = False) -> dict:
+    """Per-shape ground-truth numbers for the SHREC'16 cuts (see module docstring)."""
+    root = resolve_root(root)
+    names = list_cuts(root) if names is None else list(names)
+    fulls, shapes, masks = {}, [], {}
+    it = names
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(names, desc="inspect")
+    for name in it:
+        cls, _ = parse_name(name)
+        if cls not in fulls:
+            full = read_full(root, cls)
+            fulls[cls] = (full, read_file_faces(root / "null" / f"{cls}.off"), lumped_mass(full.V, full.F))
+        full, file_F, mass = fulls[cls]
+        partial, gt, gsym = read_partial_gt(root, name, file_F)
+        rec, mask, _ = shape_record(full, file_F, partial, gt, mass)
+        rec = {"name": name, "cls": cls, "fold": fold_of(name), "n_partial": partial.n_vertices,
+               "n_full": full.n_vertices, **rec}
+        if sym and gsym is not None:
+            rsym, _, _ = shape_record(full, file_F, partial, gsym, mass)
+            rec["sym_area_ratio"] = rsym["area_ratio"]
+            rec["sym_holes_filled"] = rsym["holes_filled"]
+            rec["sym_islands_removed"] = rsym["islands_removed"]
+        shapes.append(rec)
+        masks[name] = mask
+    return {"shapes": shapes, "summary": summarize(shapes), "masks": masks}
+
+
+def _stats(x) -> dict:
+    x = np.asarray(x, dtype=np.float64)
+    return {"median": float(np.median(x)), "min": float(x.min()), "max": float(x.max()),
+            "p05": float(np.percentile(x, 5)), "p95": float(np.percentile(x, 95))}
+
+
+def summarize(shapes) -> dict:
+    """Area-ratio statistics overall and per class, fold counts, clean-up counts."""
+    out = {"n_shapes": len(shapes), "area_ratio": _stats([s["area_ratio"] for s in shapes]),
+           "image_area_ratio": _stats([s["image_area_ratio"] for s in shapes]),
+           "mask_over_image": _stats([s["area_ratio"] / s["image_area_ratio"] for s in shapes]),
+           "holes_filled_total": int(sum(s["holes_filled"] for s in shapes)),
+           "islands_removed_total": int(sum(s["islands_removed"] for s in shapes)),
+           "boundary_forward_p95": _stats([s["boundary_forward_p95"] for s in shapes]),
+           "boundary_backward_p95": _stats([s["boundary_backward_p95"] for s in shapes]),
+           "per_class": {}}
+    if all("sym_area_ratio" in s for s in shapes):
+        out["sym_area_ratio"] = _stats([s["sym_area_ratio"] for s in shapes])
+    worst = max(shapes, key=lambda s: abs(np.log(s["area_ratio"])))
+    out["worst"] = {"name": worst["name"], "area_ratio": worst["area_ratio"], "image_area_ratio": worst["image_area_ratio"]}
+    for cls in sorted({s["cls"] for s in shapes}):
+        ss = [s for s in shapes if s["cls"] == cls]
+        out["per_class"][cls] = {
+            "n_shapes": len(ss), "n_full": ss[0]["n_full"],
+            "n_partial_min": min(s["n_partial"] for s in ss), "n_partial_max": max(s["n_partial"] for s in ss),
+            "area_ratio": _stats([s["area_ratio"] for s in ss]),
+            "folds": {str(k): [str(i) for i in sorted(int(s["name"].rsplit("_", 1)[1]) for s in ss if s["fold"] == k)] for k in range(3)},
+        }
+    return out
+
+
+def print_report(result, out=sys.stdout) -> None:
+    sm = result["summary"]
+    print(f"{'class':<10} {'shapes':>6} {'full V':>7} {'partial V':>12} {'area ratio med [min, max]':>28}  "
+          f"folds 0/1/2 (shape i)", file=out)
+    for cls, c in sm["per_class"].items():
+        a = c["area_ratio"]
+        folds = " / ".join(",".join(c["folds"][str(k)]) for k in range(3))
+        print(f"{cls:<10} {c['n_shapes']:>6} {c['n_full']:>7} {c['n_partial_min']:>5}-{c['n_partial_max']:<6} "
+              f"{a['median']:>10.3f} [{a['min']:.3f}, {a['max']:.3f}]  {folds}", file=out)
+    a, im, mi = sm["area_ratio"], sm["image_area_ratio"], sm["mask_over_image"]
+    print(f"all {sm['n_shapes']}: region area / partial area  median {a['median']:.3f}, min {a['min']:.3f}, "
+          f"max {a['max']:.3f}; worst {sm['worst']['name']} ({sm['worst']['area_ratio']:.3f})", file=out)
+    print(f"       image area / partial area   median {im['median']:.3f}, min {im['min']:.3f}, max {im['max']:.3f} "
+          f"(the map's own stretch)", file=out)
+    print(f"       region area / image area    median {mi['median']:.3f}, min {mi['min']:.3f}, max {mi['max']:.3f} "
+          f"(vertex-mass discretisation at the boundary)", file=out)
+    if "sym_area_ratio" in sm:
+        s = sm["sym_area_ratio"]
+        print(f"       symmetric gt: region / partial median {s['median']:.3f}, min {s['min']:.3f}, max {s['max']:.3f}", file=out)
+    print(f"clean-up: {sm['holes_filled_total']} sampling holes filled, {sm['islands_removed_total']} islands removed "
+          f"(over all shapes)", file=out)
+    f, b = sm["boundary_forward_p95"], sm["boundary_backward_p95"]
+    print(f"boundary (units of full median edge): mapped partial boundary -> mask boundary p95 median {f['median']:.2f} "
+          f"(max {f['max']:.2f}); mask boundary -> mapped partial boundary p95 median {b['median']:.2f} (max {b['max']:.2f})",
+          file=out)
+
+
+def render_examples(root, result, path, names=None) -> list[str]:
+    """PNG: for one cut per class, the partial shape and the full shape with its region in red."""
+    from ..io import read_mesh
+    from ..viz import render_masks
+
+    root = resolve_root(root)
+    shapes = result["shapes"]
+    if names is None:
+        by_cls = {}
+        for s in shapes:
+            by_cls.setdefault(s["cls"], s["name"])
+        names = list(by_cls.values())
+    panels, fulls = [], {}
+    for name in names:
+        cls, _ = parse_name(name)
+        fulls.setdefault(cls, read_full(root, cls))
+        partial = read_mesh(root / "cuts" / f"{name}.off", quiet=True)
+        rec = next(s for s in shapes if s["name"] == name)
+        panels.append((partial.V, partial.F, None, f"{name} (partial)"))
+        panels.append((fulls[cls].V, fulls[cls].F, result["masks"][name],
+                       f"{cls}: gt region, area ratio {rec['area_ratio']:.3f}"))
+    render_masks(path, panels, ncols=4, title="SHREC'16 cuts: partial shape | full shape with ground-truth region (red)")
+    return names
+
+
+def _run(args) -> int:
+    t0 = time.time()
+    root = resolve_root(args.data_root)
+    names = None
+    if args.classes:
+        names = [n for n in list_cuts(root) if parse_name(n)[0] in args.classes.split(",")]
+    result = inspect_shrec16(root, names=names, sym=not args.no_sym, progress=args.progress)
+    print_report(result)
+    out_dir = Path(args.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    doc = {
+        "command": "mmpartial inspect " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["inspect"] else sys.argv[1:]),
+        "data_root": str(root),
+        "definition": "area_ratio = sum of full-shape vertex masses (lumped, barycentric) in the ground-truth "
+                      "region / area of the partial shape; image_area_ratio = area of the partial's triangles "
+                      "mapped onto the full shape by baryc_gt / area of the partial shape",
+        "machine": {"platform": platform.platform(), "python": platform.python_version()},
+        "seconds": round(time.time() - t0, 1),
+        "summary": result["summary"],
+        "shapes": result["shapes"],
+    }
+    (out_dir / "gt_area.json").write_text(json.dumps(doc, indent=1) + "\n")
+    png = out_dir / "gt_regions.png"
+    if not args.no_png:
+        render_examples(root, result, png)
+        print(f"wrote {out_dir / 'gt_area.json'} and {png}")
+    else:
+        print(f"wrote {out_dir / 'gt_area.json'}")
+    return 0
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--data-root", required=True, help="SHREC'16 folder (holding cuts/ and null/) or its parent")
+    p.add_argument("--out-dir", default="reports/data", help="where gt_area.json and gt_regions.png go")
+    p.add_argument("--classes", default=None, help="comma-separated classes (default: all)")
+    p.add_argument("--no-sym", action="store_true", help="skip the symmetric ground truth")
+    p.add_argument("--no-png", action="store_true", help="do not render the PNG")
+    p.add_argument("--progress", action="store_true", help="progress bar")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("inspect", help="check the SHREC'16 cuts ground truth: counts, area ratios, folds, PNG")
+    add_arguments(p)
+    p.set_defaults(func=_run)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m mmpartial.data.inspect", description=__doc__.split("\n")[0])
+    add_arguments(p)
+    return _run(p.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
