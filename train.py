@@ -17,18 +17,28 @@ import sys
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--config", required=True, help="YAML config (configs/train/default.yaml)")
-    parser.add_argument("--fold", type=int, required=True, choices=[0, 1, 2], help="held-out test fold")
+    parser.add_argument("--fold", type=int, choices=[0, 1, 2], help="held-out test fold")
+    parser.add_argument("--summarize", action="store_true",
+                        help="collect the three fold reports into reports/training/summary.json")
+    parser.add_argument("--summary-out", default="reports/training/summary.json")
     parser.add_argument("--resume", default=None,
                         help="checkpoint to resume from, or 'auto' for the fold's last.ckpt if present")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args, overrides = parser.parse_known_args(argv)
-    from mmpartial.models.training import ConfigError, load_config, run_fold
+    from mmpartial.models.training import ConfigError, load_config, run_fold, summarize
 
     try:
         cfg = load_config(args.config, overrides)
     except ConfigError as exc:
         print(f"train.py: {exc}", file=sys.stderr)
         return 2
+    if args.summarize:
+        summary = summarize(cfg, out_path=args.summary_out)
+        print(json.dumps({"mean_over_folds": summary["mean_over_folds"],
+                          "per_class_iou_all_folds": summary["per_class_iou_all_folds"]}, indent=1))
+        return 0
+    if args.fold is None:
+        parser.error("--fold is required (or --summarize)")
     report = run_fold(cfg, args.fold, resume=args.resume, progress=not args.no_progress)
     brief = {k: report.get(k) for k in ("fold", "mean_iou", "mean_iou_last_epoch", "per_class_iou", "fit_s",
                                         "precompute_s", "epochs", "global_step", "exported_checkpoint")}

@@ -187,7 +187,7 @@ def test_balanced_bce_and_dice_values():
 def test_exports_to_onnx_with_dynamic_vertex_counts(pairs, tmp_path):
     ort = pytest.importorskip("onnxruntime")
     torch.manual_seed(0)
-    net = OverlapNet(**{**SMALL, "features": "hks+xyz"}).eval()
+    net = OverlapNet(**{**SMALL, "features": "hks+xyz", "match_score": True}).eval()
     names = [f"{n}_p" for n in SHAPE_INPUTS] + [f"{n}_f" for n in SHAPE_INPUTS]
     args = tuple(pairs[0][n] for n in names)
     dyn = {n: {i: f"{n}_{i}" for i in range(a.dim())} for n, a in zip(names, args)}

@@ -46,7 +46,7 @@ def test_tiny_training_run_lowers_the_loss(data, tmp_path):
 
 def test_checkpoint_save_load_gives_identical_outputs(data, tmp_path):
     pl.seed_everything(0)
-    module = OverlapModule({**MODEL, "features": "hks+xyz"}, LOSS, OPTIM, AUG)
+    module = OverlapModule({**MODEL, "features": "hks+xyz", "match_score": True}, LOSS, OPTIM, AUG)
     trainer = _trainer(tmp_path, max_steps=3, enable_checkpointing=False)
     trainer.fit(module, make_loader(data, True))
     path = tmp_path / "m.ckpt"

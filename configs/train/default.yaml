@@ -25,6 +25,7 @@ model:
   dropout: 0.0
   diffusion_t_min: 0.001   # initial learned diffusion times, log-spaced over channels
   diffusion_t_max: 0.1
+  match_score: false       # add best cross-attention logit per head as a feature
 loss:
   bce: 1.0                 # class-balanced, area-weighted BCE
   dice: 1.0                # soft area-weighted Dice

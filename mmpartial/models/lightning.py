@@ -55,11 +55,8 @@ def random_rotation(generator=None, dtype=torch.float32, axis: str = "so3"):
 
 def area_iou(pred, gt, mass) -> float:
     """Area-weighted IoU through :func:`mmpartial.scores.iou` (numpy)."""
-    try:
-        from ..scores import iou
-    except ImportError:  # TEMP until mmpartial.scores lands
-        def iou(p, g, m):
-            return (m * (p & g)).sum() / max((m * (p | g)).sum(), 1e-300)
+    from ..scores import iou
+
     return float(iou(pred.cpu().numpy(), gt.cpu().numpy(), mass.cpu().numpy()))
 
 

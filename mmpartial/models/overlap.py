@@ -36,10 +36,15 @@ def hks(evals, evecs, times):
 
 
 class Attention(nn.Module):
-    """Multi-head scaled dot-product attention, queries (Sq, C) on keys/values (Sk, C); pre-norm residual."""
+    """Multi-head scaled dot-product attention, queries (Sq, C) on keys/values (Sk, C); pre-norm residual.
 
-    def __init__(self, channels: int, heads: int):
+    With ``match_score``, the best attention logit of each query per head (how well its best match in
+    the other shape fits; softmax alone hides it) is projected and added too.
+    """
+
+    def __init__(self, channels: int, heads: int, match_score: bool = False):
         super().__init__()
+        self.match = nn.Linear(heads, channels) if match_score else None
         if channels % heads:
             raise ValueError(f"width {channels} is not divisible by {heads} heads")
         self.heads = heads
@@ -57,9 +62,12 @@ class Attention(nn.Module):
         k, v = self.kv(self.norm_k(xk)).chunk(2, dim=1)
         k = k.reshape(-1, h, d).transpose(0, 1)
         v = v.reshape(-1, h, d).transpose(0, 1)
-        att = torch.softmax(q @ k.transpose(1, 2) / math.sqrt(d), dim=-1)  # (h, Sq, Sk)
-        y = (att @ v).transpose(0, 1).reshape(-1, C)
-        return xq + self.out(y)
+        logits = q @ k.transpose(1, 2) / math.sqrt(d)  # (h, Sq, Sk)
+        y = (torch.softmax(logits, dim=-1) @ v).transpose(0, 1).reshape(-1, C)
+        out = xq + self.out(y)
+        if self.match is not None:
+            out = out + self.match(logits.amax(dim=2).transpose(0, 1))
+        return out
 
 
 class FeedForward(nn.Module):
@@ -75,10 +83,10 @@ class FeedForward(nn.Module):
 class CrossAttentionLayer(nn.Module):
     """Self-attention within each shape, then cross-attention between them, then a feed-forward."""
 
-    def __init__(self, channels: int, heads: int):
+    def __init__(self, channels: int, heads: int, match_score: bool = False):
         super().__init__()
         self.self_att = Attention(channels, heads)
-        self.cross_att = Attention(channels, heads)
+        self.cross_att = Attention(channels, heads, match_score)
         self.ff = FeedForward(channels)
 
     def forward(self, sp, sf):
@@ -97,11 +105,13 @@ class OverlapNet(nn.Module):
         head_blocks: DiffusionNet blocks of the overlap head.
         n_attention, heads: cross-attention layers and heads.
         dropout: in the DiffusionNet MLPs.
+        match_score: add each sample's best cross-attention logit per head (see :class:`Attention`).
     """
 
     def __init__(self, features: str = "hks", n_hks: int = 16, hks_t_min: float = 1e-3, hks_t_max: float = 1.0,
                  width: int = 64, n_blocks: int = 4, head_blocks: int = 2, n_attention: int = 2, heads: int = 4,
-                 dropout: float = 0.0, diffusion_t_min: float = 1e-3, diffusion_t_max: float = 1e-1):
+                 dropout: float = 0.0, diffusion_t_min: float = 1e-3, diffusion_t_max: float = 1e-1,
+                 match_score: bool = False):
         super().__init__()
         if features not in FEATURES:
             raise ValueError(f"features must be one of {FEATURES}, got {features!r}")
@@ -110,7 +120,7 @@ class OverlapNet(nn.Module):
         self.register_buffer("hks_times", times)
         c_in = {"hks": n_hks, "xyz": 3, "hks+xyz": n_hks + 3}[features]
         self.extractor = DiffusionNet(c_in, width, width, n_blocks, dropout, diffusion_t_min, diffusion_t_max)
-        self.attention = nn.ModuleList(CrossAttentionLayer(width, heads) for _ in range(n_attention))
+        self.attention = nn.ModuleList(CrossAttentionLayer(width, heads, match_score) for _ in range(n_attention))
         self.head = DiffusionNet(2 * width, 1, width, head_blocks, dropout, diffusion_t_min, diffusion_t_max)
 
     def input_features(self, xyz, evals, evecs):

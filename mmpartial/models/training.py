@@ -7,6 +7,7 @@ any key can be overridden on the command line as ``--section.key value`` (value 
 from __future__ import annotations
 
 import copy
+import os
 import json
 import platform
 import subprocess
@@ -209,7 +210,8 @@ def run_fold(cfg: dict, fold: int, resume: str | None = None, progress: bool = T
     ck = ModelCheckpoint(dirpath=fold_dir / "checkpoints", filename="best-{epoch:03d}-{val_iou:.4f}",
                          monitor="val_iou", mode="max", save_last=True, save_top_k=1)
     trainer = pl.Trainer(**cfg["trainer"], logger=CSVLogger(out_dir, name=f"fold{fold}", version=0),
-                         callbacks=[ck, TQDMProgressBar(refresh_rate=10)], enable_progress_bar=progress,
+                         callbacks=[ck] + ([TQDMProgressBar(refresh_rate=10)] if progress else []),
+                         enable_progress_bar=progress,
                          default_root_dir=fold_dir)
     if resume == "auto":
         last = fold_dir / "checkpoints" / "last.ckpt"
@@ -245,3 +247,63 @@ def run_fold(cfg: dict, fold: int, resume: str | None = None, progress: bool = T
     fold_dir.mkdir(parents=True, exist_ok=True)
     (fold_dir / "report.json").write_text(json.dumps(report, indent=1))
     return report
+
+
+def summarize(cfg: dict, folds=(0, 1, 2), out_path=None, baseline_draws: int = 10) -> dict:
+    """Collect the fold reports under ``output.dir`` into one summary beside the trivial baselines.
+
+    The baselines (all-ones mask; random connected region of the ground truth's area, mean of
+    ``baseline_draws`` draws) come from :func:`mmpartial.scores.trivial_baselines` on the same test
+    shapes at their original resolution. Writes ``out_path`` (JSON) when given.
+    """
+    from ..scores import trivial_baselines
+
+    out_dir = Path(cfg["output"]["dir"])
+    out_dir = out_dir if out_dir.is_absolute() else REPO / out_dir
+    samples = {s.name: s for s in load_samples(cfg["data"], progress=False)}
+    summary = {"folds": {}, "config": cfg, "commit": git_commit(),
+               "command": "python train.py --config CONFIG --fold K (K = 0, 1, 2), then python train.py "
+                          "--config CONFIG --summarize"}
+    all_rows = []
+    for k in folds:
+        path = out_dir / f"fold{k}" / "report.json"
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no report for fold {k} (train it first)")
+        rep = json.loads(path.read_text())
+        rows = rep["per_shape"]
+        for r in rows:
+            b = trivial_baselines(samples[r["name"]], n_draws=baseline_draws)
+            r["all_ones_iou"], r["random_region_iou"] = b["all_ones_iou"], b["random_region_iou"]
+        all_rows += rows
+        summary["folds"][str(k)] = {
+            "mean_iou": rep["mean_iou"], "mean_iou_last_epoch": rep["mean_iou_last_epoch"],
+            "per_class_iou": rep["per_class_iou"],
+            "all_ones_iou": float(np.mean([r["all_ones_iou"] for r in rows])),
+            "random_region_iou": float(np.mean([r["random_region_iou"] for r in rows])),
+            "per_class_all_ones_iou": per_class(rows, "all_ones_iou"),
+            "per_class_random_region_iou": per_class(rows, "random_region_iou"),
+            "fit_s": rep["fit_s"], "precompute_s": rep["precompute_s"], "epochs": rep["epochs"],
+            "global_step": rep["global_step"], "best_val_iou": rep["best_val_iou"],
+            "resumed_from": rep["resumed_from"], "commit": rep["commit"], "machine": rep["machine"],
+            "checkpoint": os.path.relpath(rep["exported_checkpoint"], REPO) if rep.get("exported_checkpoint") else None,
+            "checkpoint_bytes": rep.get("exported_checkpoint_bytes"),
+            "inference_s_per_pair_median": float(np.median([r["inference_s"] for r in rows])),
+            "per_shape": rows,
+        }
+    f = summary["folds"]
+    summary["mean_over_folds"] = {
+        key: float(np.mean([f[str(k)][key] for k in folds]))
+        for key in ("mean_iou", "mean_iou_last_epoch", "all_ones_iou", "random_region_iou", "fit_s")
+    }
+    summary["per_class_iou_all_folds"] = per_class(all_rows)
+    summary["per_class_all_ones_iou_all_folds"] = per_class(all_rows, "all_ones_iou")
+    summary["per_class_random_region_iou_all_folds"] = per_class(all_rows, "random_region_iou")
+    summary["checkpoints_total_bytes"] = int(sum(f[str(k)]["checkpoint_bytes"] or 0 for k in folds))
+    summary["note"] = ("mean_iou: the best checkpoint by validation IoU on the test fold (SHREC'16 has no separate "
+                       "validation split, so this selection is optimistic); mean_iou_last_epoch: the final weights, "
+                       "no selection. IoU: area-weighted on the original full shape, network mask thresholded "
+                       "at 0.5, no refinement.")
+    if out_path is not None:
+        Path(out_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(out_path).write_text(json.dumps(summary, indent=1))
+    return summary
