@@ -171,19 +171,43 @@ class SpectralShape:
         return self.cache.get(b.V, b.F, "eigenvalues", params, compute, valid)["evals"]
 
     def eigenpairs(self, n_pairs: int, metric: str, alpha: float = DEFAULT_ALPHA, bc: str = "neumann"):
-        """(evals (n_pairs,), evecs (n, n_pairs)) mass-orthonormal in the metric's own mass."""
-        return self.bundle(0.0 if metric == "lbo" else alpha).spectrum(n_pairs, metric, _check_bc(bc))
+        """(evals (n_pairs,), evecs (n, n_pairs)) mass-orthonormal in the metric's own mass (not cached)."""
+        b = self.bundle(0.0 if metric == "lbo" else alpha)
+        return generalized_eigs(b.W, b.metric_mass(metric), n_pairs, pinned=b.pinned(_check_bc(bc)))
+
+    def dual(self, k: int, alpha: float = DEFAULT_ALPHA, bc: str = "neumann") -> dict:
+        """One eigenpair solve per metric at ``alpha``, giving everything the study needs there.
+
+        Returns ``{"lbo_evals", "si_evals"}`` ((k + 1,) with Neumann, (k,) with Dirichlet) and
+        ``"sfm"`` (k, k) = ``|C|`` of the first k eigenvectors. Cached (kind ``"dual_descriptor"``);
+        the eigenvectors are not stored (a full-resolution TOSCA shape's would take ~9 MB).
+        """
+        k = _check_k(k)
+        n_pairs = n_solved(k, _check_bc(bc))
+
+        def compute():
+            lbo_evals, phi = self.eigenpairs(n_pairs, "lbo", alpha, bc)
+            si_evals, psi = self.eigenpairs(n_pairs, "si", alpha, bc)
+            sfm = np.abs(phi[:, :k].T @ (self._base.mass[:, None] * psi[:, :k]))
+            return {"lbo_evals": lbo_evals, "si_evals": si_evals, "sfm": sfm}
+
+        def valid(a):
+            return (a.get("lbo_evals", np.zeros(0)).shape == (n_pairs,) and a.get("si_evals", np.zeros(0)).shape
+                    == (n_pairs,) and a.get("sfm", np.zeros(0)).shape == (k, k)
+                    and all(np.isfinite(a[n]).all() for n in ("lbo_evals", "si_evals", "sfm")))
+
+        params = {"k": k, "bc": bc, "alpha": float(alpha), "eps": self.eps}
+        if self.cache is None:
+            return compute()
+        return self.cache.get(self.mesh.V, self.mesh.F, "dual_descriptor", params, compute, valid)
 
     def descriptor(self, k: int, metric: str, alpha: float = DEFAULT_ALPHA, bc: str = "neumann"):
         """(k,) normalised spectrum of one metric; see :func:`normalised_spectrum`."""
         return normalised_spectrum(self.eigenvalues(n_solved(_check_k(k), bc), metric, alpha, bc), bc)
 
     def self_functional_map(self, k: int, alpha: float = DEFAULT_ALPHA, bc: str = "neumann"):
-        """(k, k) ``|C|``, ``C_ij = <phi_i, phi~_j>_g = phi_i^T diag(mass) phi~_j``."""
-        k = _check_k(k)
-        _, phi = self.eigenpairs(k, "lbo", alpha, bc)
-        _, phi_si = self.eigenpairs(k, "si", alpha, bc)
-        return np.abs(phi.T @ (self._base.mass[:, None] * phi_si))
+        """(k, k) ``|C|``, ``C_ij = <phi_i, phi~_j>_g = phi_i^T diag(mass) phi~_j``; see :meth:`dual`."""
+        return self.dual(k, alpha, bc)["sfm"]
 
 
 def _mesh_of(mesh) -> Mesh:
@@ -466,10 +490,12 @@ def compute_collection(shapes, k: int = DEFAULT_K, alphas=(DEFAULT_ALPHA,), alph
         t1 = time.perf_counter()
         sshape = SpectralShape(mesh, eps, cache)
         t2 = time.perf_counter()
-        out["lbo"].append(sshape.descriptor(k, "lbo", 0.0, bc))
+        main = sshape.dual(k, alpha, bc)
+        out["lbo"].append(normalised_spectrum(main["lbo_evals"], bc))
         for a in all_alphas:
-            out["si"][a].append(sshape.descriptor(k, "si", a, bc))
-        out["sfm"].append(sshape.self_functional_map(k, alpha, bc))
+            evals = main["si_evals"] if a == float(alpha) else sshape.eigenvalues(n_solved(k, bc), "si", a, bc)
+            out["si"][a].append(normalised_spectrum(evals, bc))
+        out["sfm"].append(main["sfm"])
         t3 = time.perf_counter()
         t_dec, t_ops, t_eig = t_dec + t1 - t0, t_ops + t2 - t1, t_eig + t3 - t2
         out["names"].append(shape.name)
@@ -585,10 +611,11 @@ def machine_info() -> dict:
 
 def run_retrieval(shapes_source, out_dir, k=DEFAULT_K, alphas=None, alpha=DEFAULT_ALPHA, eps=DEFAULT_EPS,
                   bc="neumann", n_vertices=DEFAULT_N_VERTICES, labels="from-filename", cache=None,
-                  command=None, progress=False) -> dict:
+                  command=None, progress=False, save_descriptors=False) -> dict:
     """Read a labelled collection, compute descriptors, write ``summary.json`` and the PNGs to ``out_dir``.
 
-    Returns the summary dict.
+    With ``save_descriptors`` also ``descriptors.npz`` (names, labels, lbo (N, k), alphas, si (A, N, k),
+    sfm (N, k, k)). Returns the summary dict.
     """
     from .data.tosca import default_extract_dir, load_shapes
 
@@ -642,11 +669,12 @@ def run_retrieval(shapes_source, out_dir, k=DEFAULT_K, alphas=None, alpha=DEFAUL
         "machine": machine_info(),
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-    np.savez_compressed(
-        out_dir / "descriptors.npz", names=np.asarray(data["names"]), labels=lab, lbo=data["lbo"],
-        alphas=np.asarray(sorted(data["si"])), si=np.stack([data["si"][a] for a in sorted(data["si"])]),
-        sfm=data["sfm"], sfm_alpha=np.float64(alpha),
-    )
+    if save_descriptors:
+        np.savez_compressed(
+            out_dir / "descriptors.npz", names=np.asarray(data["names"]), labels=lab, lbo=data["lbo"],
+            alphas=np.asarray(sorted(data["si"])), si=np.stack([data["si"][a] for a in sorted(data["si"])]),
+            sfm=data["sfm"], sfm_alpha=np.float64(alpha),
+        )
     return summary
 
 
@@ -656,7 +684,7 @@ def _retrieval_cli(args) -> int:
     summary = run_retrieval(
         args.shapes, args.out, k=args.k, alphas=alphas, alpha=args.alpha, eps=args.eps, bc=args.bc,
         n_vertices=args.n_vertices or None, labels=args.labels, cache=args.cache, command=command,
-        progress=not args.quiet,
+        progress=not args.quiet, save_descriptors=args.save_descriptors,
     )
     print(summary["note"])
     print(f"{'descriptor':<10} {'nn_acc':>7} {'mAP':>7} {'separation':>11} {'sep/sep(0)':>11}")
@@ -684,5 +712,6 @@ def register(sub) -> None:
     p.add_argument("--cache", default=os.environ.get("MMPARTIAL_CACHE", "/tmp/mmpartial-cache"),
                    help="operator cache folder (default $MMPARTIAL_CACHE or /tmp/mmpartial-cache)")
     p.add_argument("--out", required=True, help="output folder for summary.json and the PNGs")
+    p.add_argument("--save-descriptors", action="store_true", help="also write descriptors.npz")
     p.add_argument("--quiet", action="store_true", help="no per-shape progress on stderr")
     p.set_defaults(func=_retrieval_cli)

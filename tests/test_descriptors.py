@@ -89,7 +89,7 @@ def test_self_functional_map_is_sign_invariant():
     signs_a, signs_b = np.array([1, -1] * 4), np.array([-1, -1, 1, 1] * 2)
     mass = shape.bundle(0.0).mass
     flipped = np.abs((phi * signs_a).T @ (mass[:, None] * (psi * signs_b)))
-    np.testing.assert_allclose(shape.self_functional_map(8, 0.5), flipped, atol=1e-12)
+    np.testing.assert_allclose(shape.self_functional_map(8, 0.5), flipped, atol=1e-7)
 
 
 def test_normalised_spectrum_drops_neumann_zero():

@@ -92,3 +92,36 @@ def test_tosca_wolves_read_with_readme_vertex_counts(tosca_dir):
         assert s.cls == "wolf" and s.mesh.n_vertices == README_CLASSES["wolf"][1]
         assert s.mesh.report.n_components == 1
         assert np.isfinite(s.mesh.V).all()
+
+
+@pytest.mark.realdata
+def test_si_eigenvalues_on_tosca_match_a_dense_solver(tosca_dir):
+    """The sparse shift-invert solve with the strongly varying SI mass of a real shape (alpha = 1)
+    against scipy's dense generalized eigensolver, on a wolf decimated to ~700 vertices."""
+    import scipy.linalg
+
+    from mmpartial import descriptors as d
+
+    wolf = tosca.load_tosca(tosca_dir, names=["wolf0"])[0].mesh
+    coarse = d.coarse_mesh(wolf, 700)
+    shape = d.SpectralShape(coarse)
+    b = shape.bundle(1.0)
+    assert b.mass_si.max() / b.mass_si.min() > 100  # a hard case: mass varies over orders of magnitude
+    ours = shape.eigenvalues(12, "si", 1.0)
+    dense = scipy.linalg.eigh(b.W.toarray(), np.diag(b.mass_si), eigvals_only=True)[:12]
+    np.testing.assert_allclose(ours[1:], dense[1:], rtol=1e-6)
+    assert abs(ours[0]) < 1e-8 * ours[1]
+
+
+@pytest.mark.realdata
+def test_tosca_cats_dogs_wolves_separate(tosca_dir, tmp_path):
+    """The paper's claim on a subset: cats, dogs and wolves, dual spectrum at alpha = 0.33
+    (3 shapes per class, decimated to 2000 vertices to stay fast)."""
+    from mmpartial import descriptors as d
+
+    names = ["cat0", "cat3", "cat7", "dog0", "dog3", "dog7", "wolf0", "wolf1", "wolf2"]
+    shapes = tosca.load_tosca(tosca_dir, names=names)
+    data = d.compute_collection(shapes, k=20, alphas=[0.33], alpha=0.33, n_vertices=2000, cache=tmp_path / "c")
+    D = d.descriptor_distances(d.combine(data["lbo"], data["si"][0.33]))
+    assert d.nearest_neighbour_accuracy(D, data["labels"]) == 1.0
+    assert d.cluster_agreement(D, data["labels"])["exact"]
