@@ -12,6 +12,8 @@ SUBCOMMAND_MODULES = [
     "mmpartial.cli",
     "mmpartial.descriptors",
     "mmpartial.data.inspect",
+    "mmpartial.export",
+    "mmpartial.localize",
 ]
 
 

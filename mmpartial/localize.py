@@ -1,0 +1,449 @@
+"""``mmpartial localize PARTIAL FULL --out DIR``: find the region of a full shape that a partial is.
+
+Stages (each reported on stderr with its time):
+
+1. **read** both meshes (OFF/PLY/OBJ/STL) and validate them (:func:`mmpartial.io.read_mesh`);
+   refuse a partial whose area exceeds ``max_area_ratio`` (default 1.1) times the full shape's;
+2. **normalise** (:func:`normalize_pair`): both shapes are scaled by the *same* factor
+   ``c = 1 / sqrt(area(full))``, so the full shape has unit area and the partial keeps its relative
+   size. Eigenvalues scale as ``1 / c^2`` for both shapes alike, so the spectral alignment sees the
+   same problem in any unit; the network normalises by its (decimated) full shape's area too;
+3. **initialise**: the overlap network (the shipped ONNX model, or ``--model`` ONNX/checkpoint) gives
+   a probability per full vertex; the initial mask is ``prob >= threshold``. If it is empty, the
+   ``area(partial) / area(full)`` fraction of the full shape with the highest probabilities is used
+   instead (a warning in ``summary.json``);
+4. **refine** with the dual-spectra alignment (:func:`mmpartial.align.refine`; ``--refine off``
+   keeps the network mask);
+5. **write** ``mask.ply`` (the full shape in its original units, region red, the rest grey, and a
+   ``quality`` scalar in [0, 1]: 1 - saturated potential after refinement, the network probability
+   with ``--refine off``), ``mask.npy`` ((n_full,) bool), ``summary.json`` and ``view.png``.
+
+Outputs are written into a hidden temporary folder beside ``DIR`` and renamed to ``DIR`` only when
+everything is written, so a failed run leaves no ``DIR`` that looks complete. An empty final mask
+is an error (exit 2, nothing written).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .mesh import Mesh
+
+REFINE_CHOICES = ("dual", "lbo", "si", "off")
+
+
+class LocalizeError(ValueError):
+    """Input or result that localize cannot use; the message says which file and what."""
+
+
+def mesh_area(mesh: Mesh) -> float:
+    from .operators import face_areas
+
+    return float(face_areas(mesh.V, mesh.F).sum())
+
+
+def normalize_pair(partial: Mesh, full: Mesh):
+    """(partial, full, c): both meshes scaled by ``c = 1 / sqrt(area(full))`` (full: unit area)."""
+    area = mesh_area(full)
+    if not area > 0:
+        raise LocalizeError(f"{full.path or full.name}: the full shape has zero area")
+    c = 1.0 / np.sqrt(area)
+    return dataclasses.replace(partial, V=partial.V * c), dataclasses.replace(full, V=full.V * c), float(c)
+
+
+def check_pair(partial: Mesh, full: Mesh, max_area_ratio: float = 1.1) -> float:
+    """``area(partial) / area(full)``; LocalizeError when above ``max_area_ratio``."""
+    ratio = mesh_area(partial) / mesh_area(full)
+    if ratio > max_area_ratio:
+        raise LocalizeError(
+            f"{partial.path or partial.name}: the partial shape's area is {ratio:.3g} times the full shape's "
+            f"({full.path or full.name}); a part cannot be larger than the whole (limit {max_area_ratio}; "
+            "are the two files swapped, or in different units?)")
+    return float(ratio)
+
+
+def fallback_mask(prob: np.ndarray, mass: np.ndarray, fraction: float) -> np.ndarray:
+    """The highest-probability vertices holding ``fraction`` of the total mass (at least one)."""
+    order = np.argsort(-prob, kind="stable")
+    cum = np.cumsum(mass[order]) / mass.sum()
+    mask = np.zeros(prob.size, bool)
+    mask[order[: max(1, int(np.searchsorted(cum, fraction)) + 1)]] = True
+    return mask
+
+
+def load_gt(path, partial: Mesh, full: Mesh) -> np.ndarray:
+    """Ground-truth mask (n_full,) bool from ``.npy`` (bool or 0/1 per full vertex), ``.txt`` (one 0/1
+    per line), ``.map`` (pair format: full vertex per partial vertex, -1 none) or SHREC'16
+    ``.baryc_gt``."""
+    path = Path(path)
+    if not path.is_file():
+        raise LocalizeError(f"{path}: no such ground-truth file")
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".map":
+            from .data.groundtruth import region_from_vertex_map
+            from .data.pairs import read_map
+
+            return region_from_vertex_map(full, partial.F, read_map(path, partial.n_vertices, full.n_vertices))
+        if suffix in (".baryc_gt", ".baryc_gt_sym"):
+            from .data.groundtruth import region_from_barycentric
+            from .data.shrec16 import read_baryc, read_file_faces
+
+            file_F = read_file_faces(full.path) if full.path else full.F
+            gt = read_baryc(path, partial.n_vertices, file_F.shape[0])
+            return region_from_barycentric(full, partial.F, gt.tri, gt.weights, file_F=file_F)
+        values = np.load(path) if suffix == ".npy" else np.loadtxt(path)
+    except LocalizeError:
+        raise
+    except Exception as exc:
+        raise LocalizeError(f"{path}: cannot read the ground truth ({exc})") from exc
+    values = np.asarray(values).reshape(-1)
+    if values.shape != (full.n_vertices,):
+        raise LocalizeError(f"{path}: ground truth has {values.size} entries, the full shape "
+                            f"{full.path or full.name} has {full.n_vertices} vertices")
+    if not np.isin(values, (0, 1)).all():
+        raise LocalizeError(f"{path}: ground truth must be 0/1 (or bool) per full vertex")
+    return values.astype(bool)
+
+
+class Stages:
+    """Prints ``[i/n] name ... done in t s`` lines on stderr and records the times."""
+
+    def __init__(self, n: int, quiet: bool = False):
+        self.n, self.i, self.quiet, self.seconds = n, 0, quiet, {}
+
+    def run(self, name: str, fn, *args, **kwargs):
+        self.i += 1
+        if not self.quiet:
+            print(f"[{self.i}/{self.n}] {name} ...", end="", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        out = fn(*args, **kwargs)
+        self.seconds[name] = time.perf_counter() - t0
+        if not self.quiet:
+            print(f" done in {self.seconds[name]:.1f} s", file=sys.stderr, flush=True)
+        return out
+
+
+def render_view(path, partial: Mesh, full: Mesh, mask, gt=None, up: str = "z", title: str | None = None):
+    """PNG: partial (uniformly coloured as the region) beside the full shape with ``mask`` in red
+    (and the ground truth when given), from two opposite viewpoints (one row each)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .viz import MASK_COLORS, draw_mesh, mask_face_colors
+
+    cols = [(partial, np.ones(partial.n_vertices, bool), "partial"), (full, mask, "full: found region")]
+    if gt is not None:
+        cols.append((full, gt, "full: ground truth"))
+    views = [(15.0, 60.0), (15.0, 240.0)]
+    fig, axes = plt.subplots(len(views), len(cols), figsize=(3.2 * len(cols), 3.2 * len(views)), squeeze=False)
+    for r, (elev, azim) in enumerate(views):
+        for c, (mesh, m, caption) in enumerate(cols):
+            colors = mask_face_colors(mesh.F, m) if m is not None else np.tile(MASK_COLORS[False], (mesh.n_faces, 1))
+            draw_mesh(axes[r, c], mesh.V, mesh.F, colors, elev=elev, azim=azim, up=up)
+            if r == 0:
+                axes[r, c].set_title(caption, fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _prepare_out(out: Path, force: bool, reusable=None) -> None:
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        if force or (reusable is not None and reusable(out)):
+            return
+        raise LocalizeError(f"{out}: already exists and is not empty (use --force to replace it)")
+
+
+def _commit(tmp: Path, out: Path) -> None:
+    """Rename the finished ``tmp`` folder to ``out`` (replacing an old ``out``)."""
+    old = None
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        os.replace(out, old)
+    os.replace(tmp, out)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True) if old.is_dir() else old.unlink()
+
+
+def write_json(path, obj) -> None:
+    """Write JSON atomically (``path.part`` then rename)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(json.dumps(obj, indent=1))
+    os.replace(tmp, path)
+
+
+def _scores(mask, gt, mass) -> dict:
+    from .scores import iou, precision, recall
+
+    return {"iou": iou(mask, gt, mass), "precision": precision(mask, gt, mass), "recall": recall(mask, gt, mass)}
+
+
+def localize(partial_path, full_path, out, model=None, refine: str = "dual", refine_config=None,
+             refine_overrides: dict | None = None, gt=None, cache="default", threshold: float = 0.5,
+             force: bool = False, quiet: bool = False, up: str = "z", max_area_ratio: float = 1.1,
+             initializer=None, command: str = "localize", reusable=None, threads: int | None = None) -> dict:
+    """Run the pipeline of the module docstring; returns the summary (also in ``out/summary.json``).
+
+    Args:
+        partial_path, full_path: mesh files (or :class:`Mesh` objects).
+        out: output folder (must be absent or empty unless ``force``).
+        model: ONNX file or checkpoint (default: :func:`mmpartial.export.shipped_model`).
+        refine: "dual", "lbo", "si" (refinement mode) or "off".
+        refine_config: YAML of :class:`mmpartial.align.RefineConfig` (default its default file);
+            refine_overrides: {setting: value} on top.
+        gt: ground-truth file (see :func:`load_gt`) or (n_full,) bool array; adds IoU to the summary.
+        cache: OperatorCache folder, "default" ($MMPARTIAL_CACHE or ~/.cache/mmpartial) or None.
+        initializer: an :class:`mmpartial.export.Initializer` to use instead of ``model``.
+    """
+    from .export import make_initializer, shipped_model
+    from .io import read_mesh, write_ply
+    from .operators import lumped_mass
+    from .viz import MASK_COLORS
+
+    if refine not in REFINE_CHOICES:
+        raise LocalizeError(f"refine must be one of {REFINE_CHOICES}, got {refine!r}")
+    out = Path(out)
+    _prepare_out(out, force, reusable)
+    stages = Stages(5, quiet)
+    caught = []
+
+    def read_both():
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            meshes = [p if isinstance(p, Mesh) else read_mesh(p) for p in (partial_path, full_path)]
+        caught.extend(str(x.message) for x in w)
+        return meshes
+
+    partial, full = stages.run("read and validate meshes", read_both)
+    area_ratio = check_pair(partial, full, max_area_ratio)
+    gt_mask = None
+    if gt is not None:
+        gt_mask = np.asarray(gt, bool) if isinstance(gt, np.ndarray) else load_gt(gt, partial, full)
+        if gt_mask.shape != (full.n_vertices,):
+            raise LocalizeError(f"ground truth has shape {gt_mask.shape}, expected ({full.n_vertices},)")
+    partial_n, full_n, scale = stages.run("normalise (full shape to unit area)", normalize_pair, partial, full)
+
+    def init():
+        nonlocal initializer
+        if initializer is None:
+            m = model or shipped_model("onnx") or shipped_model("torch")
+            if m is None:
+                raise LocalizeError("no shipped model found (checkpoints/all.onnx or fold0.onnx); pass --model")
+            from .cache import OperatorCache
+
+            c = OperatorCache(None if cache == "default" else cache) if cache else None
+            initializer = make_initializer(m, cache=c, threshold=threshold, threads=threads)
+        return initializer.predict(partial_n, full_n)
+
+    res = stages.run("network initialisation", init)
+    mass = lumped_mass(full_n.V, full_n.F)
+    init_mask = res.mask.copy()
+    if not init_mask.any() and refine != "off":
+        init_mask = fallback_mask(res.prob_full, mass, min(area_ratio, 1.0))
+        caught.append("network mask is empty at threshold "
+                      f"{threshold}; refinement starts from the top-probability region of the partial's area")
+
+    def do_refine():
+        if refine == "off":
+            return None
+        from .align import RefineConfig, refine as run_refine
+
+        cfg = RefineConfig.from_yaml(refine_config, **{**(refine_overrides or {}), "mode": refine})
+        return run_refine(partial_n, full_n, init_mask, cfg)
+
+    ref = stages.run(f"refinement ({refine})", do_refine)
+    mask = init_mask if ref is None else ref.mask
+    quality = res.prob_full if ref is None else 1.0 - ref.u_full
+    if not mask.any():
+        raise LocalizeError(f"empty result: no vertex of {full.path or full.name} was assigned to the region "
+                            f"(refine={refine}, threshold={threshold}); nothing written")
+
+    summary = {
+        "command": command, "partial": {"path": str(partial.path or partial.name), "n_vertices": partial.n_vertices,
+                                        "n_faces": partial.n_faces, "area": mesh_area(partial)},
+        "full": {"path": str(full.path or full.name), "n_vertices": full.n_vertices, "n_faces": full.n_faces,
+                 "area": mesh_area(full)},
+        "normalisation": "both shapes scaled by c = 1/sqrt(area(full)) (full shape of unit area)", "scale": scale,
+        "partial_area_fraction": area_ratio,
+        "init_area_fraction": float(mass[init_mask].sum() / mass.sum()),
+        "area_fraction": float(mass[mask].sum() / mass.sum()),
+        "model": getattr(initializer, "info", None), "threshold": threshold, "refine": refine,
+        "refine_config": None if ref is None else ref.config,
+        "refine_cost": None if ref is None else ref.cost, "refine_iterations": None if ref is None else ref.n_iter,
+        "init_operator_seconds": res.operator_seconds, "init_network_seconds": res.network_seconds,
+        "warnings": caught,
+    }
+    if gt_mask is not None:
+        summary["gt_area_fraction"] = float(mass[gt_mask].sum() / mass.sum())
+        summary["init"] = _scores(res.mask, gt_mask, mass)
+        summary.update(_scores(mask, gt_mask, mass))
+
+    def write():
+        tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir(parents=True)
+        try:
+            colors = np.where(mask[:, None], np.array(MASK_COLORS[True]), np.array(MASK_COLORS[False]))
+            write_ply(tmp / "mask.ply", full.V, full.F, colors=colors, quality=quality)
+            np.save(tmp / "mask.npy", mask)
+            title = f"{Path(str(partial.path or partial.name)).name} in {Path(str(full.path or full.name)).name}"
+            if gt_mask is not None:
+                title += f"  (IoU {summary['iou']:.3f})"
+            render_view(tmp / "view.png", partial, full, mask, gt_mask, up=up, title=title)
+            summary["stage_seconds"] = dict(stages.seconds)
+            summary["files"] = ["mask.ply", "mask.npy", "summary.json", "view.png"]
+            (tmp / "summary.json").write_text(json.dumps(summary, indent=1))
+            _commit(tmp, out)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+
+    stages.run("write outputs", write)
+    summary["stage_seconds"] = dict(stages.seconds)
+    summary["total_seconds"] = float(sum(stages.seconds.values()))
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+# ----------------------------------------------------------------------------- demo
+
+def _is_demo_dir(out: Path) -> bool:
+    try:
+        return json.loads((out / "summary.json").read_text()).get("command") == "demo"
+    except (OSError, ValueError):
+        return False
+
+
+def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000, refine: str = "dual",
+         refine_overrides: dict | None = None, quiet: bool = False, cache="default", initializer=None) -> dict:
+    """Make a synthetic pair (:mod:`mmpartial.data.synthetic`), localize it, and score it beside the
+    all-ones and random-region baselines. Returns the summary (with ``baselines``)."""
+    import tempfile
+
+    from .data.synthetic import make_benchmark
+    from .io import write_off
+    from .scores import trivial_baselines
+
+    out = Path(out)
+    _prepare_out(out, False, _is_demo_dir)
+    if not quiet:
+        print(f"making a synthetic pair (seed {seed}, about {n_vertices} vertices) ...", file=sys.stderr)
+    s = make_benchmark(seed=seed, n_classes=1, poses_per_class=1, partials_per_pose=1, n_vertices=n_vertices)[0]
+    with tempfile.TemporaryDirectory(prefix="mmpartial-demo-") as tmp:
+        pp, fp, gp = Path(tmp) / "partial.off", Path(tmp) / "full.off", Path(tmp) / "gt.npy"
+        write_off(pp, s.partial.V, s.partial.F)
+        write_off(fp, s.full.V, s.full.F)
+        np.save(gp, s.gt_full)
+        summary = localize(pp, fp, out, model=model, refine=refine, refine_overrides=refine_overrides, gt=gp,
+                           cache=cache, quiet=quiet, command="demo", reusable=_is_demo_dir, initializer=initializer)
+        inputs = out / "inputs"
+        inputs.mkdir(exist_ok=True)
+        for p in (pp, fp, gp):
+            shutil.copy2(p, inputs / p.name)
+    b = trivial_baselines(s)
+    summary["sample"] = s.name
+    summary["baselines"] = {"all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"],
+                            "random_region_draws": b["n_draws"]}
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+# ----------------------------------------------------------------------------- CLI
+
+def parse_settings(items) -> dict:
+    """``["max_iter=20", "n_work=800"]`` -> {"max_iter": 20, "n_work": 800} (values parsed as YAML)."""
+    import yaml
+
+    out = {}
+    for item in items or ():
+        if "=" not in item:
+            raise LocalizeError(f"--set {item!r}: expected key=value")
+        k, v = item.split("=", 1)
+        out[k.strip()] = yaml.safe_load(v)
+    return out
+
+
+def _errors():
+    from .export import ExportError
+    from .mesh import MeshError
+
+    return (LocalizeError, MeshError, ExportError, FileNotFoundError)
+
+
+def _localize_cmd(args) -> int:
+    try:
+        s = localize(args.partial, args.full, args.out, model=args.model, refine=args.refine,
+                     refine_config=args.refine_config, refine_overrides=parse_settings(args.set), gt=args.gt,
+                     cache=None if args.cache == "none" else args.cache, threshold=args.threshold,
+                     force=args.force, quiet=args.quiet, up=args.up, max_area_ratio=args.max_area_ratio,
+                     threads=args.threads)
+    except _errors() as exc:
+        print(f"mmpartial localize: error: {exc}", file=sys.stderr)
+        return 2
+    line = f"region: {100 * s['area_fraction']:.1f} % of the full shape's area"
+    if "iou" in s:
+        line += f"; IoU {s['iou']:.3f} (network alone {s['init']['iou']:.3f})"
+    print(f"{line}; wrote {args.out}/mask.ply, mask.npy, summary.json, view.png")
+    return 0
+
+
+def _demo_cmd(args) -> int:
+    try:
+        s = demo(args.out, model=args.model, seed=args.seed, n_vertices=args.n_vertices, refine=args.refine,
+                 refine_overrides=parse_settings(args.set), quiet=args.quiet,
+                 cache=None if args.cache == "none" else args.cache)
+    except _errors() as exc:
+        print(f"mmpartial demo: error: {exc}", file=sys.stderr)
+        return 2
+    b = s["baselines"]
+    print(f"demo pair {s['sample']}: IoU {s['iou']:.3f} (network alone {s['init']['iou']:.3f}; baselines: "
+          f"all-ones {b['all_ones_iou']:.3f}, random region {b['random_region_iou']:.3f}); "
+          f"{s['total_seconds']:.0f} s; picture: {args.out}/view.png")
+    return 0
+
+
+def _common(p) -> None:
+    p.add_argument("--model", default=None, help="ONNX file or checkpoint (default: the shipped model)")
+    p.add_argument("--refine", choices=REFINE_CHOICES, default="dual", help="refinement mode (default dual)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="refinement setting override, e.g. --set max_iter=50 (repeatable)")
+    p.add_argument("--cache", default="default", help="operator cache folder, or 'none'")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("localize", help="find the region of FULL that PARTIAL covers (mask.ply, view.png, ...)")
+    p.add_argument("partial", help="partial shape (OFF/PLY/OBJ/STL)")
+    p.add_argument("full", help="full shape (OFF/PLY/OBJ/STL)")
+    p.add_argument("--out", required=True, help="output folder (absent or empty, or use --force)")
+    _common(p)
+    p.add_argument("--refine-config", default=None, help="refinement YAML (default configs/refine/default.yaml)")
+    p.add_argument("--gt", default=None, help="ground truth (.npy/.txt 0/1 per full vertex, .map, .baryc_gt)")
+    p.add_argument("--threshold", type=float, default=0.5, help="network probability threshold (default 0.5)")
+    p.add_argument("--force", action="store_true", help="replace an existing output folder")
+    p.add_argument("--up", choices=["z", "y"], default="z", help="up axis for the picture")
+    p.add_argument("--max-area-ratio", type=float, default=1.1,
+                   help="refuse a partial whose area exceeds this multiple of the full shape's (default 1.1)")
+    p.add_argument("--threads", type=int, default=None, help="onnxruntime intra-op threads")
+    p.set_defaults(func=_localize_cmd)
+    d = sub.add_parser("demo", help="localize a synthetic pair with the shipped model; print IoU, write a PNG")
+    d.add_argument("--out", default="mmpartial-demo", help="output folder (default ./mmpartial-demo)")
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--n-vertices", type=int, default=2000, help="about how many vertices the full shape has")
+    _common(d)
+    d.set_defaults(func=_demo_cmd)
