@@ -6,9 +6,15 @@ file per entry, named by a SHA-256 of the vertices, faces, the entry's kind and 
 Each file also stores that key and a SHA-256 of its own arrays; on load both are re-checked, and an
 entry that is stale (key mismatch), corrupt (unreadable, checksum mismatch) or malformed is
 recomputed and rewritten, never trusted. Writes are atomic (temporary file, then rename).
+
+The bundle's spectrum entries add to their parameters a fingerprint of the source of
+:mod:`mmpartial.mesh`, :mod:`mmpartial.operators` and :mod:`mmpartial.spectra`, so entries made by
+other code are misses, not hits. Entries of other kinds (``OperatorCache.get`` with any ``kind``)
+must put everything their result depends on into ``params``.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -25,6 +31,21 @@ from .mesh import Mesh
 from .spectra import generalized_eigs
 
 CACHE_VERSION = 1
+
+
+@functools.lru_cache(maxsize=1)
+def implementation_fingerprint() -> str:
+    """SHA-256 (first 16 hex digits) of the source of the modules that compute cached spectra.
+
+    It is part of the bundle's spectrum keys, so editing the operators or the solver invalidates
+    old entries instead of silently serving results of other code.
+    """
+    from . import mesh, operators, spectra
+
+    h = hashlib.sha256()
+    for mod in (mesh, operators, spectra):
+        h.update(Path(mod.__file__).read_bytes())
+    return h.hexdigest()[:16]
 METRICS = ("lbo", "si")
 BOUNDARY_CONDITIONS = ("dirichlet", "neumann")
 
@@ -181,9 +202,12 @@ class OperatorBundle:
                 and a.get("evecs", np.zeros(0)).shape == (self.n, k)
                 and np.isfinite(a["evals"]).all()
                 and np.isfinite(a["evecs"]).all()
+                and not a["evecs"][pinned].any()
             )
 
-        params = {"k": k, "metric": metric, "bc": bc, "alpha": self.alpha, "eps": self.eps}
+        params = {"k": k, "metric": metric, "bc": bc, "impl": implementation_fingerprint()}
+        if metric == "si":
+            params.update(alpha=self.alpha, eps=self.eps)
         if self.cache is None:
             arrays = compute()
         else:

@@ -11,8 +11,10 @@ problem                       action     repair / note
 ============================  =========  ==============================================================
 NaN / inf coordinates         error      nothing sensible can be repaired
 face index out of range       error      ``F`` refers to vertices that do not exist
-non-triangle faces            warning    polygons are fan-triangulated (done by :mod:`mmpartial.io`)
+non-triangle faces            warning    polygons are fan-triangulated (files: :mod:`mmpartial.io`;
+                                         arrays: (m, 4) quads split along their 0-2 diagonal)
 face with a repeated vertex   warning    face removed (it has no area); vertices untouched
+duplicated face               warning    later copies removed (same 3 vertices as an earlier face)
 zero-area face (collinear)    warning    kept; its cotangent weights are zeroed by the operators
 unreferenced vertices         warning    kept (indices preserved); excluded from spectra (pinned)
 non-manifold edges            warning    kept; an edge with one face is boundary, >2 faces is not
@@ -28,6 +30,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
+
+
+ZERO_AREA_RTOL = 1e-12  # a face is "zero-area" below this fraction of the mean face area
 
 
 class MeshError(ValueError):
@@ -51,6 +56,11 @@ class ValidationReport:
     n_components: int = 1
     triangulated_polygons: int = 0
     warnings: list = field(default_factory=list)
+    kept_faces: np.ndarray | None = None  # (m',) original index of each face of the validated F
+
+    def original_face(self, f):
+        """Index in the original (triangulated) face list of face ``f`` of the validated ``F``."""
+        return f if self.kept_faces is None else self.kept_faces[f]
 
     @property
     def clean(self) -> bool:
@@ -112,6 +122,26 @@ def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
 
 
+def duplicate_faces(F: np.ndarray, exclude=None) -> np.ndarray:
+    """Indices of faces whose vertex set equals that of an earlier face (``exclude``: ignore these)."""
+    keep = np.ones(F.shape[0], bool)
+    if exclude is not None:
+        keep[np.asarray(exclude, dtype=np.int64)] = False
+    idx = np.flatnonzero(keep)
+    _, first = np.unique(np.sort(F[idx], axis=1), axis=0, return_index=True)
+    dup = np.ones(idx.size, bool)
+    dup[first] = False
+    return idx[dup]
+
+
+def component_labels(n: int, F: np.ndarray) -> np.ndarray:
+    """(n,) int connected-component label of each vertex in the edge graph of ``F``."""
+    rows = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    cols = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+    adj = sp.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n))
+    return connected_components(adj, directed=False)[1]
+
+
 def n_components(n: int, F: np.ndarray, referenced: np.ndarray | None = None) -> int:
     """Connected components among referenced vertices (unreferenced ones are not counted)."""
     if F.size == 0:
@@ -137,7 +167,8 @@ def validate_mesh(V, F, source: str | None = None, quiet: bool = False):
 
     Returns:
         ``(V, F, report)``: V as (n, 3) float64 (unchanged), F as (m', 3) int64 with faces that have
-        a repeated vertex removed, and a :class:`ValidationReport`.
+        a repeated vertex and duplicated faces removed (``report.kept_faces`` maps the new face
+        indices to the original ones; None when nothing was removed), and a :class:`ValidationReport`.
 
     Raises:
         MeshError: on NaN/inf coordinates, out-of-range or negative indices, wrong shapes, empty mesh.
@@ -147,8 +178,12 @@ def validate_mesh(V, F, source: str | None = None, quiet: bool = False):
     F = np.asarray(F)
     if V.ndim != 2 or V.shape[1] != 3:
         raise MeshError(f"{where}vertices must have shape (n, 3), got {V.shape}")
+    n_quads = 0
+    if F.ndim == 2 and F.shape[1] == 4 and F.shape[0] > 0:
+        n_quads = F.shape[0]
+        F = np.stack([F[:, [0, 1, 2]], F[:, [0, 2, 3]]], axis=1).reshape(-1, 3)
     if F.ndim != 2 or F.shape[1] != 3:
-        raise MeshError(f"{where}faces must have shape (m, 3) (triangles), got {F.shape}")
+        raise MeshError(f"{where}faces must have shape (m, 3) (triangles) or (m, 4) (quads), got {F.shape}")
     if V.shape[0] == 0 or F.shape[0] == 0:
         raise MeshError(f"{where}empty mesh ({V.shape[0]} vertices, {F.shape[0]} faces)")
     if not np.issubdtype(F.dtype, np.integer):
@@ -167,26 +202,38 @@ def validate_mesh(V, F, source: str | None = None, quiet: bool = False):
             f"(face {_first(bad_f)}: {F[bad_f[0]].tolist()})"
         )
 
-    report = ValidationReport(n_vertices=n, n_faces=F.shape[0])
+    report = ValidationReport(n_vertices=n, n_faces=F.shape[0], triangulated_polygons=n_quads)
 
     def warn(msg):
         report.warnings.append(msg)
         if not quiet:
             warnings.warn(where + msg, MeshWarning, stacklevel=3)
 
+    if n_quads:
+        warn(f"{n_quads} quads split into two triangles each (quad q -> faces 2q, 2q+1)")
+
     repeated = np.flatnonzero((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0]))
     if repeated.size:
-        report.removed_faces = repeated
         warn(f"removed {repeated.size} faces with a repeated vertex (face {_first(repeated)})")
-        F = np.delete(F, repeated, axis=0)
-        if F.shape[0] == 0:
-            raise MeshError(f"{where}no valid faces left")
+    duplicate = duplicate_faces(F, exclude=repeated)
+    if duplicate.size:
+        warn(f"removed {duplicate.size} duplicated faces (same three vertices as an earlier face; face {_first(duplicate)})")
+    repeated = np.union1d(repeated, duplicate).astype(np.int64)
+    if repeated.size:
+        report.removed_faces = repeated
+        if repeated.size == F.shape[0]:
+            raise MeshError(f"{where}no valid faces left (every face has a repeated vertex)")
+        report.kept_faces = np.delete(np.arange(F.shape[0]), repeated)
+        F = F[report.kept_faces]
 
     areas = face_areas(V, F)
-    tiny = np.flatnonzero(areas <= 1e-12 * max(areas.mean(), np.finfo(float).tiny))
+    tiny = np.flatnonzero(areas <= ZERO_AREA_RTOL * max(areas.mean(), np.finfo(float).tiny))
     if tiny.size:
-        report.zero_area_faces = tiny
-        warn(f"{tiny.size} zero-area faces kept, cotangent weights zeroed (face {_first(tiny)})")
+        report.zero_area_faces = report.original_face(tiny)
+        warn(
+            f"{tiny.size} zero-area faces kept, their cotangent weights and mass are zero "
+            f"(face {_first(report.zero_area_faces)})"
+        )
 
     referenced = np.zeros(n, bool)
     referenced[F.ravel()] = True
@@ -201,7 +248,10 @@ def validate_mesh(V, F, source: str | None = None, quiet: bool = False):
         report.nonmanifold_edges = nm
         warn(f"{nm.shape[0]} non-manifold edges (more than two faces), e.g. {nm[0].tolist()}")
 
-    report.n_components = n_components(n, F, referenced)
+    labels = component_labels(n, F)
+    sizes = np.sort(np.bincount(labels[referenced]))[::-1]
+    sizes = sizes[sizes > 0]
+    report.n_components = int(sizes.size)
     if report.n_components > 1:
-        warn(f"{report.n_components} connected components")
+        warn(f"{report.n_components} connected components kept (vertex counts {_first(sizes)})")
     return V, F, report

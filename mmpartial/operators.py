@@ -164,3 +164,43 @@ def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
         np.add.at(N, F[:, c], fn)
     norm = np.linalg.norm(N, axis=1, keepdims=True)
     return np.divide(N, norm, out=np.zeros_like(N), where=norm > 0)
+
+
+def face_edge_lengths(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m, 3) length of the edge opposite each corner: column c is |V[F[:, c+1]] - V[F[:, c+2]]| (L)."""
+    return np.stack(
+        [np.linalg.norm(V[F[:, (c + 1) % 3]] - V[F[:, (c + 2) % 3]], axis=1) for c in range(3)], axis=1
+    )
+
+
+def _heron_areas(lengths: np.ndarray) -> np.ndarray:
+    a, b, c = np.sort(lengths, axis=1)[:, ::-1].T  # a >= b >= c: Kahan's stable form of Heron
+    q = (a + (b + c)) * (c - (a - b)) * (c + (a - b)) * (a + (b - c))
+    return 0.25 * np.sqrt(np.clip(q, 0.0, None))
+
+
+def stiffness_from_lengths(lengths: np.ndarray, F: np.ndarray, n: int) -> sp.csr_matrix:
+    """Cotangent stiffness from intrinsic edge lengths only (``lengths`` as :func:`face_edge_lengths`).
+
+    ``cot`` of the angle at corner c is ``(l_{c+1}^2 + l_{c+2}^2 - l_c^2) / (4 area)`` (law of
+    cosines over twice the area); faces of zero area get zero weights, as in :func:`stiffness`.
+    """
+    area = _heron_areas(lengths)
+    ok = area > 1e-12 * max(area.mean(), np.finfo(float).tiny)
+    l2 = lengths**2
+    cots = np.zeros_like(lengths)
+    for c in range(3):
+        num = l2[:, (c + 1) % 3] + l2[:, (c + 2) % 3] - l2[:, c]
+        cots[ok, c] = num[ok] / (4.0 * area[ok])
+    I = np.concatenate([F[:, (c + 1) % 3] for c in range(3)])
+    J = np.concatenate([F[:, (c + 2) % 3] for c in range(3)])
+    w = 0.5 * cots.T.ravel()
+    off = sp.coo_matrix((-w, (I, J)), shape=(n, n))
+    off = off + off.T
+    return (off + sp.diags(-np.asarray(off.sum(axis=1)).ravel())).tocsr()
+
+
+def mass_from_lengths(lengths: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
+    """(n,) barycentric lumped mass from intrinsic edge lengths (Heron areas)."""
+    a = _heron_areas(lengths) / 3.0
+    return np.bincount(F.ravel(), weights=np.repeat(a, 3), minlength=n)

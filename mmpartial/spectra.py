@@ -5,22 +5,59 @@ Solves ``(W + diag(mass * v)) phi = lambda diag(mass) phi`` for the k smallest p
 Dirichlet boundary, and unreferenced vertices, whose mass is zero) are removed from the system and
 re-embedded as zeros in the eigenvectors.
 
-Method: ARPACK (scipy ``eigsh``) in shift-invert mode around ``sigma < 0``. With ``v >= 0`` the
-shifted matrix ``H - sigma M`` is symmetric positive definite, so it is factored once per solve by
-a sparse Cholesky (cholespy; scipy's ``splu`` is the fallback and the benchmark baseline). When
-ARPACK does not converge, or the factorization fails, the solve is retried once with a documented
-regularisation (sigma ten times further from the spectrum, larger Krylov space, more iterations);
-if that fails too a :class:`SpectralError` says so.
+Method (the fastest correct one in ``bench/spectral.py``, see docs/foundation.md): ARPACK (scipy
+``eigsh``) in shift-invert mode around a shift ``sigma`` below the spectrum. Every eigenvalue is at
+least ``min(v)`` (W is positive semi-definite), so ``sigma = min(0, min v) - 1 / total mass`` makes
+``H - sigma M`` symmetric positive definite; it is factored once per solve by a sparse Cholesky
+(cholespy/CHOLMOD). scipy's ``splu`` (what ``eigsh`` uses by default) is the fallback and the
+benchmark baseline.
+
+Failure handling: when ARPACK does not converge, the factorization fails (matrix not positive
+definite, e.g. a user-given shift inside the spectrum) or the result is not finite, the solve is
+retried once with a *regularised* set-up: the shift moved to ten times the safe distance below
+the spectrum, the LU factorization (which does not need definiteness), a Krylov space twice as
+large and ``20 n`` iterations. A :class:`SpectralWarning` says that this happened; if the retry
+fails too a :class:`SpectralError` says what failed both times.
 """
 from __future__ import annotations
+
+import contextlib
+import os
+import warnings
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 
+# BLAS threads during eigen-solves (ARPACK's dense steps are small; on the 2-core benchmark machine
+# one thread was 2.5-3x faster than OpenBLAS's default, bench/results/spectral.json "threads").
+# 0 leaves the BLAS thread count alone. Override with $MMPARTIAL_BLAS_THREADS.
+BLAS_THREADS = int(os.environ.get("MMPARTIAL_BLAS_THREADS", "1"))
+_CONTROLLER = []
+
+
+def blas_threads_limit():
+    """Context manager limiting BLAS threads to :data:`BLAS_THREADS` (no-op without threadpoolctl)."""
+    if BLAS_THREADS <= 0:
+        return contextlib.nullcontext()
+    if not _CONTROLLER:
+        try:
+            from threadpoolctl import ThreadpoolController
+
+            _CONTROLLER.append(ThreadpoolController())
+        except ImportError:
+            _CONTROLLER.append(None)
+    ctl = _CONTROLLER[0]
+    return contextlib.nullcontext() if ctl is None else ctl.limit(limits=BLAS_THREADS, user_api="blas")
+
+
 class SpectralError(RuntimeError):
     """The eigen-solver failed even after regularisation."""
+
+
+class SpectralWarning(UserWarning):
+    """The first eigen-solve failed and the regularised retry was used."""
 
 
 def _cholespy_inverse(A: sp.spmatrix):
@@ -54,43 +91,106 @@ FACTORIZATIONS = {"cholespy": _cholespy_inverse, "splu": _splu_inverse}
 
 
 def default_sigma(mass: np.ndarray) -> float:
-    """Shift below the spectrum: ``-1 / total mass`` (eigenvalues scale as 1 / area)."""
+    """Shift below the spectrum of ``W phi = lambda M phi``: ``-1 / total mass`` (1 / L^2).
+
+    Eigenvalues scale as 1 / area, so this is a fixed fraction of the spectrum's scale.
+    """
     return -1.0 / float(np.sum(mass))
+
+
+def safe_sigma(mass: np.ndarray, potential: np.ndarray | None = None) -> float:
+    """A shift with ``H - sigma M`` positive definite for ``H = W + diag(mass * potential)``.
+
+    Every eigenvalue is >= ``min(potential)`` since W is PSD, hence
+    ``sigma = min(0, min potential) - 1 / total mass``.
+    """
+    vmin = 0.0 if potential is None or np.size(potential) == 0 else min(0.0, float(np.min(potential)))
+    return vmin + default_sigma(mass)
 
 
 def _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0):
     A = (Hff - sigma * sp.diags(mff)).tocsc()
-    OPinv = FACTORIZATIONS[factorization](A)
-    evals, evecs = sla.eigsh(
-        Hff, k=k, M=sp.diags(mff).tocsc(), sigma=sigma, which="LM", OPinv=OPinv,
-        tol=tol, ncv=ncv, maxiter=maxiter, v0=v0,
-    )
-    if not np.all(np.isfinite(evals)):
-        raise SpectralError("non-finite eigenvalues")
+    with blas_threads_limit():
+        OPinv = FACTORIZATIONS[factorization](A)
+        evals, evecs = sla.eigsh(
+            Hff, k=k, M=sp.diags(mff).tocsc(), sigma=sigma, which="LM", OPinv=OPinv,
+            tol=tol, ncv=ncv, maxiter=maxiter, v0=v0,
+        )
+    if not (np.all(np.isfinite(evals)) and np.all(np.isfinite(evecs))):
+        raise SpectralError("non-finite eigenpairs")
     return evals, evecs
 
 
-def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=None):
-    """Eigenpairs of the reduced system (free vertices only); see :func:`generalized_eigs`."""
+def _check_inputs(Hff, mff, k):
     nf = Hff.shape[0]
+    if Hff.shape != (nf, nf) or mff.shape != (nf,):
+        raise SpectralError(f"operator has shape {Hff.shape} but mass has shape {mff.shape}")
+    if k < 1:
+        raise SpectralError(f"asked for {k} eigenpairs")
     if k >= nf:
         raise SpectralError(f"asked for {k} eigenpairs but only {nf} free vertices")
+    if not np.all(np.isfinite(mff)) or np.any(mff <= 0):
+        raise SpectralError("mass must be finite and positive on free vertices")
+    data = Hff.data if sp.issparse(Hff) else np.asarray(Hff)
+    if not np.all(np.isfinite(data)):
+        raise SpectralError("operator has NaN/inf entries")
+
+
+def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=None, ncv=None, maxiter=None):
+    """Eigenpairs of the reduced system (free vertices only); see :func:`generalized_eigs`.
+
+    Args:
+        Hff: (nf, nf) sparse symmetric operator on free vertices; mff: (nf,) positive mass.
+        k: number of pairs; sigma: shift (default :func:`default_sigma`, valid for v >= 0).
+        tol: ARPACK relative tolerance; factorization: ``"cholespy"`` or ``"splu"``.
+        v0: (nf,) ARPACK start vector; ncv, maxiter: ARPACK settings (defaults: ``max(2k+1, 20)``,
+            ARPACK's own).
+
+    Returns:
+        evals (k,) ascending, evecs (nf, k) mass-orthonormal.
+
+    Raises:
+        SpectralError: bad input, or failure of both the solve and its regularised retry.
+    """
+    mff = np.asarray(mff, dtype=np.float64)
+    _check_inputs(Hff, mff, k)
+    nf = Hff.shape[0]
     if sigma is None:
         sigma = default_sigma(mff)
-    ncv = min(nf, max(2 * k + 1, 20))
+    if ncv is None:
+        ncv = max(2 * k + 1, 20)
+    ncv = min(nf, ncv)
     try:
-        evals, evecs = _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, None, v0)
+        evals, evecs = _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0)
     except (sla.ArpackNoConvergence, sla.ArpackError, RuntimeError, ValueError) as first:
+        base = default_sigma(mff)
+        sigma_r = min(sigma, 0.0) + 10.0 * base
+        warnings.warn(
+            f"eigen-solve failed ({first!r}); retrying with sigma={sigma_r:.3g}, LU factorization, "
+            f"ncv={min(nf, 2 * ncv)}, maxiter={20 * nf}",
+            SpectralWarning,
+            stacklevel=2,
+        )
         try:
-            evals, evecs = _solve_once(
-                Hff, mff, k, 10.0 * sigma, tol, factorization, min(nf, max(4 * k, 40)), nf * 20, None
-            )
+            evals, evecs = _solve_once(Hff, mff, k, sigma_r, tol, "splu", min(nf, 2 * ncv), 20 * nf, None)
         except Exception as second:
             raise SpectralError(
-                f"eigen-solve failed ({first!r}), and again with sigma={10 * sigma:.3g} ({second!r})"
+                f"eigen-solve failed ({first!r}), and again after regularisation "
+                f"(sigma={sigma_r:.3g}, LU) ({second!r})"
             ) from second
     order = np.argsort(evals)
     return evals[order], evecs[:, order]
+
+
+def _pinned_and_free(mass: np.ndarray, pinned) -> tuple[np.ndarray, np.ndarray]:
+    n = mass.shape[0]
+    pin = mass <= 0
+    if pinned is not None:
+        pinned = np.asarray(pinned, dtype=bool)
+        if pinned.shape != (n,):
+            raise ValueError(f"pinned has shape {pinned.shape}, expected ({n},)")
+        pin = pin | pinned
+    return pin, np.flatnonzero(~pin)
 
 
 def generalized_eigs(
@@ -111,18 +211,17 @@ def generalized_eigs(
         k: number of pairs.
         pinned: (n,) bool, vertices with homogeneous Dirichlet condition (phi = 0 there).
             Vertices with zero mass are always pinned.
-        potential: (n,) v >= 0, or None for v = 0.
-        sigma: shift (default :func:`default_sigma`).
+        potential: (n,) v (units of lambda, 1/L^2), or None for v = 0.
+        sigma: shift (default :func:`safe_sigma`).
 
     Returns:
         evals (k,) ascending, evecs (n, k) mass-orthonormal, zero on pinned vertices.
     """
     n = W.shape[0]
     mass = np.asarray(mass, dtype=np.float64)
-    pin = mass <= 0
-    if pinned is not None:
-        pin = pin | np.asarray(pinned, dtype=bool)
-    free = np.flatnonzero(~pin)
+    if mass.shape != (n,):
+        raise ValueError(f"mass has shape {mass.shape}, expected ({n},)")
+    _, free = _pinned_and_free(mass, pinned)
     H = sp.csr_matrix(W)
     if potential is not None:
         potential = np.asarray(potential, dtype=np.float64)
@@ -130,53 +229,105 @@ def generalized_eigs(
             raise ValueError(f"potential has shape {potential.shape}, expected ({n},)")
         H = H + sp.diags(mass * potential)
     Hff = H[free][:, free]
+    if sigma is None:
+        sigma = safe_sigma(mass[free], None if potential is None else potential[free])
     evals, evecs_f = eigs_free(Hff, mass[free], k, sigma, tol, factorization)
     evecs = np.zeros((n, k))
     evecs[free] = evecs_f
     return evals, evecs
 
 
+SOLVER_STRATEGIES = ("cholespy", "splu", "cholespy_v0", "lobpcg")
+
+
 class HamiltonianSolver:
     """Precomputed solver for many Hamiltonians ``W + diag(mass * v)`` on one mesh.
 
     The free-vertex restriction of ``W`` and of the mass is done once; each :meth:`solve` adds the
-    potential, factors and runs shift-invert ARPACK. The shift is fixed from the first solve's
-    scale so that repeated solves behave alike.
+    potential and solves. Strategies (measured in ``bench/spectral.py``):
+
+    * ``"cholespy"``: shift-invert ARPACK, cholespy Cholesky of ``H - sigma M`` refactored per
+      solve (0.84x the baseline's time, geometric mean over 11 SHREC'16 shapes).
+    * ``"splu"``: the same with scipy's LU (0.95x).
+    * ``"cholespy_v0"`` (default, fastest: 0.75x): as ``"cholespy"``, ARPACK started from the sum
+      of the previous solve's eigenvectors.
+    * ``"lobpcg"``: scipy LOBPCG warm-started from the previous eigenvectors, preconditioned by the
+      Cholesky factor of the current ``H - sigma M``; accepted only when every relative residual is
+      below ``10 tol``, else the solve falls back to ``"cholespy"`` (1.2x: slower).
 
     Args:
         W: (n, n) stiffness; mass: (n,) diagonal mass (regular ``A`` or scale-invariant ``A~``).
         k: number of eigenpairs per solve.
         pinned: (n,) bool Dirichlet vertices (the full shape's boundary in the paper's setting).
         tol: ARPACK relative tolerance (1e-6 is ample for the alignment's cost).
+        factorization: the strategy, one of :data:`SOLVER_STRATEGIES`.
     """
 
-    def __init__(self, W, mass, k: int, pinned=None, tol: float = 1e-6, factorization: str = "cholespy"):
+    def __init__(self, W, mass, k: int, pinned=None, tol: float = 1e-6, factorization: str = "cholespy_v0"):
+        if factorization not in SOLVER_STRATEGIES:
+            raise ValueError(f"factorization must be one of {SOLVER_STRATEGIES}, got {factorization!r}")
         n = W.shape[0]
-        self.n, self.k, self.tol, self.factorization = n, k, tol, factorization
+        self.n, self.k, self.tol, self.factorization = n, int(k), tol, factorization
         self.mass = np.asarray(mass, dtype=np.float64)
-        pin = self.mass <= 0
-        if pinned is not None:
-            pin = pin | np.asarray(pinned, dtype=bool)
-        self.pinned = pin
-        self.free = np.flatnonzero(~pin)
+        if self.mass.shape != (n,):
+            raise ValueError(f"mass has shape {self.mass.shape}, expected ({n},)")
+        self.pinned, self.free = _pinned_and_free(self.mass, pinned)
+        if self.k >= self.free.size:
+            raise SpectralError(f"asked for {k} eigenpairs but only {self.free.size} free vertices")
         self.Wff = sp.csr_matrix(W)[self.free][:, self.free].tocsr()
         self.mff = self.mass[self.free]
         self.sigma = default_sigma(self.mff)
         self.n_solves = 0
+        self._prev = None
 
     def solve(self, v: np.ndarray):
-        """Eigenpairs for potential ``v`` (n,) >= 0: evals (k,), evecs (n, k), mass-orthonormal."""
+        """Eigenpairs for potential ``v`` (n,): evals (k,), evecs (n, k), mass-orthonormal."""
         v = np.asarray(v, dtype=np.float64)
         if v.shape != (self.n,):
             raise ValueError(f"potential has shape {v.shape}, expected ({self.n},)")
-        Hff = self.Wff + sp.diags(self.mff * v[self.free])
-        evals, evecs_f = eigs_free(Hff, self.mff, self.k, self.sigma, self.tol, self.factorization)
+        if not np.all(np.isfinite(v)):
+            raise ValueError("potential has NaN/inf entries")
+        vf = v[self.free]
+        Hff = self.Wff + sp.diags(self.mff * vf)
+        sigma = safe_sigma(self.mff, vf)
+        strat = self.factorization
+        if strat == "lobpcg" and self._prev is not None:
+            evals, evecs_f = self._lobpcg(Hff, sigma)
+        else:
+            fac = "splu" if strat == "splu" else "cholespy"
+            v0 = self._prev[1].sum(axis=1) if strat == "cholespy_v0" and self._prev is not None else None
+            evals, evecs_f = eigs_free(Hff, self.mff, self.k, sigma, self.tol, fac, v0=v0)
+        if strat in ("lobpcg", "cholespy_v0"):
+            self._prev = (evals, evecs_f)
         self.n_solves += 1
         evecs = np.zeros((self.n, self.k))
         evecs[self.free] = evecs_f
         return evals, evecs
 
+    def _lobpcg(self, Hff, sigma):
+        M = sp.diags(self.mff).tocsr()
+        try:
+            prec = _cholespy_inverse((Hff - sigma * M).tocsc())
+            lam = max(float(np.abs(self._prev[0]).max()), -default_sigma(self.mff))
+            tol_2norm = 10 * self.tol * lam * np.sqrt(self.mff.mean())
+            with warnings.catch_warnings(), blas_threads_limit():
+                warnings.simplefilter("ignore")
+                evals, X = sla.lobpcg(
+                    Hff, self._prev[1], B=M, M=prec, largest=False, tol=tol_2norm, maxiter=50
+                )
+            # residual in the M^-1 norm relative to the eigenvalue (X is M-orthonormal)
+            res = Hff @ X - (M @ X) * evals
+            rel = np.sqrt((res**2 / self.mff[:, None]).sum(axis=0))
+            scale = np.maximum(np.abs(evals), -default_sigma(self.mff))
+            ok = bool(np.all(np.isfinite(evals)) and np.all(rel <= 10 * self.tol * scale))
+        except (RuntimeError, ValueError, np.linalg.LinAlgError):
+            ok = False
+        if not ok:
+            return eigs_free(Hff, self.mff, self.k, sigma, self.tol, "cholespy")
+        order = np.argsort(evals)
+        return evals[order], X[:, order]
+
 
 def hamiltonian_spectrum(W, mass, v, k: int, pinned=None, tol: float = 1e-8):
-    """One-shot :class:`HamiltonianSolver` solve: evals (k,), evecs (n, k)."""
+    """One-shot Hamiltonian solve: evals (k,), evecs (n, k)."""
     return generalized_eigs(W, mass, k, pinned=pinned, potential=v, tol=tol)
