@@ -1,0 +1,30 @@
+# Refinement (dual-Hamiltonian spectral alignment) defaults; every field of mmpartial.align.RefineConfig.
+# Evidence for each choice: docs/refinement.md.
+mode: dual            # dual (k LBO + k SI) | lbo (2k) | si (2k)
+k: 20                 # eigenvalues per metric in dual mode
+c: 10.0               # potential height factor: v = c * mu_k * (tanh(x) + 1), per metric
+n_work: 1500          # vertices of the decimated full shape the optimisation runs on (null = full res)
+partial_work: density # decimate the partial to the working density before computing its targets
+eig_tol: 1.0e-6       # ARPACK tolerance
+optimizer: lbfgs      # lbfgs | trust-krylov | trust-ncg | adam
+max_iter: 150
+max_seconds: 60.0
+gtol: 1.0e-7
+adam_lr: 0.1
+x_in: -2.0            # initial x inside an initial mask
+x_out: 1.0            # initial x outside
+start_x_in: -3.0      # inside value of the multi-start potentials
+threshold: 0.5        # region = u < threshold, u = (tanh(x) + 1) / 2
+min_component: 0.1    # drop mask components / fill holes smaller than this fraction of the largest
+rings: 0              # ring grow (> 0) / shrink (< 0) after cleanup
+area_weight: 1.0      # weight of the area term (region area vs partial area); 0 = paper's cost
+n_centres: 10         # multi-start: farthest-point centres
+widths: [0.6, 1.2]    # multi-start: bump areas as multiples of the partial's area
+screen_iter: 6        # multi-start: iterations per start before screening
+n_keep: 3             # multi-start: starts continued after screening
+ms_max_iter: 100      # multi-start: iterations of each continued start
+select: shot          # shot | cost: final choice among the continued starts
+shot_radius: 0.08     # SHOT support radius / sqrt(full area)
+alpha: 0.33
+eps: 1.0e-8
+n_jobs: 1

@@ -1,0 +1,658 @@
+"""Dual-Hamiltonian spectral alignment: find the region of a full shape that a partial shape is.
+
+Paper §5.1. Given the partial shape's Dirichlet spectra ``mu`` (LBO) and ``mu~`` (SI-LBO), find a
+potential ``v`` on the full shape whose Hamiltonians' spectra match them:
+
+    cost(x) = sum_i (lambda_i(v) - mu_i)^2 / mu_i^2  +  sum_i (lambda~_i(v~) - mu~_i)^2 / mu~_i^2
+
+with ``lambda(v)`` the eigenvalues of ``(W + A diag(v)) phi = lambda A phi`` and ``lambda~(v~)`` those of
+``(W + A~ diag(v~)) phi = lambda~ A~ phi`` (Dirichlet on the full shape's boundary).
+
+How the potential enters the SI Hamiltonian, and why. ``W`` is the same for both metrics (the 2D
+Dirichlet energy is conformally invariant); each metric has its own area element, ``A`` or
+``A~ = s A``. A potential is a function on the surface, and its energy ``int v phi^2 dA`` is measured
+with the metric's own area element, so the SI Hamiltonian is ``W + A~ diag(v~)``: ``v~`` is in SI
+eigenvalue units. Both potentials come from *one* variable ``x`` (one region):
+
+    v = c * mu_k * (tanh(x) + 1),     v~ = c * mu~_k * (tanh(x) + 1),
+
+each with the height of its own metric. A potential well confines the first k eigenfunctions of a
+metric when its wall is well above that metric's k-th eigenvalue; ``mu~_k`` is typically 5-10x
+``mu_k`` on SHREC'16 (the SI mass is not the regular mass), so a single height ``c * mu_k`` would
+leave the SI eigenfunctions unconfined (``tests/test_align.py`` checks both are confined with the
+per-metric heights and that the SI ones leak with the LBO height). Where ``x`` is very negative both
+potentials vanish (inside the region), where it is very positive both are ``2 c mu_k`` resp.
+``2 c mu~_k`` (outside).
+
+Pipeline of :func:`refine`: decimate the full shape to a working resolution, compute the partial's
+targets, start from a mask (``x = x_in`` inside, ``x_out`` outside) or from the multi-start set,
+minimise the cost (trust-region, L-BFGS or Adam), map the saturated potential
+``u = (tanh(x) + 1) / 2`` back to full resolution, threshold it and clean the mask up.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+import torch
+from scipy.sparse.csgraph import connected_components, dijkstra
+
+from .cache import operator_bundle
+from .decimate import decimate
+from .hamiltonian import HamiltonianEigs, HamiltonianSpectrum
+from .mesh import Mesh
+from .operators import vertex_adjacency
+
+MODES = ("dual", "lbo", "si")
+OPTIMIZERS = ("trust-krylov", "trust-ncg", "lbfgs", "adam")
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "refine"
+
+
+@dataclass
+class RefineConfig:
+    """Every hyper-parameter of the refinement (defaults: ``configs/refine/default.yaml``).
+
+    mode: "dual" (k LBO + k SI), "lbo" (2k LBO) or "si" (2k SI).
+    k: eigenvalues per metric in dual mode (2k in a single-metric mode).
+    c: potential height factor, ``v = c mu_k (tanh x + 1)``.
+    n_work: vertices of the decimated full shape the optimisation runs on (None: full resolution).
+    partial_work: "density" decimates the partial to the working density of the full shape before
+        computing its targets (so both spectra carry the same discretisation error); "full" keeps it.
+    eig_tol: ARPACK tolerance.
+    optimizer: one of OPTIMIZERS; max_iter / max_seconds: caps; gtol: gradient tolerance.
+    adam_lr: Adam's step on x.
+    x_in / x_out: initial x inside / outside the initial mask; start_x_in: inside value of the
+        multi-start potentials (lower, so that screening starts from a meaningful cost).
+    threshold: the region is ``u < threshold`` with ``u = (tanh x + 1) / 2`` in [0, 1]
+        (u = 1 / (2c) is where the LBO potential equals mu_k).
+    min_component: mask components smaller than this fraction of the largest are removed; holes
+        (components of the complement) smaller than this fraction of the largest are filled.
+    rings: ring grow (> 0) or shrink (< 0) applied last.
+    n_centres, widths, screen_iter, n_keep, ms_max_iter: multi-start (n_centres farthest-point
+        centres x len(widths) area multiples x {bump, negative} + 1 descriptor start); every start
+        runs screen_iter iterations, the n_keep lowest-cost ones continue for ms_max_iter.
+    shot_radius: SHOT support radius as a fraction of sqrt(full area).
+    select: "shot" (paper: SHOT projected on eigenfunctions) or "cost" for the final choice.
+    area_weight: weight of the optional area term ``w (area(region) / area(partial) - 1)^2``, with
+        ``area(region) = sum_j A_j (1 - u_j)`` (not in the paper; 0 disables it).
+    alpha, eps: SI metric.
+    """
+
+    mode: str = "dual"
+    k: int = 20
+    c: float = 10.0
+    n_work: int | None = 1500
+    partial_work: str = "density"
+    eig_tol: float = 1e-6
+    optimizer: str = "lbfgs"
+    max_iter: int = 150
+    max_seconds: float = 60.0
+    gtol: float = 1e-7
+    adam_lr: float = 0.1
+    x_in: float = -2.0
+    x_out: float = 1.0
+    start_x_in: float = -3.0
+    threshold: float = 0.5
+    min_component: float = 0.1
+    rings: int = 0
+    n_centres: int = 10
+    widths: tuple = (0.6, 1.2)
+    screen_iter: int = 6
+    n_keep: int = 3
+    ms_max_iter: int = 100
+    select: str = "shot"
+    shot_radius: float = 0.08
+    area_weight: float = 1.0
+    alpha: float = 0.33
+    eps: float = 1e-8
+    n_jobs: int = 1
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
+        if self.partial_work not in ("density", "full"):
+            raise ValueError(f"partial_work must be 'density' or 'full', got {self.partial_work!r}")
+        if self.select not in ("shot", "cost"):
+            raise ValueError(f"select must be 'shot' or 'cost', got {self.select!r}")
+        if self.k < 1 or self.c <= 0:
+            raise ValueError(f"need k >= 1 and c > 0, got k={self.k}, c={self.c}")
+        self.widths = tuple(self.widths)
+
+    @classmethod
+    def from_yaml(cls, path=None, **overrides) -> "RefineConfig":
+        """Load a YAML config (default ``configs/refine/default.yaml``); keyword overrides win."""
+        import yaml
+
+        path = Path(path) if path is not None else CONFIG_DIR / "default.yaml"
+        data = {}
+        if path.exists():
+            with open(path) as fh:
+                data = yaml.safe_load(fh) or {}
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(data) - names
+        if unknown:
+            raise ValueError(f"{path}: unknown refinement settings {sorted(unknown)}")
+        data.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(**data)
+
+    def metric_counts(self) -> dict:
+        """{metric: number of eigenvalues} for the mode."""
+        if self.mode == "dual":
+            return {"lbo": self.k, "si": self.k}
+        return {self.mode: 2 * self.k}
+
+
+# ----------------------------------------------------------------------------- shapes and targets
+
+@dataclass
+class WorkShape:
+    """The full shape at working resolution: its operators and the maps to the original."""
+
+    mesh: Mesh
+    bundle: object
+    decimation: object | None  # mmpartial.decimate.Decimation, None at full resolution
+    full: Mesh
+
+    def mask_to_work(self, mask: np.ndarray) -> np.ndarray:
+        return mask.copy() if self.decimation is None else self.decimation.mask_to_coarse(mask)
+
+    def values_to_full(self, values: np.ndarray) -> np.ndarray:
+        return values.copy() if self.decimation is None else self.decimation.to_coarse.interpolate(values)
+
+
+def work_shape(full: Mesh, n_work: int | None, alpha: float = 0.33, eps: float = 1e-8) -> WorkShape:
+    """Decimate ``full`` to ``n_work`` vertices (None or >= n: keep it) and build its operators."""
+    if n_work is None or n_work >= full.n_vertices:
+        return WorkShape(full, operator_bundle(full, alpha, eps), None, full)
+    dec = decimate(full, n_vertices=n_work)
+    return WorkShape(dec.coarse, operator_bundle(dec.coarse, alpha, eps), dec, full)
+
+
+def total_area(bundle) -> float:
+    return float(bundle.mass.sum())
+
+
+def partial_targets(partial: Mesh, counts: dict, full_work: WorkShape | None = None,
+                    partial_work: str = "density", alpha: float = 0.33, eps: float = 1e-8) -> dict:
+    """{metric: (k,) Dirichlet eigenvalues of the partial shape}.
+
+    With ``partial_work="density"`` and a decimated ``full_work``, the partial is first decimated to
+    the working shape's vertex density (vertices per unit area), so that target and Hamiltonian
+    spectra are computed at the same resolution.
+    """
+    mesh = partial
+    if partial_work == "density" and full_work is not None and full_work.decimation is not None:
+        from .operators import face_areas
+
+        density = full_work.mesh.n_vertices / face_areas(full_work.mesh.V, full_work.mesh.F).sum()
+        target = int(round(density * face_areas(partial.V, partial.F).sum()))
+        if target < partial.n_vertices:
+            mesh = decimate(partial, n_vertices=max(target, 4 * max(counts.values()))).coarse
+    b = operator_bundle(mesh, alpha, eps)
+    return {m: b.spectrum(k, m, "dirichlet")[0].copy() for m, k in counts.items()}, mesh, b
+
+
+# ----------------------------------------------------------------------------- the module
+
+class DualSpectralAlignment(torch.nn.Module):
+    """Cost eq. (18)-(19) as a torch module with the unconstrained variable ``x`` (n,) as parameter.
+
+    Args:
+        bundle: OperatorBundle of the (working) full shape.
+        targets: {metric: (k_m,) target eigenvalues}; metrics "lbo" and/or "si".
+        c: height factor; eig_tol: ARPACK tolerance; x0: (n,) initial x (default zeros).
+    The potential of metric m is ``c * mu_k^m * (tanh x + 1)`` (see the module docstring).
+    """
+
+    def __init__(self, bundle, targets: dict, c: float = 10.0, eig_tol: float = 1e-6, x0=None,
+                 dtype=torch.float64, device=None, area: float | None = None, area_weight: float = 0.0):
+        super().__init__()
+        self.area_weight = float(area_weight)
+        self.area = area
+        if self.area_weight > 0 and not (area and area > 0):
+            raise ValueError("area_weight > 0 needs the partial's area")
+        self.register_buffer("mass", torch.tensor(bundle.mass, dtype=dtype, device=device))
+        n = bundle.n
+        self.metrics = [m for m in ("lbo", "si") if m in targets]
+        if not self.metrics:
+            raise ValueError("targets must hold 'lbo' and/or 'si' eigenvalues")
+        self.c = float(c)
+        self.solvers = {}
+        for m in self.metrics:
+            mu = np.asarray(targets[m], dtype=np.float64)
+            if mu.ndim != 1 or not np.all(mu > 0):
+                raise ValueError(f"{m} targets must be a positive 1D array, got {mu}")
+            self.register_buffer(f"mu_{m}", torch.tensor(mu, dtype=dtype, device=device))
+            self.solvers[m] = HamiltonianEigs(bundle.W, bundle.metric_mass(m), mu.size,
+                                              pinned=bundle.boundary, tol=eig_tol)
+        x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=np.float64)
+        if x0.shape != (n,):
+            raise ValueError(f"x0 has shape {x0.shape}, expected ({n},)")
+        self.x = torch.nn.Parameter(torch.tensor(x0, dtype=dtype, device=device))
+        self.last = {}
+
+    def mu(self, metric: str) -> torch.Tensor:
+        return getattr(self, f"mu_{metric}")
+
+    def height(self, metric: str) -> float:
+        return self.c * float(self.mu(metric)[-1])
+
+    def potential(self, metric: str, x: torch.Tensor | None = None) -> torch.Tensor:
+        """(n,) potential of ``metric``: ``c mu_k (tanh x + 1)``."""
+        x = self.x if x is None else x
+        return self.height(metric) * (torch.tanh(x) + 1.0)
+
+    def forward(self, x: torch.Tensor | None = None) -> torch.Tensor:
+        cost = 0.0
+        for m in self.metrics:
+            lam = HamiltonianSpectrum.apply(self.potential(m, x), self.solvers[m], False)
+            mu = self.mu(m)
+            self.last[m] = lam.detach()
+            cost = cost + torch.sum((lam - mu) ** 2 / mu ** 2)
+        if self.area_weight > 0:
+            x = self.x if x is None else x
+            region_area = torch.sum(self.mass * 0.5 * (1.0 - torch.tanh(x)))
+            cost = cost + self.area_weight * (region_area / self.area - 1.0) ** 2
+        return cost
+
+    def eigen_seconds(self) -> float:
+        return sum(s.seconds for s in self.solvers.values())
+
+    def n_solves(self) -> int:
+        return sum(s.n_solves for s in self.solvers.values())
+
+    def value_and_grad(self, x_np: np.ndarray):
+        """(cost, dcost/dx) at x (numpy (n,)), for scipy optimisers."""
+        x = torch.tensor(x_np, dtype=self.x.dtype, device=self.x.device, requires_grad=True)
+        cost = self.forward(x)
+        (g,) = torch.autograd.grad(cost, x)
+        return float(cost.detach()), g.detach().cpu().numpy().astype(np.float64)
+
+
+# ----------------------------------------------------------------------------- optimisers
+
+class _Budget(Exception):
+    pass
+
+
+@dataclass
+class OptResult:
+    x: np.ndarray
+    cost: float
+    n_iter: int
+    n_eval: int
+    seconds: float
+    eigen_seconds: float
+    history: list = field(default_factory=list)
+
+
+def optimize(module: DualSpectralAlignment, x0: np.ndarray, method: str = "lbfgs", max_iter: int = 150,
+             max_seconds: float = 60.0, gtol: float = 1e-7, adam_lr: float = 0.1) -> OptResult:
+    """Minimise the module's cost from ``x0``; returns the best x seen (within the caps)."""
+    import scipy.optimize as so
+
+    t0 = time.perf_counter()
+    e0 = module.eigen_seconds()
+    best = {"cost": np.inf, "x": np.asarray(x0, dtype=np.float64).copy()}
+    n_eval = [0]
+    history = []
+
+    def fg(x):
+        if time.perf_counter() - t0 > max_seconds:
+            raise _Budget()
+        f, g = module.value_and_grad(x)
+        n_eval[0] += 1
+        if f < best["cost"]:
+            best.update(cost=f, x=x.copy())
+        return f, g
+
+    n_iter = 0
+    if method == "adam":
+        x = torch.nn.Parameter(torch.tensor(x0, dtype=module.x.dtype, device=module.x.device))
+        opt = torch.optim.Adam([x], lr=adam_lr)
+        try:
+            for n_iter in range(1, max_iter + 1):
+                opt.zero_grad()
+                f, g = fg(x.detach().cpu().numpy())
+                x.grad = torch.tensor(g, dtype=x.dtype, device=x.device)
+                opt.step()
+                history.append(f)
+                if np.linalg.norm(g) < gtol:
+                    break
+        except _Budget:
+            pass
+    else:
+        last_g = {}
+
+        def fun(x):
+            f, g = fg(x)
+            last_g["x"], last_g["g"] = x.copy(), g
+            return f, g
+
+        def hessp(x, p):
+            # finite difference of the analytic gradient along p
+            if "x" not in last_g or not np.array_equal(last_g["x"], x):
+                fun(x)
+            g0 = last_g["g"]
+            pn = np.linalg.norm(p)
+            if pn == 0:
+                return np.zeros_like(p)
+            h = 1e-4 / pn
+            _, g1 = fg(x + h * p)
+            return (g1 - g0) / h
+
+        def cb(*args):
+            history.append(best["cost"])
+
+        kw = {}
+        if method == "lbfgs":
+            kw = dict(method="L-BFGS-B", options={"maxiter": max_iter, "gtol": gtol, "ftol": 1e-10,
+                                                   "maxcor": 20})
+        else:
+            kw = dict(method=method, hessp=hessp, options={"maxiter": max_iter, "gtol": gtol})
+        try:
+            res = so.minimize(fun, np.asarray(x0, dtype=np.float64), jac=True, callback=cb, **kw)
+            n_iter = int(res.nit)
+        except _Budget:
+            n_iter = len(history)
+    return OptResult(x=best["x"], cost=float(best["cost"]), n_iter=n_iter, n_eval=n_eval[0],
+                     seconds=time.perf_counter() - t0, eigen_seconds=module.eigen_seconds() - e0,
+                     history=history)
+
+
+# ----------------------------------------------------------------------------- potential -> mask
+
+def saturation(x: np.ndarray) -> np.ndarray:
+    """u = (tanh x + 1) / 2 in [0, 1]: 0 deep inside the region, 1 far outside."""
+    return 0.5 * (np.tanh(x) + 1.0)
+
+
+def mask_from_x(x: np.ndarray, threshold: float = 0.5) -> np.ndarray:
+    """The rule: vertex i is in the region when ``u_i < threshold``."""
+    return saturation(x) < threshold
+
+
+def x_from_mask(mask: np.ndarray, x_in: float = -2.0, x_out: float = 1.0, soft: np.ndarray | None = None) -> np.ndarray:
+    """Initial x: ``x_in`` on the mask, ``x_out`` off it (or a blend by ``soft`` in [0, 1], 1 = in)."""
+    m = np.asarray(mask, dtype=np.float64) if soft is None else np.clip(soft, 0, 1)
+    return x_out + (x_in - x_out) * m
+
+
+def _components(adj: sp.csr_matrix, sel: np.ndarray):
+    sub = adj[sel][:, sel]
+    n_c, lab = connected_components(sub, directed=False)
+    return n_c, lab
+
+
+def cleanup_mask(mask: np.ndarray, F: np.ndarray, mass: np.ndarray, min_component: float = 0.1,
+                 rings: int = 0) -> np.ndarray:
+    """Remove small components, fill small holes, then grow (rings > 0) or shrink (< 0) by rings.
+
+    mask (n,) bool; F (m, 3); mass (n,) vertex areas. Components of the mask with area below
+    ``min_component`` times the largest one's are dropped; components of the complement below
+    ``min_component`` times the largest complement component are filled. The largest component is
+    always kept, so a non-empty mask stays non-empty.
+    """
+    mask = np.asarray(mask, dtype=bool).copy()
+    n = mask.size
+    adj = vertex_adjacency(F, n)
+    for keep_value in (True, False):
+        sel = np.flatnonzero(mask == keep_value)
+        if sel.size == 0:
+            continue
+        n_c, lab = _components(adj, sel)
+        if n_c > 1:
+            area = np.bincount(lab, weights=mass[sel], minlength=n_c)
+            small = area < min_component * area.max()
+            mask[sel[small[lab]]] = not keep_value
+    for _ in range(abs(int(rings))):
+        nb = (adj @ mask.astype(np.float64)) > 0
+        if rings > 0:
+            mask = mask | nb
+        else:
+            out_nb = (adj @ (~mask).astype(np.float64)) > 0
+            shrunk = mask & ~out_nb
+            if shrunk.any():
+                mask = shrunk
+    return mask
+
+
+# ----------------------------------------------------------------------------- refinement
+
+@dataclass
+class RefineResult:
+    """mask (n_full,) bool on the full shape; x (n_work,) final variable on the working mesh;
+    u_full (n_full,) saturated potential mapped to full resolution; cost; timing; per-start info."""
+
+    mask: np.ndarray
+    x: np.ndarray
+    u_full: np.ndarray
+    cost: float
+    seconds: float
+    eigen_seconds: float
+    n_iter: int
+    n_eval: int
+    starts: list = field(default_factory=list)
+    config: dict = field(default_factory=dict)
+
+
+class Refiner:
+    """Everything that is computed once per (partial, full) pair; :meth:`run` optimises from x0."""
+
+    def __init__(self, partial: Mesh, full: Mesh, config: RefineConfig | None = None, work: WorkShape | None = None):
+        self.cfg = config or RefineConfig()
+        t0 = time.perf_counter()
+        self.work = work if work is not None else work_shape(full, self.cfg.n_work, self.cfg.alpha, self.cfg.eps)
+        self.targets, self.partial_work, self.partial_bundle = partial_targets(
+            partial, self.cfg.metric_counts(), self.work, self.cfg.partial_work, self.cfg.alpha, self.cfg.eps)
+        from .operators import face_areas
+
+        self.partial_area = float(face_areas(partial.V, partial.F).sum())
+        self.module = DualSpectralAlignment(self.work.bundle, self.targets, self.cfg.c, self.cfg.eig_tol,
+                                            area=self.partial_area, area_weight=self.cfg.area_weight)
+        self.setup_seconds = time.perf_counter() - t0
+        self.full_mass = None
+
+    def optimise(self, x0: np.ndarray, max_iter: int | None = None) -> OptResult:
+        c = self.cfg
+        return optimize(self.module, x0, c.optimizer, max_iter or c.max_iter, c.max_seconds, c.gtol, c.adam_lr)
+
+    def to_mask(self, x: np.ndarray, threshold: float | None = None, min_component: float | None = None,
+                rings: int | None = None):
+        """(mask (n_full,), u_full (n_full,)) from a working-resolution x."""
+        c = self.cfg
+        u_full = self.work.values_to_full(saturation(x))
+        if self.full_mass is None:
+            from .operators import lumped_mass
+
+            self.full_mass = lumped_mass(self.work.full.V, self.work.full.F)
+        raw = u_full < (c.threshold if threshold is None else threshold)
+        mask = cleanup_mask(raw, self.work.full.F, self.full_mass,
+                            c.min_component if min_component is None else min_component,
+                            c.rings if rings is None else rings)
+        return mask, u_full
+
+    def run(self, x0: np.ndarray) -> RefineResult:
+        t0 = time.perf_counter()
+        res = self.optimise(x0)
+        mask, u_full = self.to_mask(res.x)
+        return RefineResult(mask=mask, x=res.x, u_full=u_full, cost=res.cost,
+                            seconds=time.perf_counter() - t0 + self.setup_seconds,
+                            eigen_seconds=res.eigen_seconds, n_iter=res.n_iter, n_eval=res.n_eval,
+                            config=dataclasses.asdict(self.cfg))
+
+
+def refine(partial: Mesh, full: Mesh, init_mask: np.ndarray, config: RefineConfig | None = None) -> RefineResult:
+    """Refine an initial mask (n_full,) bool on ``full`` into the region that ``partial`` is.
+
+    The mask is moved to the working resolution, x starts at ``x_in`` on it and ``x_out`` off it.
+    """
+    init_mask = np.asarray(init_mask, dtype=bool)
+    if init_mask.shape != (full.n_vertices,):
+        raise ValueError(f"init mask has shape {init_mask.shape}, expected ({full.n_vertices},) "
+                         f"(one entry per vertex of {full.name})")
+    if not init_mask.any():
+        raise ValueError("init mask is empty")
+    r = Refiner(partial, full, config)
+    x0 = x_from_mask(r.work.mask_to_work(init_mask), r.cfg.x_in, r.cfg.x_out)
+    return r.run(x0)
+
+
+# ----------------------------------------------------------------------------- multi-start
+
+def farthest_points(D_fn, n: int, k: int, first: int = 0) -> np.ndarray:
+    """k farthest-point samples; ``D_fn(i)`` returns the (n,) distances from vertex i."""
+    picks = [first]
+    dmin = D_fn(first)
+    for _ in range(k - 1):
+        nxt = int(np.argmax(dmin))
+        picks.append(nxt)
+        dmin = np.minimum(dmin, D_fn(nxt))
+    return np.asarray(picks)
+
+
+def edge_graph(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+    """(n, n) sparse graph with Euclidean edge lengths (geodesic distances by Dijkstra)."""
+    A = vertex_adjacency(F, V.shape[0]).tocoo()
+    w = np.linalg.norm(V[A.row] - V[A.col], axis=1)
+    return sp.csr_matrix((w, (A.row, A.col)), shape=A.shape)
+
+
+def ball_membership(d: np.ndarray, mass: np.ndarray, area: float) -> tuple[np.ndarray, float]:
+    """Soft membership (n,) in [0,1] of a geodesic ball of the given area around a centre.
+
+    ``d`` (n,) distances from the centre; the radius r is where the ball reaches ``area``;
+    membership is ``exp(-(d / r)^2 ln 2)`` clipped... a Gaussian equal to 1/2 at radius r.
+    """
+    order = np.argsort(d)
+    cum = np.cumsum(mass[order])
+    j = min(int(np.searchsorted(cum, area)), d.size - 1)
+    r = max(float(d[order[j]]), 1e-12)
+    return np.exp(-np.log(2.0) * (d / r) ** 2), r
+
+
+def multistart_inits(work: WorkShape, partial_area: float, cfg: RefineConfig, descriptor_soft=None):
+    """List of (name, x0) starts: bumps at farthest-point centres (two widths, area multiples of the
+    partial's area), their negatives, and an optional descriptor-based start (soft (n,) in [0, 1])."""
+    b = work.bundle
+    G = edge_graph(b.V, b.F)
+    total = total_area(b)
+
+    def dist(i):
+        d = dijkstra(G, directed=False, indices=i)
+        d[~np.isfinite(d)] = d[np.isfinite(d)].max()
+        return d
+
+    centres = farthest_points(dist, b.n, cfg.n_centres, first=int(np.argmax(b.V[:, 2])))
+    starts = []
+    for ci in centres:
+        d = dist(ci)
+        for w in cfg.widths:
+            soft, _ = ball_membership(d, b.mass, min(w * partial_area, 0.95 * total))
+            starts.append((f"bump{ci}_w{w}", x_from_mask(None, cfg.start_x_in, cfg.x_out, soft=soft)))
+            # negative: everything but a ball whose area leaves the partial's area outside it
+            rest = max(total - w * partial_area, 0.05 * total)
+            soft_n, _ = ball_membership(d, b.mass, rest)
+            starts.append((f"neg{ci}_w{w}", x_from_mask(None, cfg.start_x_in, cfg.x_out, soft=1 - soft_n)))
+    if descriptor_soft is not None:
+        starts.append(("descriptor", x_from_mask(None, cfg.start_x_in, cfg.x_out, soft=descriptor_soft)))
+    return starts
+
+
+def descriptor_start(work_mesh: Mesh, partial_mesh: Mesh, desc_full: np.ndarray, desc_partial: np.ndarray,
+                     area_fraction: float, mass: np.ndarray) -> np.ndarray:
+    """Soft (n_work,) membership from descriptor similarity: the area fraction of full vertices
+    whose nearest partial descriptor is closest (then smoothed by one ring average)."""
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(desc_partial).query(desc_full, k=1)
+    order = np.argsort(d)
+    cum = np.cumsum(mass[order]) / mass.sum()
+    sel = order[: max(1, int(np.searchsorted(cum, area_fraction)))]
+    soft = np.zeros(work_mesh.n_vertices)
+    soft[sel] = 1.0
+    ring = vertex_adjacency(work_mesh.F, work_mesh.n_vertices) + sp.identity(work_mesh.n_vertices)
+    deg = np.asarray(ring.sum(axis=1)).ravel()
+    return (ring @ soft) / deg
+
+
+def spectral_shot(desc: np.ndarray, evecs: np.ndarray, mass: np.ndarray) -> np.ndarray:
+    """(k, d) |projection| of descriptors (n, d) on M-orthonormal eigenfunctions (n, k), rows unit norm."""
+    P = np.abs(evecs.T @ (mass[:, None] * desc))
+    return P / (np.linalg.norm(P, axis=1, keepdims=True) + 1e-30)
+
+
+def _run_start(refiner: Refiner, x0, iters):
+    res = refiner.optimise(x0, max_iter=iters)
+    return res
+
+
+def multistart(partial: Mesh, full: Mesh, config: RefineConfig | None = None, refiner: Refiner | None = None,
+               progress=None) -> RefineResult:
+    """Axiomatic refinement without an initial mask: the paper's multi-start, with screening.
+
+    All starts run ``screen_iter`` iterations; the ``n_keep`` lowest-cost ones continue for
+    ``max_iter``; the final one is chosen by ``cfg.select``: "shot" compares SHOT descriptors of the
+    partial projected on its own first eigenfunctions with SHOT of the full (working) shape projected
+    on the Hamiltonian eigenfunctions of each candidate (both metrics of the mode); "cost" takes the
+    lowest cost. Starts run in ``cfg.n_jobs`` processes (joblib) when n_jobs > 1.
+    """
+    from .operators import face_areas
+    from .shot import mesh_shot
+
+    t0 = time.perf_counter()
+    r = refiner or Refiner(partial, full, config)
+    cfg = r.cfg
+    b, pb = r.work.bundle, r.partial_bundle
+    e0 = r.module.eigen_seconds()
+    full_area = total_area(b)
+    p_area = float(face_areas(partial.V, partial.F).sum())
+    radius = cfg.shot_radius * np.sqrt(full_area)
+    desc_full = mesh_shot(b.V, b.F, radius=radius)
+    desc_part = mesh_shot(pb.V, pb.F, radius=radius)
+    soft = descriptor_start(r.work.mesh, r.partial_work, desc_full, desc_part, min(p_area / full_area, 1.0), b.mass)
+    starts = multistart_inits(r.work, p_area, cfg, soft)
+
+    def screen(x0):
+        return r.optimise(x0, max_iter=cfg.screen_iter)
+
+    if cfg.n_jobs > 1:
+        from joblib import Parallel, delayed
+
+        screened = Parallel(n_jobs=cfg.n_jobs)(delayed(_run_start)(r, x0, cfg.screen_iter) for _, x0 in starts)
+    else:
+        screened = [screen(x0) for _, x0 in starts]
+    order = np.argsort([s.cost for s in screened])[: cfg.n_keep]
+    finals = []
+    for i in order:
+        res = r.optimise(screened[i].x, max_iter=cfg.ms_max_iter)
+        finals.append((int(i), res))
+    # SHOT-based selection
+    P = {m: spectral_shot(desc_part, pb.spectrum(len(r.targets[m]), m, "dirichlet")[1], pb.metric_mass(m))
+         for m in r.module.metrics}
+    info = []
+    for i, res in finals:
+        r.module.value_and_grad(res.x)  # leaves the Hamiltonian eigenvectors on the solvers
+        dist = 0.0
+        for m in r.module.metrics:
+            Q = spectral_shot(desc_full, r.module.solvers[m].last_evecs, b.metric_mass(m))
+            dist += float(np.linalg.norm(P[m] - Q) ** 2)
+        info.append({"start": starts[i][0], "screen_cost": screened[i].cost, "cost": res.cost, "shot": dist,
+                     "x": res.x})
+    key = "shot" if cfg.select == "shot" else "cost"
+    best = min(info, key=lambda d: d[key])
+    mask, u_full = r.to_mask(best["x"])
+    for d in info:
+        d["chosen"] = d is best
+    return RefineResult(mask=mask, x=best["x"], u_full=u_full, cost=best["cost"],
+                        seconds=time.perf_counter() - t0 + r.setup_seconds,
+                        eigen_seconds=r.module.eigen_seconds() - e0,
+                        n_iter=sum(res.n_iter for _, res in finals) + sum(s.n_iter for s in screened),
+                        n_eval=sum(res.n_eval for _, res in finals) + sum(s.n_eval for s in screened),
+                        starts=info, config=dataclasses.asdict(cfg))

@@ -1,0 +1,196 @@
+"""Refinement experiments on SHREC'16 CUTS: corrupted ground truth (acceptance 2), axiomatic
+multi-start (acceptance 3), mask-rule tuning on training folds, summary and pictures.
+
+Every run appends one JSON line to ``<out>/runs.jsonl`` and stores the saturated potential mapped
+to full resolution (``u_full``) in ``<out>/u/<tag>.npz``, so the potential -> mask rule can be tuned
+afterwards (on training folds only) and applied to test-fold runs without re-optimising.
+
+    python reports/refinement/experiments.py corrupt --fold 0 --out /tmp/refine_runs
+    python reports/refinement/experiments.py corrupt --train-of 0 --per-class 2 --out /tmp/refine_runs
+    python reports/refinement/experiments.py multistart --fold 0 --mode dual --out /tmp/refine_runs
+    python reports/refinement/experiments.py summary --out /tmp/refine_runs
+    python reports/refinement/experiments.py pictures --out /tmp/refine_runs
+
+(root: ``--root``, default ``$MMPARTIAL_DATA/shrec16`` or ``../shared/data/shrec16``.)
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO))
+
+from mmpartial.align import RefineConfig, Refiner, cleanup_mask, multistart, x_from_mask  # noqa: E402
+from mmpartial.data.folds import fold_of, split  # noqa: E402
+from mmpartial.data.shrec16 import list_cuts, load_sample  # noqa: E402
+from mmpartial.operators import lumped_mass, vertex_adjacency  # noqa: E402
+from mmpartial import scores  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+CORRUPTIONS = ("erode3", "dilate3", "blob20")
+
+
+def default_root() -> Path:
+    env = os.environ.get("MMPARTIAL_DATA")
+    return Path(env) / "shrec16" if env else REPO.parent / "shared" / "data" / "shrec16"
+
+
+# ----------------------------------------------------------------------------- corruptions
+
+def grow(adj, mask, rings):
+    for _ in range(rings):
+        mask = mask | ((adj @ mask.astype(float)) > 0)
+    return mask
+
+
+def shrink(adj, mask, rings):
+    for _ in range(rings):
+        mask = mask & ~((adj @ (~mask).astype(float)) > 0)
+    return mask
+
+
+def blob(adj, allowed, mass, area, seed_vertex):
+    """Connected blob grown ring by ring from ``seed_vertex`` inside ``allowed`` up to ``area``."""
+    out = np.zeros(allowed.size, bool)
+    out[seed_vertex] = True
+    while mass[out].sum() < area:
+        nxt = grow(adj, out, 1) & allowed
+        if nxt.sum() == out.sum():
+            break
+        new = np.flatnonzero(nxt & ~out)
+        need = area - mass[out].sum()
+        cum = np.cumsum(mass[new])
+        take = new[: int(np.searchsorted(cum, need)) + 1]
+        out[take] = True
+    return out
+
+
+def corrupt(gt, F, mass, kind, seed=0):
+    """Corrupted copy of the ground-truth mask: erode3, dilate3 or blob20 (20% of the area moved
+    to a random connected blob outside the region)."""
+    adj = vertex_adjacency(F, gt.size)
+    if kind == "erode3":
+        m = shrink(adj, gt, 3)
+        return m if m.any() else gt.copy()
+    if kind == "dilate3":
+        return grow(adj, gt, 3)
+    if kind == "blob20":
+        rng = np.random.default_rng(seed)
+        area = 0.2 * mass[gt].sum()
+        inside = np.flatnonzero(gt)
+        hole = blob(adj, gt, mass, area, rng.choice(inside))
+        outside = np.flatnonzero(~grow(adj, gt, 2))
+        extra = blob(adj, ~gt, mass, area, rng.choice(outside)) if outside.size else np.zeros_like(gt)
+        return (gt & ~hole) | extra
+    raise ValueError(kind)
+
+
+# ----------------------------------------------------------------------------- runs
+
+def _record(out: Path, rec: dict, u_full: np.ndarray):
+    (out / "u").mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out / "u" / f"{rec['tag']}.npz", u_full=u_full.astype(np.float32))
+    with open(out / "runs.jsonl", "a") as fh:
+        fh.write(json.dumps(rec) + "\n")
+
+
+def _done(out: Path) -> set:
+    p = out / "runs.jsonl"
+    if not p.exists():
+        return set()
+    return {json.loads(line)["tag"] for line in p.read_text().splitlines() if line.strip()}
+
+
+def select_names(root, fold=None, train_of=None, per_class=None, names=None):
+    all_names = list_cuts(root)
+    if names:
+        return names.split(",")
+    if train_of is not None:
+        chosen, _ = split(all_names, train_of)
+    else:
+        chosen = [n for n in all_names if fold_of(n) == fold]
+    if per_class:
+        by_cls = {}
+        for n in chosen:
+            by_cls.setdefault(n.split("_")[1], []).append(n)
+        chosen = [n for v in by_cls.values() for n in v[:per_class]]
+    return chosen
+
+
+def cmd_corrupt(args):
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    done = _done(out)
+    cfg = RefineConfig.from_yaml(args.config)
+    names = select_names(args.root, args.fold, args.train_of, args.per_class, args.names)
+    for name in names:
+        s = load_sample(args.root, name)
+        mass = scores.full_mass(s)
+        r = None
+        for kind in CORRUPTIONS:
+            tag = f"corrupt_{kind}_{name}"
+            if tag in done:
+                continue
+            r = r or Refiner(s.partial, s.full, cfg)
+            seed = int(name.split("_")[-1]) * 10 + CORRUPTIONS.index(kind)
+            init = corrupt(s.gt_full, s.full.F, mass, kind, seed=seed)
+            x0 = x_from_mask(r.work.mask_to_work(init), cfg.x_in, cfg.x_out)
+            res = r.run(x0)
+            rec = {"tag": tag, "kind": kind, "name": name, "fold": fold_of(name), "cls": s.cls,
+                   "init_iou": scores.iou(init, s.gt_full, mass), "iou": scores.iou(res.mask, s.gt_full, mass),
+                   "cost": res.cost, "seconds": res.seconds, "eigen_seconds": res.eigen_seconds,
+                   "n_iter": res.n_iter, "n_eval": res.n_eval}
+            _record(out, rec, res.u_full)
+            print(f"{tag}: IoU {rec['init_iou']:.3f} -> {rec['iou']:.3f} ({res.seconds:.1f} s)", flush=True)
+
+
+def cmd_multistart(args):
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    done = _done(out)
+    cfg = RefineConfig.from_yaml(args.config, mode=args.mode)
+    names = select_names(args.root, args.fold, None, args.per_class, args.names)
+    for name in names:
+        tag = f"multistart_{args.mode}_{name}"
+        if tag in done:
+            continue
+        s = load_sample(args.root, name)
+        mass = scores.full_mass(s)
+        res = multistart(s.partial, s.full, cfg)
+        base = scores.trivial_baselines(s, n_draws=5)
+        rec = {"tag": tag, "mode": args.mode, "name": name, "fold": fold_of(name), "cls": s.cls,
+               "iou": scores.iou(res.mask, s.gt_full, mass), "cost": res.cost, "seconds": res.seconds,
+               "eigen_seconds": res.eigen_seconds, "n_eval": res.n_eval,
+               "all_ones_iou": base["all_ones_iou"], "random_region_iou": base["random_region_iou"],
+               "starts": [{k: v for k, v in d.items() if k != "x"} for d in res.starts]}
+        _record(out, rec, res.u_full)
+        print(f"{tag}: IoU {rec['iou']:.3f} ({res.seconds:.1f} s)", flush=True)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="cmd", required=True)
+    for name in ("corrupt", "multistart", "summary", "pictures"):
+        q = sub.add_parser(name)
+        q.add_argument("--root", type=Path, default=default_root())
+        q.add_argument("--out", default="/tmp/refine_runs")
+        q.add_argument("--config", default=None)
+        q.add_argument("--fold", type=int, default=0)
+        q.add_argument("--train-of", type=int, default=None)
+        q.add_argument("--per-class", type=int, default=None)
+        q.add_argument("--names", default=None)
+        q.add_argument("--mode", default="dual")
+    args = p.parse_args(argv)
+    {"corrupt": cmd_corrupt, "multistart": cmd_multistart}[args.cmd](args)
+
+
+if __name__ == "__main__":
+    main()
