@@ -1,0 +1,609 @@
+"""Fold evaluation behind ``eval.py``: initial masks (network, ONNX, multi-start, corrupted ground
+truth, none), refinement, scores per shape, summaries, per-class tables, cumulative-IoU plots.
+
+Settings (``configs/eval/*.yaml``, every key overridable as ``--key value`` / ``--a.b value``):
+
+* ``dataset``: ``shrec16`` (``root``), ``pairs`` (``root`` with ``shapes/`` + ``maps/``) or
+  ``synthetic`` (``synthetic``: keyword arguments of :func:`mmpartial.data.synthetic.make_benchmark`);
+  ``decimate``: optional vertex fraction (the density study), ``classes`` / ``names`` /
+  ``limit_per_class``: subsets (per test fold);
+* ``fold``: 0, 1, 2 or ``all`` (each fold's shapes with that fold's model); ``all`` is the only
+  choice for data without folds (zero-shot);
+* ``init``: ``learned`` (torch checkpoint ``checkpoint``), ``onnx`` (``onnx``), ``multistart`` (the
+  axiomatic 41-start refinement, no initial mask), ``gt-corrupt`` (ground truth corrupted as
+  ``gt_corrupt`` says: ``dilate`` / ``erode`` by ``rings`` rings or ``blob``: ``fraction`` of its area
+  moved to a random wrong blob) or ``none`` (the whole shape); ``checkpoint`` / ``onnx`` are path
+  templates with ``{fold}``;
+* ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode, from
+  ``refine_config`` with ``refine_settings`` on top) or ``off``;
+* ``normalize``: ``area`` scales both shapes by ``1 / sqrt(area(full))`` before anything (see
+  :func:`mmpartial.localize.normalize_pair`), ``none`` keeps the file's units; scores are
+  computed on the original full shape (IoU is scale-free);
+* ``out``: output folder (template with ``{name}``, ``{init}``, ``{refine}``, ``{fold}``, ``{dec}``).
+
+Output folder: ``per_shape/<name>.json`` (scores of the initial and final masks, baselines, times),
+``settings.json`` (resolved settings, the expected shape list, a settings key), ``summary.json``
+(means over shapes, per fold, mean over folds, per class), ``per_class.md`` and
+``cumulative_iou.png``. A shape whose JSON exists with the same settings key is skipped (resume);
+``force`` recomputes. ``shard = (i, n)`` evaluates every n-th shape from the i-th; :func:`merge`
+joins shard folders (or summarises one shared folder).
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+INITS = ("learned", "onnx", "multistart", "gt-corrupt", "none")
+REFINES = ("dual", "lbo", "si", "off")
+DATASETS = ("shrec16", "pairs", "synthetic")
+DEFAULTS = {
+    "name": "default", "dataset": "shrec16", "root": "../shared/data/shrec16", "synthetic": {},
+    "decimate": None, "classes": None, "names": None, "limit_per_class": None,
+    "fold": "all", "init": "learned", "refine": "dual",
+    "checkpoint": "checkpoints/fold{fold}.ckpt", "onnx": "checkpoints/fold{fold}.onnx",
+    "threshold": 0.5, "normalize": "area",
+    "gt_corrupt": {"kind": "dilate", "rings": 3, "fraction": 0.2, "seed": 0},
+    "refine_config": None, "refine_settings": {},
+    "baselines": {"n_draws": 10, "seed": 0},
+    "cache": None, "threads": 1, "jobs": 1, "shard": None, "progress": True,
+    "out": "runs/eval/{name}/{init}-{refine}{dec}",
+}
+
+
+class EvalError(ValueError):
+    """A setting or input the evaluation cannot use (says which and why)."""
+
+
+# ----------------------------------------------------------------------------- settings
+
+def _set(cfg: dict, dotted: str, value) -> None:
+    parts = dotted.split(".")
+    if parts[0] not in DEFAULTS:
+        raise EvalError(f"unknown setting {dotted!r}; known: {sorted(DEFAULTS)}")
+    node = cfg
+    for p in parts[:-1]:
+        node = node.setdefault(p, {})
+        if not isinstance(node, dict):
+            raise EvalError(f"setting {dotted!r}: {p!r} is not a section")
+    node[parts[-1]] = value
+
+
+def load_settings(path=None, overrides=()) -> dict:
+    """DEFAULTS <- YAML at ``path`` <- ``overrides`` (``["--a.b", "v", "--c=v", ...]``, values as YAML)."""
+    cfg = copy.deepcopy(DEFAULTS)
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise EvalError(f"{path}: no such config file")
+        data = yaml.safe_load(path.read_text()) or {}
+        unknown = set(data) - set(DEFAULTS)
+        if unknown:
+            raise EvalError(f"{path}: unknown settings {sorted(unknown)}; known: {sorted(DEFAULTS)}")
+        for k, v in data.items():
+            if isinstance(v, dict) and isinstance(cfg.get(k), dict):
+                cfg[k].update(v)
+            else:
+                cfg[k] = v
+        cfg.setdefault("name", path.stem)
+        if "name" not in data:
+            cfg["name"] = path.stem
+    args = list(overrides)
+    i = 0
+    while i < len(args):
+        a = args[i]
+        if not a.startswith("--"):
+            raise EvalError(f"unexpected argument {a!r} (settings look like --key value)")
+        if "=" in a:
+            key, val = a[2:].split("=", 1)
+            i += 1
+        else:
+            if i + 1 >= len(args):
+                raise EvalError(f"setting {a} has no value")
+            key, val = a[2:], args[i + 1]
+            i += 2
+        _set(cfg, key.replace("-", "_") if "." not in key else key, yaml.safe_load(val))
+    return check_settings(cfg)
+
+
+def parse_shard(value):
+    """``"i/n"`` or (i, n) -> (i, n) with 0 <= i < n, or None."""
+    if value in (None, "", "none"):
+        return None
+    if isinstance(value, str):
+        try:
+            i, n = (int(x) for x in value.split("/"))
+        except ValueError as exc:
+            raise EvalError(f"shard {value!r}: expected i/n, e.g. 0/4") from exc
+    else:
+        i, n = (int(x) for x in value)
+    if not 0 <= i < n:
+        raise EvalError(f"shard {i}/{n}: need 0 <= i < n")
+    return i, n
+
+
+def check_settings(cfg: dict) -> dict:
+    for key, allowed in (("dataset", DATASETS), ("init", INITS), ("refine", REFINES), ("normalize", ("area", "none"))):
+        if cfg[key] not in allowed:
+            raise EvalError(f"{key} must be one of {allowed}, got {cfg[key]!r}")
+    if cfg["fold"] != "all":
+        try:
+            cfg["fold"] = int(cfg["fold"])
+        except (TypeError, ValueError) as exc:
+            raise EvalError(f"fold must be 0, 1, 2 or 'all', got {cfg['fold']!r}") from exc
+        if cfg["fold"] not in (0, 1, 2):
+            raise EvalError(f"fold must be 0, 1, 2 or 'all', got {cfg['fold']!r}")
+    if cfg["init"] == "multistart" and cfg["refine"] == "off":
+        raise EvalError("init multistart is a refinement: it needs refine dual, lbo or si")
+    if cfg["decimate"] is not None and not 0 < float(cfg["decimate"]) <= 1:
+        raise EvalError(f"decimate must be a fraction in (0, 1], got {cfg['decimate']!r}")
+    kind = cfg["gt_corrupt"].get("kind")
+    if kind not in ("dilate", "erode", "blob"):
+        raise EvalError(f"gt_corrupt.kind must be dilate, erode or blob, got {kind!r}")
+    cfg["shard"] = parse_shard(cfg["shard"])
+    cfg["jobs"] = int(cfg["jobs"])
+    return cfg
+
+
+def _repo_path(p) -> Path:
+    p = Path(p)
+    return p if p.is_absolute() else REPO / p
+
+
+def out_dir(cfg: dict) -> Path:
+    dec = "" if cfg["decimate"] in (None, 1, 1.0) else f"-dec{int(round(100 * float(cfg['decimate'])))}"
+    init = cfg["init"] + (f"-{cfg['gt_corrupt']['kind']}" if cfg["init"] == "gt-corrupt" else "")
+    return _repo_path(str(cfg["out"]).format(name=cfg["name"], init=init, refine=cfg["refine"],
+                                             fold=cfg["fold"], dec=dec))
+
+
+def model_path(cfg: dict, fold) -> Path | None:
+    """The checkpoint / ONNX file the init uses for a shape of ``fold`` (None for non-learned inits)."""
+    if cfg["init"] not in ("learned", "onnx"):
+        return None
+    template = str(cfg["checkpoint"] if cfg["init"] == "learned" else cfg["onnx"])
+    if "{fold}" in template and fold is None:
+        raise EvalError(f"{template}: the model path needs a fold, but the data have none (zero-shot: "
+                        "give --checkpoint / --onnx without {fold}, e.g. checkpoints/all.ckpt)")
+    p = _repo_path(template.format(fold=fold))
+    if not p.is_file():
+        raise EvalError(f"{p}: no such model file (init {cfg['init']}, fold {fold})")
+    return p
+
+
+def _file_sha(path) -> str:
+    from .export import sha256
+
+    return sha256(path)
+
+
+def settings_key(cfg: dict, models: dict) -> str:
+    """Hash of everything that changes a per-shape result (not jobs, shard, progress, out)."""
+    keep = {k: cfg[k] for k in ("dataset", "root", "synthetic", "decimate", "init", "refine", "threshold",
+                                "normalize", "refine_settings", "baselines")}
+    if cfg["init"] == "gt-corrupt":
+        keep["gt_corrupt"] = cfg["gt_corrupt"]
+    if cfg["refine_config"]:
+        keep["refine_config"] = Path(_repo_path(cfg["refine_config"])).read_text()
+    keep["models"] = {str(k): _file_sha(v) for k, v in sorted(models.items(), key=lambda kv: str(kv[0]))}
+    return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+# ----------------------------------------------------------------------------- data
+
+def load_samples(cfg: dict):
+    """The test samples of the configured data set, fold and subset, sorted by name."""
+    kind, fold = cfg["dataset"], cfg["fold"]
+    dec = None if cfg["decimate"] in (None, 1, 1.0) else float(cfg["decimate"])
+    if kind == "shrec16":
+        from .data.folds import fold_of
+        from .data.shrec16 import list_cuts, load_shrec16, parse_name
+
+        root = _repo_path(cfg["root"])
+        names = list_cuts(root)
+        names = _subset(names, cfg, lambda n: parse_name(n)[0], fold_of)
+        samples = load_shrec16(root, names, progress=bool(cfg["progress"]), decimate=dec)
+    else:
+        if kind == "synthetic":
+            from .data.synthetic import make_benchmark
+
+            samples = make_benchmark(**(cfg["synthetic"] or {}))
+        else:
+            from .data.pairs import load_pairs
+
+            samples = load_pairs(_repo_path(cfg["root"]))
+        by_name = {s.name: s for s in samples}
+        names = _subset(sorted(by_name), cfg, lambda n: by_name[n].cls, lambda n: by_name[n].fold)
+        samples = [by_name[n] for n in names]
+        if dec is not None:
+            from .data.decimated import decimated_samples
+
+            samples = decimated_samples(samples, dec)
+    return sorted(samples, key=lambda s: s.name)
+
+
+def _subset(names, cfg, cls_of, fold_of):
+    fold = cfg["fold"]
+    if fold != "all":
+        folds = [fold_of(n) for n in names]
+        if any(f is None for f in folds):
+            raise EvalError(f"the {cfg['dataset']} data have no folds; use fold all (zero-shot)")
+        names = [n for n, f in zip(names, folds) if f == fold]
+    if cfg["classes"]:
+        names = [n for n in names if cls_of(n) in set(cfg["classes"])]
+    if cfg["names"]:
+        wanted = set(cfg["names"])
+        names = [n for n in names if n in wanted]
+    if cfg["limit_per_class"]:
+        seen: dict = {}
+        kept = []
+        for n in names:
+            key = (cls_of(n), fold_of(n))
+            seen[key] = seen.get(key, 0) + 1
+            if seen[key] <= int(cfg["limit_per_class"]):
+                kept.append(n)
+        names = kept
+    if not names:
+        raise EvalError("no shapes to evaluate with these settings (fold / classes / names)")
+    return names
+
+
+# ----------------------------------------------------------------------------- initial masks
+
+def _adjacency(F, n):
+    from .operators import vertex_adjacency
+
+    return vertex_adjacency(F, n)
+
+
+def grow_region(F, V, mass, allowed: np.ndarray, area: float, rng) -> np.ndarray:
+    """A connected blob of about ``area`` inside ``allowed`` (n,) bool, grown by edge-length
+    distance from a random allowed vertex (drawn by mass)."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import dijkstra
+
+    idx = np.flatnonzero(allowed)
+    A = _adjacency(F, len(mass)).tocoo()
+    keep = allowed[A.row] & allowed[A.col]
+    w = np.linalg.norm(V[A.row[keep]] - V[A.col[keep]], axis=1) + 1e-12
+    G = sp.csr_matrix((w, (A.row[keep], A.col[keep])), shape=(len(mass),) * 2)
+    start = int(rng.choice(idx, p=mass[idx] / mass[idx].sum()))
+    d = dijkstra(G, directed=False, indices=start)
+    order = np.argsort(d)
+    order = order[np.isfinite(d[order])]
+    k = int(np.searchsorted(np.cumsum(mass[order]), area)) + 1
+    out = np.zeros(len(mass), bool)
+    out[order[:k]] = True
+    return out
+
+
+def corrupt_gt(gt: np.ndarray, V, F, mass, kind: str = "dilate", rings: int = 3, fraction: float = 0.2,
+               seed: int = 0) -> np.ndarray:
+    """A corrupted ground truth (n,) bool: ``dilate`` / ``erode`` by ``rings`` vertex rings, or
+    ``blob``: a connected ``fraction`` of the region's area removed and a connected blob of the same
+    area added outside it (the paper-style "20 % replaced by a random wrong blob")."""
+    gt = np.asarray(gt, bool)
+    adj = _adjacency(F, gt.size)
+    m = gt.copy()
+    if kind in ("dilate", "erode"):
+        for _ in range(int(rings)):
+            if kind == "dilate":
+                m = m | ((adj @ m.astype(float)) > 0)
+            else:
+                shrunk = m & ~((adj @ (~m).astype(float)) > 0)
+                if not shrunk.any():
+                    break
+                m = shrunk
+        return m
+    rng = np.random.default_rng(seed)
+    area = fraction * mass[gt].sum()
+    m &= ~grow_region(F, V, mass, gt, area, rng)
+    if (~gt).any():
+        m |= grow_region(F, V, mass, ~gt, area, rng)
+    return m
+
+
+_INITIALIZERS: dict = {}
+
+
+def initializer_for(path, cfg: dict):
+    """One initializer per model file per process."""
+    from .cache import OperatorCache
+    from .export import make_initializer
+
+    key = str(path)
+    if key not in _INITIALIZERS:
+        cache = OperatorCache(cfg["cache"]) if cfg["cache"] != "none" else None
+        _INITIALIZERS[key] = make_initializer(path, cache=cache, threshold=float(cfg["threshold"]),
+                                              threads=cfg["threads"])
+    return _INITIALIZERS[key]
+
+
+# ----------------------------------------------------------------------------- one shape
+
+def refine_config(cfg: dict):
+    from .align import RefineConfig
+
+    path = _repo_path(cfg["refine_config"]) if cfg["refine_config"] else None
+    return RefineConfig.from_yaml(path, **{**(cfg["refine_settings"] or {}), "mode": cfg["refine"]})
+
+
+def _prefixed(scores: dict, prefix: str) -> dict:
+    return {f"{prefix}{k}": v for k, v in scores.items() if k != "best"}
+
+
+def evaluate_sample(sample, cfg: dict, model=None) -> dict:
+    """Initial mask, refinement and scores of one sample; returns its record (JSON-ready)."""
+    import torch
+
+    from .localize import fallback_mask, normalize_pair
+    from .scores import full_mass, score_sample, trivial_baselines
+
+    if cfg["threads"]:
+        torch.set_num_threads(int(cfg["threads"]))
+    t_all = time.perf_counter()
+    partial, full = sample.partial, sample.full
+    scale = 1.0
+    if cfg["normalize"] == "area":
+        partial, full, scale = normalize_pair(partial, full)
+    mass = full_mass(sample)
+    rec = {"name": sample.name, "cls": sample.cls, "fold": sample.fold, "n_partial": sample.partial.n_vertices,
+           "n_full": sample.full.n_vertices, "scale": scale, "init": cfg["init"], "refine": cfg["refine"],
+           "model": None if model is None else os.path.relpath(model, REPO)}
+    t0 = time.perf_counter()
+    init_mask, prob, notes = None, None, []
+    if cfg["init"] in ("learned", "onnx"):
+        res = initializer_for(model, cfg).predict(partial, full)
+        init_mask, prob = res.mask, res.prob_full
+        rec["init_operator_s"], rec["init_network_s"] = res.operator_seconds, res.network_seconds
+    elif cfg["init"] == "gt-corrupt":
+        g = cfg["gt_corrupt"]
+        init_mask = corrupt_gt(sample.gt_full, sample.full.V, sample.full.F, mass, g["kind"], g.get("rings", 3),
+                               g.get("fraction", 0.2), int(g.get("seed", 0)) + sum(map(ord, sample.name)))
+    elif cfg["init"] == "none":
+        init_mask = np.ones(sample.full.n_vertices, bool)
+    rec["init_s"] = time.perf_counter() - t0
+    if init_mask is not None:
+        rec.update(_prefixed(score_sample(init_mask, sample, mass), "init_"))
+        rec["init_area_fraction"] = float(mass[init_mask].sum() / mass.sum())
+    t0 = time.perf_counter()
+    final = init_mask
+    if cfg["refine"] != "off":
+        from .align import multistart, refine
+
+        rc = refine_config(cfg)
+        if cfg["init"] == "multistart":
+            r = multistart(partial, full, rc)
+        else:
+            start = init_mask
+            if not start.any():
+                from .localize import mesh_area
+
+                if prob is None:
+                    raise EvalError(f"{sample.name}: the initial mask is empty")
+                start = fallback_mask(prob, mass, min(mesh_area(partial) / mesh_area(full), 1.0))
+                notes.append("empty initial mask: started from the top-probability region of the partial's area")
+            r = refine(partial, full, start, rc)
+        final = r.mask
+        rec.update({"refine_cost": r.cost, "refine_iterations": r.n_iter, "refine_eigen_s": r.eigen_seconds})
+    rec["refine_s"] = time.perf_counter() - t0
+    rec.update(_prefixed(score_sample(final, sample, mass), ""))
+    rec["area_fraction"] = float(mass[final].sum() / mass.sum())
+    rec["gt_area_fraction"] = float(mass[sample.gt_full].sum() / mass.sum())
+    b = cfg["baselines"] or {}
+    if int(b.get("n_draws", 0)) > 0:
+        tb = trivial_baselines(sample, mass=mass, seed=int(b.get("seed", 0)), n_draws=int(b["n_draws"]))
+        rec["all_ones_iou"], rec["random_region_iou"] = tb["all_ones_iou"], tb["random_region_iou"]
+    rec["notes"] = notes
+    rec["total_s"] = time.perf_counter() - t_all
+    return rec
+
+
+def _write_json(path: Path, obj) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
+    tmp.write_text(json.dumps(obj, indent=1, default=_json_default))
+    os.replace(tmp, path)
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
+def _job(sample, cfg, model, key, path):
+    rec = evaluate_sample(sample, cfg, model)
+    rec["settings_key"] = key
+    _write_json(path, rec)
+    return rec
+
+
+# ----------------------------------------------------------------------------- a run
+
+def run(cfg: dict, force: bool = False, log=print) -> dict:
+    """Evaluate (this shard of) the configured shapes; returns the summary (None for a shard)."""
+    out = out_dir(cfg)
+    samples = load_samples(cfg)
+    models = {}
+    for s in samples:
+        m = model_path(cfg, s.fold)
+        if m is not None:
+            models[s.fold] = m
+    key = settings_key(cfg, models)
+    expected = [s.name for s in samples]
+    per_shape = out / "per_shape"
+    per_shape.mkdir(parents=True, exist_ok=True)
+    settings = {"settings": cfg, "settings_key": key, "expected": expected,
+                "models": {str(k): {"path": os.path.relpath(v, REPO), "sha256": _file_sha(v)} for k, v in models.items()}}
+    old = out / "settings.json"
+    if old.is_file() and not force:
+        prev = json.loads(old.read_text())
+        if prev.get("settings_key") != key:
+            raise EvalError(f"{out}: holds results of other settings (key {prev.get('settings_key')} != {key}); "
+                            "use --force to recompute or another --out")
+    _write_json(old, settings)
+    shard = cfg["shard"]
+    mine = [s for i, s in enumerate(samples) if shard is None or i % shard[1] == shard[0]]
+    todo = []
+    for s in mine:
+        path = per_shape / f"{s.name}.json"
+        if path.is_file() and not force:
+            try:
+                if json.loads(path.read_text()).get("settings_key") == key:
+                    continue
+            except ValueError:
+                pass  # a corrupt record: recompute it
+        todo.append((s, path))
+    log(f"eval: {len(mine)} shapes{'' if shard is None else f' in shard {shard[0]}/{shard[1]}'}, "
+        f"{len(mine) - len(todo)} already done, {len(todo)} to do -> {out}")
+    _run_jobs(todo, cfg, models, key)
+    if shard is not None and shard[1] > 1:
+        _write_json(out / f"shard-{shard[0]}-of-{shard[1]}.json",
+                    {"settings_key": key, "names": [s.name for s in mine]})
+        return None
+    return summarize(out)
+
+
+def _run_jobs(todo, cfg, models, key) -> None:
+    from tqdm import tqdm
+
+    if not todo:
+        return
+    bar = tqdm(total=len(todo), desc="shapes", disable=not cfg["progress"], dynamic_ncols=True)
+    if cfg["jobs"] > 1:
+        from joblib import Parallel, delayed
+
+        gen = Parallel(n_jobs=cfg["jobs"], return_as="generator_unordered")(
+            delayed(_job)(s, cfg, models.get(s.fold), key, p) for s, p in todo)
+        for rec in gen:
+            bar.set_postfix_str(f"{rec['name']} IoU {rec['iou']:.3f}")
+            bar.update()
+    else:
+        for s, p in todo:
+            rec = _job(s, cfg, models.get(s.fold), key, p)
+            bar.set_postfix_str(f"{rec['name']} IoU {rec['iou']:.3f}")
+            bar.update()
+    bar.close()
+
+
+# ----------------------------------------------------------------------------- summaries
+
+SCORE_KEYS = ("iou", "precision", "recall", "vertex_iou", "iou_best_of_sym", "init_iou", "init_precision",
+              "init_recall", "init_iou_best_of_sym", "all_ones_iou", "random_region_iou")
+
+
+def _means(rows) -> dict:
+    out = {"n": len(rows)}
+    for k in SCORE_KEYS:
+        vals = [r[k] for r in rows if r.get(k) is not None]
+        if vals:
+            out[k] = float(np.mean(vals))
+    for k in ("init_s", "refine_s", "total_s"):
+        vals = [r[k] for r in rows if r.get(k) is not None]
+        if vals:
+            out[f"{k}_median"] = float(np.median(vals))
+    return out
+
+
+def read_records(out: Path, key: str | None = None) -> list[dict]:
+    rows = []
+    for p in sorted((Path(out) / "per_shape").glob("*.json")):
+        r = json.loads(p.read_text())
+        if key is None or r.get("settings_key") == key:
+            rows.append(r)
+    return rows
+
+
+def summarize(out) -> dict:
+    """Write ``summary.json``, ``per_class.md`` and ``cumulative_iou.png`` from ``out/per_shape``."""
+    from .models.training import git_commit, machine
+
+    out = Path(out)
+    st = json.loads((out / "settings.json").read_text())
+    rows = read_records(out, st["settings_key"])
+    if not rows:
+        raise EvalError(f"{out}: no per-shape results to summarise")
+    done = {r["name"] for r in rows}
+    folds = sorted({r["fold"] for r in rows if r["fold"] is not None})
+    per_fold = {str(f): _means([r for r in rows if r["fold"] == f]) for f in folds}
+    classes = sorted({r["cls"] for r in rows})
+    per_class = {c: _means([r for r in rows if r["cls"] == c]) for c in classes}
+    summary = {
+        "settings": st["settings"], "settings_key": st["settings_key"], "models": st.get("models"),
+        "n_shapes": len(rows), "missing": [n for n in st["expected"] if n not in done],
+        "mean": _means(rows), "per_fold": per_fold,
+        "mean_over_folds": ({k: float(np.mean([per_fold[str(f)][k] for f in folds])) for k in SCORE_KEYS
+                             if all(k in per_fold[str(f)] for f in folds)} if folds else None),
+        "per_class": per_class, "commit": git_commit(), "machine": machine(),
+        "note": "IoU: area-weighted on the original full shape (final = after refinement, init_ = the initial "
+                "mask alone); all_ones / random_region: trivial baselines on the same shapes.",
+    }
+    _write_json(out / "summary.json", summary)
+    (out / "per_class.md").write_text(per_class_table(summary))
+    from .scores import plot_cumulative_iou
+
+    curves = {f"{st['settings']['init']} + {st['settings']['refine']}": [r["iou"] for r in rows]}
+    if st["settings"]["refine"] != "off" and all(r.get("init_iou") is not None for r in rows):
+        curves["initial mask alone"] = [r["init_iou"] for r in rows]
+    if all("all_ones_iou" in r for r in rows):
+        curves["all-ones"] = [r["all_ones_iou"] for r in rows]
+        curves["random region"] = [r["random_region_iou"] for r in rows]
+    plot_cumulative_iou(out / "cumulative_iou.png", curves,
+                        title=f"{st['settings']['name']}: {len(rows)} shapes")
+    return summary
+
+
+def per_class_table(summary: dict) -> str:
+    """Markdown table: per class (and mean) of final IoU, initial IoU and the baselines."""
+    cols = [("iou", "IoU"), ("init_iou", "initial IoU"), ("all_ones_iou", "all-ones"),
+            ("random_region_iou", "random region")]
+    lines = ["| class | n | " + " | ".join(c for _, c in cols) + " |", "|---|---|" + "---|" * len(cols)]
+
+    def row(name, m):
+        vals = [f"{m[k]:.3f}" if k in m else "-" for k, _ in cols]
+        return f"| {name} | {m['n']} | " + " | ".join(vals) + " |"
+
+    lines += [row(c, m) for c, m in summary["per_class"].items()]
+    lines.append(row("**all**", summary["mean"]))
+    return "\n".join(lines) + "\n"
+
+
+def merge(sources, out) -> dict:
+    """Join the per-shape results of several output folders (e.g. shards run on different machines)
+    into ``out`` and summarise. All sources must share one settings key."""
+    out = Path(out)
+    sources = [Path(s) for s in sources]
+    sts = []
+    for s in sources:
+        p = s / "settings.json"
+        if not p.is_file():
+            raise EvalError(f"{s}: not an evaluation folder (no settings.json)")
+        sts.append(json.loads(p.read_text()))
+    keys = {st["settings_key"] for st in sts}
+    if len(keys) != 1:
+        raise EvalError(f"cannot merge results of different settings (keys {sorted(keys)})")
+    (out / "per_shape").mkdir(parents=True, exist_ok=True)
+    if not (out / "settings.json").is_file() or json.loads((out / "settings.json").read_text())["settings_key"] not in keys:
+        _write_json(out / "settings.json", sts[0])
+    for s in sources:
+        if s.resolve() == out.resolve():
+            continue
+        for p in sorted((s / "per_shape").glob("*.json")):
+            dest = out / "per_shape" / p.name
+            if dest.is_file() and json.loads(dest.read_text()).get("settings_key") == sts[0]["settings_key"]:
+                continue
+            shutil.copyfile(p, dest.with_name(f".{p.name}.part"))
+            os.replace(dest.with_name(f".{p.name}.part"), dest)
+    return summarize(out)

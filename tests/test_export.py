@@ -1,0 +1,124 @@
+"""ONNX export of the overlap network and the onnxruntime initializer against torch eager."""
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("onnxruntime")
+
+from mmpartial.cli import main as cli_main
+from mmpartial.export import (REPO, ExportError, OnnxInitializer, TorchInitializer, export_onnx, load_checkpoint,
+                              untrained_net, write_checkpoint)
+from mmpartial.models.dataset import DataSettings
+from mmpartial.models.toy import toy_samples
+
+SETTINGS = DataSettings(n_full=600, n_partial=400, k=32, n_samples=64)
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    """A freshly initialised model of the default config, as checkpoint and ONNX."""
+    d = tmp_path_factory.mktemp("export")
+    net = untrained_net(seed=0, features="hks+xyz")  # xyz too, so every input is used
+    spread_outputs(net)
+    ckpt = write_checkpoint(d / "model.ckpt", net, SETTINGS)
+    info = export_onnx(ckpt, d / "model.onnx")
+    return ckpt, d / "model.onnx", info
+
+
+def spread_outputs(net, gain: float = 300.0):
+    """Scale the untrained net's last layer and centre its logits on the sphere pair, so that the
+    probabilities spread over (0, 1) and the 0.5-thresholded masks are not trivially all/none."""
+    import torch
+
+    lin = net.head.lin_out
+    with torch.no_grad():
+        lin.weight *= gain
+        lin.bias *= gain
+        s = toy_samples(1)[0]
+        p = TorchInitializer(net=net, settings=SETTINGS).predict(s.partial, s.full).prob_full
+        lin.bias -= float(np.median(np.log(p / (1 - p))))
+
+
+def _gap_threshold(p):
+    """A threshold in the widest gap between sorted probabilities around the median (so that a
+    1e-4 disagreement cannot flip a vertex across it)."""
+    s = np.sort(p)
+    lo, hi = len(s) // 4, 3 * len(s) // 4
+    i = lo + int(np.argmax(np.diff(s[lo:hi + 1])))
+    return 0.5 * (s[i] + s[i + 1]), s[i + 1] - s[i]
+
+
+def test_onnx_matches_torch_on_two_mesh_sizes(exported):
+    ckpt, onnx_path, info = exported
+    ti, oi = TorchInitializer(ckpt), OnnxInitializer(onnx_path, providers=["CPUExecutionProvider"])
+    assert oi.settings == ti.settings == SETTINGS
+    sizes = set()
+    for s in toy_samples(2):  # a sphere and a torus pair: different vertex counts on both shapes
+        a, b = ti.predict(s.partial, s.full), oi.predict(s.partial, s.full)
+        sizes.add((s.partial.n_vertices, s.full.n_vertices))
+        assert a.prob_full.shape == (s.full.n_vertices,) and a.prob_partial.shape == (s.partial.n_vertices,)
+        assert np.abs(a.prob_full - b.prob_full).max() <= 1e-4
+        assert np.abs(a.prob_partial - b.prob_partial).max() <= 1e-4
+        assert np.array_equal(a.mask, b.mask)
+        assert 0.05 < a.mask.mean() < 0.95  # a real mask, not all or nothing
+        t, gap = _gap_threshold(a.prob_full)
+        if gap > 2e-4:
+            assert 0 < (a.prob_full >= t).sum() < len(a.prob_full)
+            assert np.array_equal(a.prob_full >= t, b.prob_full >= t)
+    assert len(sizes) == 2
+    assert info["parity"]["max_abs_prob_diff"] <= 1e-4
+
+
+def test_onnx_file_metadata_and_inputs(exported):
+    import onnx
+
+    _, onnx_path, info = exported
+    model = onnx.load(str(onnx_path))
+    assert model.opset_import[0].version == info["opset"] == 17
+    assert not [n for n in model.graph.node if "Sparse" in n.op_type]
+    assert "ScatterElements" in {n.op_type for n in model.graph.node}
+    for inp in model.graph.input:  # every axis dynamic
+        dims = inp.type.tensor_type.shape.dim
+        assert all(d.dim_param for d in dims), inp.name
+    meta = json.loads({p.key: p.value for p in model.metadata_props}["mmpartial"])
+    assert meta["data"]["k"] == SETTINGS.k and meta["model"]["features"] == "hks+xyz"
+
+
+def test_unsupported_configurations_fail_clearly(exported, tmp_path):
+    ckpt, _, _ = exported
+    with pytest.raises(ExportError, match="opset"):
+        export_onnx(ckpt, tmp_path / "old.onnx", opset=13)
+    assert not (tmp_path / "old.onnx").exists()
+    bad = tmp_path / "bad.ckpt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(ExportError, match="bad.ckpt"):
+        load_checkpoint(bad)
+    with pytest.raises(ExportError, match="no such"):
+        load_checkpoint(tmp_path / "missing.ckpt")
+    with pytest.raises(ExportError, match="no such"):
+        OnnxInitializer(tmp_path / "missing.onnx")
+
+
+def test_export_cli(exported, tmp_path, capsys):
+    ckpt, _, _ = exported
+    out = tmp_path / "cli.onnx"
+    assert cli_main(["export-onnx", "--checkpoint", str(ckpt), "--out", str(out)]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert out.is_file() and len(res["sha256"]) == 64 and res["parity"]["max_abs_prob_diff"] <= 1e-4
+    assert cli_main(["export-onnx", "--checkpoint", str(tmp_path / "nope.ckpt"), "--out", str(tmp_path / "x.onnx")]) == 2
+    assert "no such checkpoint" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fold", ["0", "1", "2", "all"])
+def test_shipped_onnx_matches_its_checkpoint(fold):
+    ckpt, onnx_path = REPO / "checkpoints" / f"fold{fold}.ckpt", REPO / "checkpoints" / f"fold{fold}.onnx"
+    if fold == "all":
+        ckpt, onnx_path = REPO / "checkpoints" / "all.ckpt", REPO / "checkpoints" / "all.onnx"
+    if not (ckpt.is_file() and onnx_path.is_file()):
+        pytest.skip(f"{ckpt.name} / {onnx_path.name} not shipped")
+    ti, oi = TorchInitializer(ckpt), OnnxInitializer(onnx_path, providers=["CPUExecutionProvider"])
+    for s in toy_samples(2):
+        a, b = ti.predict(s.partial, s.full), oi.predict(s.partial, s.full)
+        assert np.abs(a.prob_full - b.prob_full).max() <= 1e-4
+        assert np.array_equal(a.mask, b.mask)
