@@ -45,7 +45,7 @@ def main(argv=None) -> int:
             for key in ("fold", "init", "refine", "dataset", "out", "jobs", "shard"):
                 val = getattr(args, key)
                 if val is not None:
-                    over += [f"--{key}", str(val) if key != "shard" else f"'{val}'"]
+                    over += [f"--{key}", json.dumps(str(val)) if key != "jobs" else str(val)]
             if args.no_progress:
                 over += ["--progress", "false"]
             cfg = load_settings(args.config, over)

@@ -131,6 +131,8 @@ def parse_shard(value):
 
 
 def check_settings(cfg: dict) -> dict:
+    if cfg["refine"] is False:  # YAML 1.1 reads a bare `off` as false
+        cfg["refine"] = "off"
     for key, allowed in (("dataset", DATASETS), ("init", INITS), ("refine", REFINES), ("normalize", ("area", "none"))):
         if cfg[key] not in allowed:
             raise EvalError(f"{key} must be one of {allowed}, got {cfg[key]!r}")

@@ -1,0 +1,117 @@
+"""eval.py end to end on a tiny synthetic fold: outputs, scores against independent truths,
+resume, --force, shards + merge, joblib jobs, ONNX init, bad settings."""
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mmpartial.export import export_onnx, untrained_net, write_checkpoint
+from mmpartial.models.dataset import DataSettings
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+import eval as eval_script  # noqa: E402
+
+SMALL = dict(width=16, n_blocks=2, head_blocks=1, n_attention=1, heads=2, n_hks=8)
+TINY = ["--synthetic.n_classes", "2", "--synthetic.partials_per_pose", "3", "--synthetic.n_vertices", "700",
+        "--refine_settings.max_iter", "8", "--no-progress"]
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory):
+    d = tmp_path_factory.mktemp("models")
+    st = DataSettings(n_full=500, n_partial=300, k=24, n_samples=48)
+    for fold in range(3):
+        path = write_checkpoint(d / f"fold{fold}.ckpt", untrained_net(seed=fold, **SMALL), st)
+        export_onnx(path, d / f"fold{fold}.onnx", check=False)
+    return d
+
+
+def run(out, *args):
+    argv = ["--config", str(REPO / "configs/eval/synthetic.yaml"), "--out", str(out), *TINY, *args]
+    return eval_script.main(argv)
+
+
+def test_learned_init_end_to_end(models, tmp_path, capsys):
+    out = tmp_path / "learned"
+    assert run(out, "--fold", "0", "--init", "learned", "--refine", "dual",
+               "--checkpoint", str(models / "fold{fold}.ckpt")) == 0
+    brief = json.loads(capsys.readouterr().out)
+    files = sorted(p.name for p in (out / "per_shape").glob("*.json"))
+    assert files == ["syn_biped_0.json", "syn_quadruped_0.json"]  # fold 0 = i % 3 == 0
+    for name in ("summary.json", "per_class.md", "cumulative_iou.png", "settings.json"):
+        assert (out / name).is_file(), name
+    s = json.loads((out / "summary.json").read_text())
+    assert s["n_shapes"] == 2 and s["missing"] == [] and brief["n_shapes"] == 2
+    for f in files:
+        r = json.loads((out / "per_shape" / f).read_text())
+        for k in ("iou", "precision", "recall", "init_iou", "all_ones_iou", "random_region_iou"):
+            assert 0.0 <= r[k] <= 1.0, k
+        assert r["init_s"] > 0 and r["refine_s"] > 0 and r["fold"] == 0 and r["model"].endswith("fold0.ckpt")
+    assert "| **all** | 2 |" in (out / "per_class.md").read_text()
+    # resume: nothing recomputed
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "per_shape").glob("*.json")}
+    assert run(out, "--fold", "0", "--init", "learned", "--checkpoint", str(models / "fold{fold}.ckpt")) == 0
+    assert "0 to do" in capsys.readouterr().err
+    assert before == {p.name: p.stat().st_mtime_ns for p in (out / "per_shape").glob("*.json")}
+    # other settings into the same folder: refused; --force recomputes
+    assert run(out, "--fold", "0", "--init", "none", "--refine", "off") == 2
+    assert "other settings" in capsys.readouterr().err
+    assert run(out, "--fold", "0", "--init", "learned", "--checkpoint", str(models / "fold{fold}.ckpt"), "--force") == 0
+    assert all(before[p.name] != p.stat().st_mtime_ns for p in (out / "per_shape").glob("*.json"))
+
+
+def test_trivial_settings_reproduce_independent_truths(tmp_path):
+    from mmpartial.data.synthetic import make_benchmark
+    from mmpartial.operators import lumped_mass
+
+    out = tmp_path / "none"
+    assert run(out, "--init", "none", "--refine", "off") == 0
+    samples = {s.name: s for s in make_benchmark(seed=0, n_classes=2, poses_per_class=1, partials_per_pose=3,
+                                                  n_vertices=700)}
+    recs = [json.loads(p.read_text()) for p in (out / "per_shape").glob("*.json")]
+    assert len(recs) == 6
+    for r in recs:
+        s = samples[r["name"]]
+        m = lumped_mass(s.full.V, s.full.F)
+        truth = m[s.gt_full].sum() / m.sum()  # IoU of the whole shape = the region's area fraction
+        assert r["iou"] == pytest.approx(truth, abs=1e-9) and r["all_ones_iou"] == pytest.approx(truth, abs=1e-9)
+        assert r["recall"] == pytest.approx(1.0)
+    out = tmp_path / "dilate"
+    assert run(out, "--init", "gt-corrupt", "--refine", "off", "--gt_corrupt.kind", "dilate") == 0
+    for p in (out / "per_shape").glob("*.json"):
+        r = json.loads(p.read_text())
+        assert r["recall"] == pytest.approx(1.0) and r["precision"] < 1.0  # a dilation contains the truth
+
+
+def test_shards_and_jobs_merge_to_the_whole(tmp_path, capsys):
+    whole, a, b = tmp_path / "whole", tmp_path / "a", tmp_path / "b"
+    common = ["--init", "gt-corrupt", "--gt_corrupt.kind", "blob", "--refine", "dual"]
+    assert run(whole, *common) == 0
+    assert run(a, *common, "--shard", "0/2", "--jobs", "2") == 0
+    assert run(b, *common, "--shard", "1/2") == 0
+    assert "shard done" in capsys.readouterr().out
+    na, nb = len(list((a / "per_shape").glob("*.json"))), len(list((b / "per_shape").glob("*.json")))
+    assert (na, nb) == (3, 3) and not (a / "summary.json").exists()
+    merged = tmp_path / "merged"
+    assert eval_script.main(["--merge", str(a), str(b), "--out", str(merged)]) == 0
+    sw = json.loads((whole / "summary.json").read_text())
+    sm = json.loads((merged / "summary.json").read_text())
+    assert sm["n_shapes"] == 6 and sm["missing"] == []
+    for k in ("iou", "init_iou", "random_region_iou"):
+        assert sm["mean"][k] == pytest.approx(sw["mean"][k], abs=1e-6), k
+
+
+def test_onnx_init_and_bad_settings(models, tmp_path, capsys):
+    out = tmp_path / "onnx"
+    assert run(out, "--fold", "1", "--init", "onnx", "--refine", "off", "--onnx", str(models / "fold{fold}.onnx")) == 0
+    r = json.loads((out / "summary.json").read_text())
+    assert r["n_shapes"] == 2 and r["mean"]["iou"] == pytest.approx(r["mean"]["init_iou"])
+    assert run(tmp_path / "x", "--init", "learned", "--checkpoint", str(tmp_path / "none{fold}.ckpt")) == 2
+    assert "no such model file" in capsys.readouterr().err
+    assert run(tmp_path / "x", "--init", "multistart", "--refine", "off") == 2
+    assert run(tmp_path / "x", "--fold", "5") == 2
+    assert run(tmp_path / "x", "--no_such_key", "1") == 2
+    assert "unknown setting" in capsys.readouterr().err

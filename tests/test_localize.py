@@ -1,0 +1,134 @@
+"""`mmpartial localize` and `mmpartial demo` end to end, and bad input: clear error, exit 2, and no
+output folder left that looks complete."""
+import json
+
+import numpy as np
+import pytest
+
+from mmpartial.cli import main as cli_main
+from mmpartial.data.synthetic import make_benchmark
+from mmpartial.export import export_onnx, untrained_net, write_checkpoint
+from mmpartial.io import read_mesh, write_off
+from mmpartial.localize import LocalizeError, localize
+from mmpartial.models.dataset import DataSettings
+from mmpartial.scores import iou
+
+SMALL = dict(width=16, n_blocks=2, head_blocks=1, n_attention=1, heads=2, n_hks=8)
+FAST = ["--set", "max_iter=8", "--set", "n_work=500", "--set", "k=10", "--cache", "none", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory):
+    d = tmp_path_factory.mktemp("model")
+    ckpt = write_checkpoint(d / "m.ckpt", untrained_net(seed=0, **SMALL),
+                            DataSettings(n_full=500, n_partial=300, k=24, n_samples=48))
+    export_onnx(ckpt, d / "m.onnx", check=False)
+    return d / "m.onnx"
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    d = tmp_path_factory.mktemp("pair")
+    s = make_benchmark(seed=1, n_classes=1, poses_per_class=1, partials_per_pose=1, n_vertices=700)[0]
+    write_off(d / "partial.off", s.partial.V * 250.0, s.partial.F)  # another unit: normalisation must cope
+    write_off(d / "full.off", s.full.V * 250.0, s.full.F)
+    np.save(d / "gt.npy", s.gt_full)
+    return d, s
+
+
+def leftovers(parent):
+    return [p.name for p in parent.iterdir() if p.name.startswith(".")]
+
+
+def test_localize_writes_all_outputs(model, pair, tmp_path, capsys):
+    d, s = pair
+    out = tmp_path / "out"
+    rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(model),
+                   "--gt", str(d / "gt.npy"), *FAST])
+    assert rc == 0, capsys.readouterr().err
+    assert "IoU" in capsys.readouterr().out
+    mask = np.load(out / "mask.npy")
+    assert mask.dtype == bool and mask.shape == (s.full.n_vertices,) and mask.any()
+    ply = read_mesh(out / "mask.ply")
+    assert np.allclose(ply.V, s.full.V * 250.0) and np.array_equal(ply.F, s.full.F)  # original units and order
+    summ = json.loads((out / "summary.json").read_text())
+    m = np.load(out / "mask.npy")
+    from mmpartial.operators import lumped_mass
+
+    assert summ["iou"] == pytest.approx(iou(m, s.gt_full, lumped_mass(s.full.V, s.full.F)), abs=1e-9)
+    assert summ["scale"] == pytest.approx(1 / np.sqrt(summ["full"]["area"]))
+    assert set(summ["stage_seconds"]) >= {"network initialisation", "refinement (dual)", "write outputs"}
+    assert (out / "view.png").stat().st_size > 10_000
+    assert leftovers(tmp_path) == []
+    # an existing folder is not replaced without --force
+    rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(model),
+                   *FAST])
+    assert rc == 2 and "--force" in capsys.readouterr().err
+
+
+def test_demo_runs_end_to_end(model, tmp_path, capsys):
+    out = tmp_path / "demo"
+    argv = ["demo", "--out", str(out), "--model", str(model), "--n-vertices", "700", *FAST]
+    assert cli_main(argv) == 0
+    line = capsys.readouterr().out
+    assert "IoU" in line and "all-ones" in line and "random region" in line
+    s = json.loads((out / "summary.json").read_text())
+    assert 0 <= s["iou"] <= 1 and 0 <= s["baselines"]["all_ones_iou"] <= 1
+    assert (out / "view.png").is_file() and (out / "inputs" / "full.off").is_file()
+    assert cli_main(argv) == 0  # a demo folder may be re-used by the demo
+
+
+def _bad(tmp_path, capsys, partial, full, model, what):
+    out = tmp_path / "bad_out"
+    rc = cli_main(["localize", str(partial), str(full), "--out", str(out), "--model", str(model), *FAST])
+    err = capsys.readouterr().err
+    assert rc == 2 and "error" in err and what in err, err
+    assert not out.exists() and leftovers(tmp_path) == []
+    return err
+
+
+def test_unreadable_file(model, pair, tmp_path, capsys):
+    d, _ = pair
+    junk = tmp_path / "junk.off"
+    junk.write_text("this is not a mesh\n1 2 3\n")
+    _bad(tmp_path, capsys, junk, d / "full.off", model, "junk.off")
+    _bad(tmp_path, capsys, tmp_path / "missing.ply", d / "full.off", model, "missing.ply")
+
+
+def test_invalid_mesh(model, pair, tmp_path, capsys):
+    d, s = pair
+    V = s.partial.V.copy()
+    V[3] = np.nan
+    nan = tmp_path / "nan.off"
+    nan.write_text("OFF\n%d %d 0\n" % (len(V), len(s.partial.F))
+                   + "".join(f"{a} {b} {c}\n" for a, b, c in V)
+                   + "".join(f"3 {a} {b} {c}\n" for a, b, c in s.partial.F))
+    _bad(tmp_path, capsys, nan, d / "full.off", model, "nan.off")
+
+
+def test_partial_larger_than_full(model, pair, tmp_path, capsys):
+    d, _ = pair
+    err = _bad(tmp_path, capsys, d / "full.off", d / "partial.off", model, "larger")
+    assert "full.off" in err
+
+
+def test_empty_result_writes_nothing(pair, tmp_path):
+    d, s = pair
+
+    class Zero:  # an initializer that finds nothing
+        info = {"model": "zero"}
+
+        def predict(self, partial, full):
+            from mmpartial.export import InitResult
+
+            z = np.zeros(full.n_vertices)
+            return InitResult(z, np.zeros(partial.n_vertices), z >= 0.5, 0.0, 0.0)
+
+    out = tmp_path / "empty"
+    with pytest.raises(LocalizeError, match="empty result"):
+        localize(d / "partial.off", d / "full.off", out, refine="off", initializer=Zero(), quiet=True, cache=None)
+    assert not out.exists() and leftovers(tmp_path) == []
+    # with refinement, an empty network mask falls back to the top-probability region (documented)
+    summ = localize(d / "partial.off", d / "full.off", out, refine="dual", initializer=Zero(), quiet=True,
+                    cache=None, refine_overrides={"max_iter": 3, "n_work": 400, "k": 8})
+    assert summ["warnings"] and np.load(out / "mask.npy").any()
