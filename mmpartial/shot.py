@@ -5,7 +5,8 @@ Written from the paper's description. For a point p with support radius R:
 1. Local reference frame (LRF): the weighted covariance of the neighbours within R,
    ``C = sum_i (R - d_i) (p_i - p)(p_i - p)^T / sum_i (R - d_i)``; its eigenvectors in decreasing
    eigenvalue order are x, y, z. Signs are disambiguated as in the paper: x (and z) point towards
-   the side holding the majority of the neighbour offsets, ``y = z x x``.
+   the side holding the majority of the neighbour offsets (ties: the sign of the weighted sum of
+   projections), ``y = z x x``.
 2. Spatial grid in the LRF: 8 azimuth sectors x 2 elevation halves (above / below the xy plane)
    x 2 radial shells (inside / outside R/2) = 32 volumes.
 3. In each volume, a histogram of ``cos(theta_i) = n_i . z`` (n_i the neighbour's unit normal) in
@@ -26,6 +27,16 @@ N_AZIMUTH, N_ELEVATION, N_RADIAL = 8, 2, 2
 N_VOLUMES = N_AZIMUTH * N_ELEVATION * N_RADIAL
 
 
+def _disambiguate(axis: np.ndarray, d: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Orient ``axis`` towards the majority of the offsets ``d``; ties (even neighbour counts split
+    evenly) are broken by the sign of the weighted sum of projections, so the frame is unique."""
+    proj = d @ axis
+    votes = int(np.sum(proj >= 0)) - int(np.sum(proj < 0))
+    if votes < 0 or (votes == 0 and float(np.dot(w, proj)) < 0):
+        return -axis
+    return axis
+
+
 def local_reference_frame(p: np.ndarray, nbrs: np.ndarray, R: float) -> np.ndarray:
     """(3, 3) LRF rows x, y, z at point ``p`` (3,) from its neighbours ``nbrs`` (m, 3) within R."""
     d = nbrs - p
@@ -35,11 +46,8 @@ def local_reference_frame(p: np.ndarray, nbrs: np.ndarray, R: float) -> np.ndarr
         return np.eye(3)
     C = (d * w[:, None]).T @ d / w.sum()
     _, vecs = np.linalg.eigh(C)  # ascending
-    x, z = vecs[:, 2], vecs[:, 0]
-    if np.sum(d @ x >= 0) < np.sum(d @ x < 0):
-        x = -x
-    if np.sum(d @ z >= 0) < np.sum(d @ z < 0):
-        z = -z
+    x = _disambiguate(vecs[:, 2], d, w)
+    z = _disambiguate(vecs[:, 0], d, w)
     y = np.cross(z, x)
     return np.stack([x, y, z])
 
