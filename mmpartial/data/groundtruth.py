@@ -12,8 +12,9 @@ region when it lies on that image:
    the image triangle), ``tau = 0.5``: vertices inside sit at chord distance, far below ``h``;
    another sheet of the surface (the far side of a tail, a touching limb) is further away;
 3. if ``p`` lies on a *boundary* edge or corner of the image, ``v`` is beyond the mapped partial
-   boundary unless its offset in the full tangent plane is below ``tol_t * h`` (``tol_t = 0.1``),
-   so the mask boundary lies where the partial's boundary maps.
+   boundary unless its offset in the full tangent plane is below ``tol_t`` (0.1) times the full
+   edge length at ``v``, so the mask boundary lies where the partial's boundary maps, to the full
+   shape's resolution.
 
 Every full vertex is tested against the whole image surface, not only against the ground-truth
 points, so the region has no holes caused by sampling density. A normal-agreement test is *not*
@@ -23,7 +24,9 @@ normals that disagree with neighbouring faces, so such a test removed valid vert
 
 Clean-up afterwards (both counted in :class:`RegionInfo`): complement components that no mapped
 partial boundary point touches (a real cut always leaves a partial boundary loop around the
-removed part) and smaller than ``max_hole_frac`` of the full area are filled; mask components
+removed part) and smaller than ``max_hole_frac`` of the full area are filled, and so are
+complement components of at most ``max_pocket_vertices`` (4) vertices anywhere (single outside
+vertices enclosed by mask vertices where the mask boundary zig-zags along the cut); mask components
 smaller than ``min_island_frac`` of the region are dropped. On the 120 SHREC'16 cuts this changes
 a few single vertices (numbers in docs/data.md).
 """
@@ -36,12 +39,13 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..mesh import Mesh, edge_face_counts
+from ..mesh import Mesh
 from ..operators import face_areas, lumped_mass, vertex_normals
 
 TAU = 0.5
 TOL_T = 0.1
 MAX_HOLE_FRAC = 0.01
+MAX_POCKET_VERTICES = 4
 MIN_ISLAND_FRAC = 0.002
 
 
@@ -131,13 +135,46 @@ def points_from_barycentric(V, F, tri, weights) -> np.ndarray:
     return np.einsum("kj,kjd->kd", weights, V[F[tri]])
 
 
+def edge_counts(F) -> tuple[np.ndarray, np.ndarray]:
+    """Like :func:`mmpartial.mesh.edge_face_counts` (unique sorted edges (e, 2), faces per edge),
+    with 1-D integer keys (several times faster on 10^4-vertex meshes)."""
+    F = np.asarray(F, dtype=np.int64)
+    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    a, b = np.minimum(E[:, 0], E[:, 1]), np.maximum(E[:, 0], E[:, 1])
+    n = int(F.max()) + 1 if F.size else 1
+    keys, counts = np.unique(a * n + b, return_counts=True)
+    return np.stack([keys // n, keys % n], axis=1), counts
+
+
 def _mean_edge_length_per_vertex(V, F) -> np.ndarray:
-    edges, _ = edge_face_counts(F)
+    edges, _ = edge_counts(F)
     length = np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)
     n = V.shape[0]
     tot = np.bincount(edges.ravel(), weights=np.repeat(length, 2), minlength=n)
     cnt = np.bincount(edges.ravel(), minlength=n)
     return np.divide(tot, cnt, out=np.full(n, length.mean()), where=cnt > 0)
+
+
+_FULL_CACHE: dict = {}
+
+
+def _full_arrays(V, F) -> dict:
+    """Per-full-shape arrays reused across the samples of a class (keyed by array identity)."""
+    key = (id(V), id(F))
+    hit = _FULL_CACHE.get(key)
+    if hit is not None and hit["V"] is V and hit["F"] is F:
+        return hit
+    if len(_FULL_CACHE) >= 16:
+        _FULL_CACHE.pop(next(iter(_FULL_CACHE)))
+    edges, counts = edge_counts(F)
+    own = np.zeros(V.shape[0], bool)
+    own[edges[counts == 1].ravel()] = True
+    length = np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)
+    arr = {"V": V, "F": F, "h": _mean_edge_length_per_vertex(V, F), "N": vertex_normals(V, F),
+           "mass": lumped_mass(V, F), "A": _adjacency(F, V.shape[0]), "tree": cKDTree(V),
+           "own_boundary": own, "h_median": float(np.median(length))}
+    _FULL_CACHE[key] = arr
+    return arr
 
 
 def _adjacency(F, n) -> sp.csr_matrix:
@@ -178,7 +215,7 @@ class RegionInfo:
 
 def image_boundary(Fp: np.ndarray, n_partial: int):
     """Boundary edges (e, 2) sorted and boundary vertices (n_partial,) bool of the partial faces."""
-    edges, counts = edge_face_counts(Fp)
+    edges, counts = edge_counts(Fp)
     bedges = edges[counts == 1]
     bverts = np.zeros(n_partial, bool)
     bverts[bedges.ravel()] = True
@@ -194,6 +231,7 @@ def region_from_image(
     max_hole_frac: float = MAX_HOLE_FRAC,
     min_island_frac: float = MIN_ISLAND_FRAC,
     n_candidates: int = 16,
+    max_pocket_vertices: int = MAX_POCKET_VERTICES,
     return_info: bool = False,
 ):
     """Ground-truth region on ``full`` from the image of a partial shape (see module docstring).
@@ -217,8 +255,10 @@ def region_from_image(
     sp_ = closest_points_on_mesh(V, X, Fp, n_candidates=n_candidates)
     tri = X[Fp[sp_.face]]
     elen = np.linalg.norm(tri - tri[:, [1, 2, 0]], axis=2).mean(axis=1)
-    h = np.maximum(_mean_edge_length_per_vertex(V, F), elen)
-    N = vertex_normals(V, F)
+    fa = _full_arrays(V, F)
+    h_full = fa["h"]
+    h = np.maximum(h_full, elen)
+    N = fa["N"]
     near = sp_.distance <= tau * h
 
     # closest point on a boundary edge / vertex of the image?
@@ -241,13 +281,35 @@ def region_from_image(
         on_boundary[two] = bverts[corners[two, c]]
     off = V - sp_.point
     tang = off - _dot(off, N)[:, None] * N
-    beyond = on_boundary & (np.linalg.norm(tang, axis=1) > tol_t * h)
+    beyond = on_boundary & (np.linalg.norm(tang, axis=1) > tol_t * h_full)
     mask = near & ~beyond
 
-    mass = lumped_mass(V, F)
-    A = _adjacency(F, n)
-    total = mass.sum()
-    # mask islands
+    bpts = X[np.flatnonzero(bverts)]
+    mask, holes, islands = clean_region(V, F, mask, bpts, max_hole_frac, min_island_frac, max_pocket_vertices)
+    if not return_info:
+        return mask
+    info = RegionInfo(distance=sp_.distance, image_area=float(face_areas(X, Fp).sum()),
+                      holes_filled=holes, islands_removed=islands, boundary_points=bpts,
+                      tests={"near": near, "beyond": beyond, "h": h})
+    return mask, info
+
+
+def clean_region(V, F, mask, boundary_points, max_hole_frac: float = MAX_HOLE_FRAC,
+                 min_island_frac: float = MIN_ISLAND_FRAC, max_pocket_vertices: int = MAX_POCKET_VERTICES):
+    """Fill sampling holes and drop islands of a region (see the module docstring).
+
+    Args:
+        V, F: the full shape; mask: (n,) bool region; boundary_points: (b, 3) mapped partial
+            boundary points (a complement component near one is a real cut and is kept unless it
+            has at most ``max_pocket_vertices`` vertices).
+
+    Returns:
+        ``(mask, holes_filled, islands_removed)`` (a new mask).
+    """
+    n = V.shape[0]
+    mask = np.array(mask, bool)
+    fa = _full_arrays(V, F)
+    mass, A = fa["mass"], fa["A"]
     islands = 0
     lab = _components(A, mask)
     if mask.any():
@@ -255,28 +317,22 @@ def region_from_image(
         small = np.flatnonzero(area < min_island_frac * area.sum())
         islands = small.size
         mask[np.isin(lab, small) & mask] = False
-    # sampling holes: complement components no mapped partial boundary point touches
     holes = 0
-    bpts = X[np.flatnonzero(bverts)]
     lab = _components(A, ~mask)
     if (~mask).any():
         touched = np.zeros(lab.max() + 1, bool)
-        if bpts.shape[0]:
-            _, nv = cKDTree(V).query(bpts, k=1)
+        if len(boundary_points):
+            _, nv = fa["tree"].query(boundary_points, k=1)
             ring = np.zeros(n, bool)
             ring[nv] = True
             ring |= (A @ ring.astype(np.int8)) > 0
             touched[np.unique(lab[ring & ~mask])] = True
         area = np.bincount(lab[~mask], weights=mass[~mask], minlength=touched.size)
-        fill = np.flatnonzero(~touched & (area < max_hole_frac * total))
+        size = np.bincount(lab[~mask], minlength=touched.size)
+        fill = np.flatnonzero((~touched & (area < max_hole_frac * mass.sum())) | (size <= max_pocket_vertices))
         holes = fill.size
         mask[np.isin(lab, fill) & ~mask] = True
-    if not return_info:
-        return mask
-    info = RegionInfo(distance=sp_.distance, image_area=float(face_areas(X, Fp).sum()),
-                      holes_filled=holes, islands_removed=islands, boundary_points=bpts,
-                      tests={"near": near, "beyond": beyond, "h": h})
-    return mask, info
+    return mask, holes, islands
 
 
 def matched_faces(Fp: np.ndarray, matched: np.ndarray) -> np.ndarray:
@@ -322,11 +378,19 @@ def mask_boundary_vertices(F, mask) -> np.ndarray:
     return mask & ((A @ (~mask).astype(np.int8)) > 0)
 
 
+def _sample_segments(A, B, step: float) -> np.ndarray:
+    """Points along segments A[i]-B[i] (k, 3), ends included, at most ``step`` apart."""
+    n = np.maximum(1, np.ceil(np.linalg.norm(B - A, axis=1) / step).astype(int))
+    seg = np.repeat(np.arange(A.shape[0]), n + 1)
+    t = np.concatenate([np.linspace(0, 1, m + 1) for m in n])
+    return A[seg] + t[:, None] * (B[seg] - A[seg])
+
+
 def boundary_agreement(full: Mesh, mask, X, Fp) -> dict:
     """How well the mask's boundary follows the mapped partial boundary.
 
-    ``forward``: distance of each mapped partial boundary point (corners and edge midpoints of the
-    image's boundary edges) to the nearest mask-boundary vertex (a mask vertex with a neighbour
+    ``forward``: distance of each mapped partial boundary point (the image's boundary edges
+    sampled every ``h / 4``) to the nearest mask-boundary vertex (a mask vertex with a neighbour
     outside the mask, or on the full shape's own boundary); ``backward``: distance of each
     mask-boundary vertex not on the full shape's own boundary to the nearest such point. Both in
     units of the full shape's median edge length ``h``. Returns medians, 95th percentiles and
@@ -334,16 +398,14 @@ def boundary_agreement(full: Mesh, mask, X, Fp) -> dict:
     """
     V, F = full.V, full.F
     mask = np.asarray(mask, bool)
-    edges, counts = edge_face_counts(F)
-    h = float(np.median(np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)))
-    own_boundary = np.zeros(V.shape[0], bool)
-    own_boundary[edges[counts == 1].ravel()] = True
+    fa = _full_arrays(V, F)
+    h, own_boundary = fa["h_median"], fa["own_boundary"]
     # the partial boundary may also map onto the full shape's own boundary (SHREC'16 cat and dog
     # have open eyes), so mask vertices there count as mask boundary for the forward distance
     mb_cut = mask_boundary_vertices(F, mask)
     mb = np.flatnonzero(mb_cut | (mask & own_boundary))
     bedges, _ = image_boundary(np.asarray(Fp), X.shape[0])
-    pts = np.concatenate([X[np.unique(bedges)], 0.5 * (X[bedges[:, 0]] + X[bedges[:, 1]])]) if bedges.size else np.zeros((0, 3))
+    pts = _sample_segments(X[bedges[:, 0]], X[bedges[:, 1]], 0.25 * h) if bedges.size else np.zeros((0, 3))
     out = {"h": h}
     for key, src, dst in (("forward", pts, V[mb]), ("backward", V[mb_cut & ~own_boundary], pts)):
         if src.shape[0] == 0 or dst.shape[0] == 0:

@@ -346,6 +346,16 @@ def make_benchmark(seed: int = 0, n_classes: int = 3, poses_per_class: int = 2, 
     Returns:
         ``n_classes * poses_per_class * partials_per_pose`` samples, class by class.
     """
+    return [s for s, _, _ in make_benchmark_barycentric(seed, n_classes, poses_per_class, partials_per_pose,
+                                                        n_vertices, remesh, keep)]
+
+
+def make_benchmark_barycentric(seed: int = 0, n_classes: int = 3, poses_per_class: int = 2,
+                               partials_per_pose: int = 2, n_vertices: int = 2000, remesh=(0.6, 0.9),
+                               keep=(0.3, 0.7)) -> list[tuple[Sample, np.ndarray, np.ndarray]]:
+    """Like :func:`make_benchmark`, with each sample's barycentric ground truth:
+    ``(sample, tri, weights)``, tri (n_partial,) 0-based full faces, weights (n_partial, 3) (the
+    SHREC'16 ``baryc_gt`` form, from closest points on the posed full shape)."""
     order = ["quadruped", "biped", "star", "hexapod", "snake", "tripod"]
     if not 1 <= n_classes <= len(order):
         raise ValueError(f"n_classes must be in [1, {len(order)}], got {n_classes}")
@@ -365,8 +375,8 @@ def make_benchmark(seed: int = 0, n_classes: int = 3, poses_per_class: int = 2, 
                 sp_ = closest_points_on_mesh(partial.V, Vp, full.F)
                 corr = corr_from_barycentric(full.F, sp_.face, sp_.weights)
                 gt = _exact_region(full.F, Vp, nrm, off, corr)
-                out.append(Sample(name=f"syn_{template}_{i}", cls=template, partial=partial, full=full,
-                                  gt_full=gt, gt_partial=np.ones(partial.n_vertices, bool), corr=corr,
-                                  fold=i % 3))
+                out.append((Sample(name=f"syn_{template}_{i}", cls=template, partial=partial, full=full,
+                                   gt_full=gt, gt_partial=np.ones(partial.n_vertices, bool), corr=corr,
+                                   fold=i % 3), sp_.face, sp_.weights))
                 i += 1
     return out
