@@ -4,8 +4,8 @@ Writes ``bench/results/spectral.json``. For each shape (the 8 SHREC'16 null shap
 
 * ``build_s``: time to read nothing, only to build W, mass, boundary, K, s (``operator_bundle``);
 * ``eig_s``: one generalized eigen-solve per (k in {20, 128}, metric in {lbo, si}), Dirichlet,
-  with the default solver (cholespy shift-invert) and with scipy ``eigsh``'s own shift-invert
-  (splu) as the baseline in the same run;
+  with the default solver (cholespy shift-invert + missed-eigenpair check), without the check,
+  and with scipy ``eigsh``'s own shift-invert (splu) as the baseline in the same run;
 * ``hamiltonian``: a sequence of ``--n-solves`` Hamiltonians (k = 20, regular metric, Dirichlet
   boundary) whose potential is a smooth step that moves a little between solves (like the
   alignment's iterations), solved by each strategy of :class:`mmpartial.spectra.HamiltonianSolver`
@@ -43,7 +43,15 @@ from mmpartial.spectra import HamiltonianSolver, eigs_free, generalized_eigs, sa
 DATA = Path(os.environ.get("MMPARTIAL_DATA", REPO.parent / "shared" / "data")) / "shrec16"
 NULL = ["cat", "centaur", "david", "dog", "horse", "michael", "victoria", "wolf"]
 CUTS = ["cuts_david_shape_5", "cuts_dog_shape_12", "cuts_wolf_shape_3"]
-STRATEGIES = ["cholespy", "splu", "cholespy_v0", "lobpcg"]
+# name -> HamiltonianSolver arguments; "+check" runs the missed-eigenpair recovery after ARPACK
+STRATEGIES = {
+    "cholespy": dict(factorization="cholespy", check=False),
+    "splu": dict(factorization="splu", check=False),
+    "cholespy_v0": dict(factorization="cholespy_v0", check=False),
+    "lobpcg": dict(factorization="lobpcg", check=False),
+    "cholespy+check": dict(factorization="cholespy", check=True),
+    "cholespy_v0+check (default)": dict(factorization="cholespy_v0", check=True),
+}
 
 
 def timed(fn, *a, **kw):
@@ -76,7 +84,7 @@ def hamiltonian_bench(bundle, n_solves, k=20, tol=1e-6, rounds=2):
     ev0, _ = generalized_eigs(bundle.W, mass, k, pinned=pinned, tol=1e-10)
     tau = 5.0 * float(ev0[-1])
     vs = list(potentials(bundle, n_solves, tau))
-    ref_solver = HamiltonianSolver(bundle.W, mass, k, pinned=pinned, tol=1e-12)
+    ref_solver = HamiltonianSolver(bundle.W, mass, k, pinned=pinned, tol=1e-12, factorization="cholespy")
     refs = [ref_solver.solve(v)[0] for v in vs]
     out = {"k": k, "tol": tol, "n_solves": n_solves, "tau": tau, "strategies": {}}
 
@@ -98,8 +106,8 @@ def hamiltonian_bench(bundle, n_solves, k=20, tol=1e-6, rounds=2):
     for _ in range(rounds):  # strategies interleaved round by round, so slow drifts in load hit all
         record("scipy_eigsh_splu_baseline",
                lambda v: baseline_eigs(Wff + sp.diags(mff * v[free]), mff, k, safe_sigma(mff, v[free]), tol)[0])
-        for name in STRATEGIES:
-            solver = HamiltonianSolver(bundle.W, mass, k, pinned=pinned, tol=tol, factorization=name)
+        for name, kw in STRATEGIES.items():
+            solver = HamiltonianSolver(bundle.W, mass, k, pinned=pinned, tol=tol, **kw)
             record(name, lambda v, s=solver: s.solve(v)[0])
     base = out["strategies"]["scipy_eigsh_splu_baseline"]["per_solve_s"]
     for rec in out["strategies"].values():
@@ -120,10 +128,11 @@ def shape_bench(path, n_solves):
         for metric in ("lbo", "si"):
             mass = bundle.metric_mass(metric)
             (ev, _), t = timed(generalized_eigs, bundle.W, mass, k, pinned=bundle.boundary)
+            (_, _), t_nc = timed(generalized_eigs, bundle.W, mass, k, pinned=bundle.boundary, check=False)
             mff = mass[free]
             (evb, _), tb = timed(baseline_eigs, Wff, mff, k, safe_sigma(mff), 1e-8)
             rec["eig_s"][f"k{k}_{metric}"] = {
-                "cholespy_s": t, "scipy_splu_baseline_s": tb, "ratio": t / tb,
+                "cholespy_s": t, "cholespy_nocheck_s": t_nc, "scipy_splu_baseline_s": tb, "ratio": t / tb,
                 "max_rel_diff": float(np.max(np.abs(ev - evb) / np.abs(evb))),
             }
     rec["hamiltonian"] = hamiltonian_bench(bundle, n_solves)
@@ -172,7 +181,8 @@ def main(argv=None):
         for name in args.probe:
             mesh = read_mesh(_path(name), quiet=True)
             h = hamiltonian_bench(operator_bundle(mesh), args.n_solves)
-            rows[name] = {s: h["strategies"][s]["per_solve_s"] for s in ("cholespy_v0", "scipy_eigsh_splu_baseline")}
+            rows[name] = {s: h["strategies"][s]["per_solve_s"]
+                          for s in ("cholespy_v0+check (default)", "scipy_eigsh_splu_baseline")}
         print(json.dumps(rows))
         return 0
     names = args.shapes or NULL + CUTS

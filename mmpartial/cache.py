@@ -168,6 +168,7 @@ class OperatorBundle:
     alpha: float
     eps: float
     cache: OperatorCache | None = None
+    laplacian: str = "cotan"
     _spectra: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -205,7 +206,7 @@ class OperatorBundle:
                 and not a["evecs"][pinned].any()
             )
 
-        params = {"k": k, "metric": metric, "bc": bc, "impl": implementation_fingerprint()}
+        params = {"k": k, "metric": metric, "bc": bc, "laplacian": self.laplacian, "impl": implementation_fingerprint()}
         if metric == "si":
             params.update(alpha=self.alpha, eps=self.eps)
         if self.cache is None:
@@ -221,17 +222,26 @@ def operator_bundle(
     alpha: float = ops.DEFAULT_ALPHA,
     eps: float = ops.DEFAULT_EPS,
     cache: OperatorCache | str | os.PathLike | None = None,
+    laplacian: str = "cotan",
 ) -> OperatorBundle:
-    """Build the :class:`OperatorBundle` of a validated mesh (spectra computed lazily)."""
+    """Build the :class:`OperatorBundle` of a validated mesh (spectra computed lazily).
+
+    ``laplacian``: ``"cotan"`` (default; the paper's cotangent stiffness with barycentric mass) or
+    ``"intrinsic"`` (:func:`mmpartial.operators.intrinsic_laplacian`, robust on meshes with slivers).
+    """
+    if laplacian not in ops.LAPLACIANS:
+        raise ValueError(f"laplacian must be one of {ops.LAPLACIANS}, got {laplacian!r}")
     if cache is not None and not isinstance(cache, OperatorCache):
         cache = OperatorCache(cache)
     V, F = mesh.V, mesh.F
-    W = ops.stiffness(V, F)
-    mass = ops.lumped_mass(V, F)
+    if laplacian == "cotan":
+        W, mass = ops.stiffness(V, F), ops.lumped_mass(V, F)
+    else:
+        W, mass = ops.intrinsic_laplacian(V, F)
     boundary = ops.boundary_vertices(F, V.shape[0])
     K = ops.gaussian_curvature(V, F, mass, boundary)
     s = ops.scale_invariant_factor(K, alpha, eps)
     return OperatorBundle(
         V=V, F=F, W=W, mass=mass, boundary=boundary, K=K, s=s, mass_si=s * mass,
-        alpha=alpha, eps=eps, cache=cache,
+        alpha=alpha, eps=eps, cache=cache, laplacian=laplacian,
     )

@@ -14,7 +14,7 @@ face index out of range       error      ``F`` refers to vertices that do not ex
 non-triangle faces            warning    polygons are fan-triangulated (files: :mod:`mmpartial.io`;
                                          arrays: (m, 4) quads split along their 0-2 diagonal)
 face with a repeated vertex   warning    face removed (it has no area); vertices untouched
-duplicated face               warning    later copies removed (same 3 vertices as an earlier face)
+duplicated face               warning    kept (face indices stay those of the file); counts twice
 zero-area face (collinear)    warning    kept; its cotangent weights are zeroed by the operators
 unreferenced vertices         warning    kept (indices preserved); excluded from spectra (pinned)
 non-manifold edges            warning    kept; an edge with one face is boundary, >2 faces is not
@@ -51,6 +51,7 @@ class ValidationReport:
     n_faces: int = 0
     removed_faces: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     zero_area_faces: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    duplicate_faces: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     unreferenced_vertices: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     nonmanifold_edges: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
     n_components: int = 1
@@ -167,8 +168,8 @@ def validate_mesh(V, F, source: str | None = None, quiet: bool = False):
 
     Returns:
         ``(V, F, report)``: V as (n, 3) float64 (unchanged), F as (m', 3) int64 with faces that have
-        a repeated vertex and duplicated faces removed (``report.kept_faces`` maps the new face
-        indices to the original ones; None when nothing was removed), and a :class:`ValidationReport`.
+        a repeated vertex removed (``report.kept_faces`` maps the new face indices to the original
+        ones; None when nothing was removed), and a :class:`ValidationReport`.
 
     Raises:
         MeshError: on NaN/inf coordinates, out-of-range or negative indices, wrong shapes, empty mesh.
@@ -217,8 +218,12 @@ def validate_mesh(V, F, source: str | None = None, quiet: bool = False):
         warn(f"removed {repeated.size} faces with a repeated vertex (face {_first(repeated)})")
     duplicate = duplicate_faces(F, exclude=repeated)
     if duplicate.size:
-        warn(f"removed {duplicate.size} duplicated faces (same three vertices as an earlier face; face {_first(duplicate)})")
-    repeated = np.union1d(repeated, duplicate).astype(np.int64)
+        # kept, so that face indices (which ground truth may use) stay those of the file
+        report.duplicate_faces = duplicate
+        warn(
+            f"{duplicate.size} duplicated faces kept (same three vertices as an earlier face; face "
+            f"{_first(duplicate)}); they count twice in stiffness and mass"
+        )
     if repeated.size:
         report.removed_faces = repeated
         if repeated.size == F.shape[0]:

@@ -204,3 +204,27 @@ def mass_from_lengths(lengths: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
     """(n,) barycentric lumped mass from intrinsic edge lengths (Heron areas)."""
     a = _heron_areas(lengths) / 3.0
     return np.bincount(F.ravel(), weights=np.repeat(a, 3), minlength=n)
+
+
+LAPLACIANS = ("cotan", "intrinsic")
+
+
+def intrinsic_laplacian(V: np.ndarray, F: np.ndarray, mollify_factor: float = 1e-5):
+    """Stiffness and mass of the intrinsic Delaunay triangulation (robust_laplacian, Sharp & Crane 2020).
+
+    The cotangent weights of a mesh with boundary slivers or badly obtuse triangles can be large and
+    negative, and its spectrum then converges slowly or not at all; the intrinsic Delaunay
+    Laplacian of the same surface has non-negative weights. Non-manifold input is handled through
+    the tufted cover.
+
+    Returns:
+        W (n, n) CSR PSD stiffness (same convention as :func:`stiffness`), mass (n,) barycentric
+        mass of the intrinsic triangulation (L^2).
+    """
+    import robust_laplacian
+
+    L, M = robust_laplacian.mesh_laplacian(
+        np.ascontiguousarray(V, dtype=np.float64), np.ascontiguousarray(F, dtype=np.int64),
+        mollify_factor=mollify_factor,
+    )
+    return sp.csr_matrix(L), np.asarray(M.diagonal(), dtype=np.float64)

@@ -108,7 +108,7 @@ def safe_sigma(mass: np.ndarray, potential: np.ndarray | None = None) -> float:
     return vmin + default_sigma(mass)
 
 
-def _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0):
+def _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check=False):
     A = (Hff - sigma * sp.diags(mff)).tocsc()
     with blas_threads_limit():
         OPinv = FACTORIZATIONS[factorization](A)
@@ -116,8 +116,53 @@ def _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0):
             Hff, k=k, M=sp.diags(mff).tocsc(), sigma=sigma, which="LM", OPinv=OPinv,
             tol=tol, ncv=ncv, maxiter=maxiter, v0=v0,
         )
-    if not (np.all(np.isfinite(evals)) and np.all(np.isfinite(evecs))):
-        raise SpectralError("non-finite eigenpairs")
+        if not (np.all(np.isfinite(evals)) and np.all(np.isfinite(evecs))):
+            raise SpectralError("non-finite eigenpairs")
+        if check:
+            evals, evecs = _recover_missed(mff, evals, evecs, OPinv, sigma, tol)
+    return evals, evecs
+
+
+def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20):
+    """Find eigenpairs that ARPACK skipped and merge them in (keeping the k smallest).
+
+    A single-vector Krylov method finds copies of an exactly multiple eigenvalue only through
+    rounding, so on symmetric shapes (a sphere: multiplicity 2l + 1) it can return a later
+    eigenvalue instead of a copy. Deflated restart: with ``Y = M^1/2 X`` (orthonormal), the
+    symmetric shift-invert operator ``S = M^1/2 (H - sigma M)^-1 M^1/2`` restricted to the
+    complement of ``Y`` is searched (same factorization) for its ``p`` largest eigenvalues
+    ``mu``; any ``lambda = sigma + 1 / mu`` below the largest found eigenvalue is a missed one.
+    Repeats until none is found.
+    """
+    nf, k = evecs.shape
+    p = min(p, nf - k - 1)
+    if p < 1:
+        return evals, evecs
+    sq = np.sqrt(mff)
+    order = np.argsort(evals)
+    evals, evecs = evals[order], evecs[:, order]
+    for _ in range(max_rounds):
+        Y = evecs * sq[:, None]
+
+        def matvec(y, Y=Y):
+            y = np.ravel(y)
+            y = y - Y @ (Y.T @ y)
+            z = sq * OPinv.matvec(sq * y)
+            return z - Y @ (Y.T @ z)
+
+        S = sla.LinearOperator((nf, nf), matvec=matvec, dtype=np.float64)
+        mu, Z = sla.eigsh(S, k=p, which="LA", tol=tol, ncv=min(nf, max(2 * p + 1, 20)))
+        ok = mu > 0
+        lam = sigma + 1.0 / mu[ok]
+        scale = max(abs(evals[-1]), abs(sigma))
+        new = lam < evals[-1] - 10 * tol * scale
+        if not new.any():
+            return evals, evecs
+        X_new = Z[:, ok][:, new] / sq[:, None]
+        evals = np.concatenate([evals, lam[new]])
+        evecs = np.hstack([evecs, X_new])
+        order = np.argsort(evals)[:k]
+        evals, evecs = evals[order], evecs[:, order]
     return evals, evecs
 
 
@@ -136,7 +181,8 @@ def _check_inputs(Hff, mff, k):
         raise SpectralError("operator has NaN/inf entries")
 
 
-def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=None, ncv=None, maxiter=None):
+def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=None, ncv=None, maxiter=None,
+              check=True):
     """Eigenpairs of the reduced system (free vertices only); see :func:`generalized_eigs`.
 
     Args:
@@ -145,6 +191,8 @@ def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=No
         tol: ARPACK relative tolerance; factorization: ``"cholespy"`` or ``"splu"``.
         v0: (nf,) ARPACK start vector; ncv, maxiter: ARPACK settings (defaults: ``max(2k+1, 20)``,
             ARPACK's own).
+        check: recover eigenpairs ARPACK skipped (copies of multiple eigenvalues), see
+            :func:`_recover_missed`.
 
     Returns:
         evals (k,) ascending, evecs (nf, k) mass-orthonormal.
@@ -161,7 +209,7 @@ def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=No
         ncv = max(2 * k + 1, 20)
     ncv = min(nf, ncv)
     try:
-        evals, evecs = _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0)
+        evals, evecs = _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check)
     except (sla.ArpackNoConvergence, sla.ArpackError, RuntimeError, ValueError) as first:
         base = default_sigma(mff)
         sigma_r = min(sigma, 0.0) + 10.0 * base
@@ -172,7 +220,7 @@ def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=No
             stacklevel=2,
         )
         try:
-            evals, evecs = _solve_once(Hff, mff, k, sigma_r, tol, "splu", min(nf, 2 * ncv), 20 * nf, None)
+            evals, evecs = _solve_once(Hff, mff, k, sigma_r, tol, "splu", min(nf, 2 * ncv), 20 * nf, None, check)
         except Exception as second:
             raise SpectralError(
                 f"eigen-solve failed ({first!r}), and again after regularisation "
@@ -202,6 +250,7 @@ def generalized_eigs(
     sigma: float | None = None,
     tol: float = 1e-8,
     factorization: str = "cholespy",
+    check: bool = True,
 ):
     """k smallest eigenpairs of ``(W + diag(mass * potential)) phi = lambda diag(mass) phi``.
 
@@ -213,6 +262,7 @@ def generalized_eigs(
             Vertices with zero mass are always pinned.
         potential: (n,) v (units of lambda, 1/L^2), or None for v = 0.
         sigma: shift (default :func:`safe_sigma`).
+        check: recover eigenpairs ARPACK skipped (copies of exactly multiple eigenvalues).
 
     Returns:
         evals (k,) ascending, evecs (n, k) mass-orthonormal, zero on pinned vertices.
@@ -231,7 +281,7 @@ def generalized_eigs(
     Hff = H[free][:, free]
     if sigma is None:
         sigma = safe_sigma(mass[free], None if potential is None else potential[free])
-    evals, evecs_f = eigs_free(Hff, mass[free], k, sigma, tol, factorization)
+    evals, evecs_f = eigs_free(Hff, mass[free], k, sigma, tol, factorization, check=check)
     evecs = np.zeros((n, k))
     evecs[free] = evecs_f
     return evals, evecs
@@ -261,9 +311,14 @@ class HamiltonianSolver:
         pinned: (n,) bool Dirichlet vertices (the full shape's boundary in the paper's setting).
         tol: ARPACK relative tolerance (1e-6 is ample for the alignment's cost).
         factorization: the strategy, one of :data:`SOLVER_STRATEGIES`.
+        check: after each ARPACK solve, recover eigenpairs it skipped (copies of exactly multiple
+            eigenvalues, e.g. on symmetric synthetic shapes); ``False`` is faster and safe when
+            the spectrum has no exact multiplicities (see docs/foundation.md).
     """
 
-    def __init__(self, W, mass, k: int, pinned=None, tol: float = 1e-6, factorization: str = "cholespy_v0"):
+    def __init__(self, W, mass, k: int, pinned=None, tol: float = 1e-6, factorization: str = "cholespy_v0",
+                 check: bool = True):
+        self.check = bool(check)
         if factorization not in SOLVER_STRATEGIES:
             raise ValueError(f"factorization must be one of {SOLVER_STRATEGIES}, got {factorization!r}")
         n = W.shape[0]
@@ -296,7 +351,7 @@ class HamiltonianSolver:
         else:
             fac = "splu" if strat == "splu" else "cholespy"
             v0 = self._prev[1].sum(axis=1) if strat == "cholespy_v0" and self._prev is not None else None
-            evals, evecs_f = eigs_free(Hff, self.mff, self.k, sigma, self.tol, fac, v0=v0)
+            evals, evecs_f = eigs_free(Hff, self.mff, self.k, sigma, self.tol, fac, v0=v0, check=self.check)
         if strat in ("lobpcg", "cholespy_v0"):
             self._prev = (evals, evecs_f)
         self.n_solves += 1

@@ -213,11 +213,12 @@ def test_degenerate_faces():
         mesh = Mesh.from_arrays(V, F_bad)
     msgs = " | ".join(str(w.message) for w in rec)
     assert "removed 1 faces with a repeated vertex (face 8)" in msgs
-    assert "removed 1 duplicated faces" in msgs and "face 10" in msgs
+    assert "1 duplicated faces kept" in msgs and "face 10" in msgs
     assert "1 zero-area faces kept" in msgs and "face 9" in msgs
     assert np.array_equal(mesh.V, V)  # vertex indexing untouched
-    assert mesh.report.removed_faces.tolist() == [8, 10]
-    assert mesh.report.kept_faces.tolist() == list(range(8)) + [9]
+    assert mesh.report.removed_faces.tolist() == [8]
+    assert mesh.report.duplicate_faces.tolist() == [10]
+    assert mesh.report.kept_faces.tolist() == list(range(8)) + [9, 10]
     assert mesh.report.zero_area_faces.tolist() == [9]  # index into the original faces
     assert np.array_equal(mesh.F, F_bad[mesh.report.kept_faces])
     # the zero-area face gets no stiffness and no mass: its two private vertices are pinned
