@@ -153,7 +153,7 @@ def surface_nets(values: np.ndarray, origin, cell: float):
             return vid[tuple(c.T)]
 
         q = np.stack([cell_at(1, 1), cell_at(0, 1), cell_at(0, 0), cell_at(1, 0)], 1)
-        flip = inside[tuple(e.T)]  # inside -> outside along +axis: normal points +axis
+        flip = ~inside[tuple(e.T)]  # orient so the normal points from inside to outside
         q[flip] = q[flip][:, ::-1]
         quads.append(q)
     Q = np.concatenate(quads)
