@@ -656,3 +656,84 @@ def multistart(partial: Mesh, full: Mesh, config: RefineConfig | None = None, re
                         n_iter=sum(res.n_iter for _, res in finals) + sum(s.n_iter for s in screened),
                         n_eval=sum(res.n_eval for _, res in finals) + sum(s.n_eval for s in screened),
                         starts=info, config=dataclasses.asdict(cfg))
+
+
+# ----------------------------------------------------------------------------- CLI
+
+def load_mask_file(path, n: int) -> np.ndarray:
+    """(n,) bool mask from ``.npy`` (bool or 0/1) or text (one 0/1 per line)."""
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"{path}: no such mask file")
+    try:
+        arr = np.load(path) if path.suffix == ".npy" else np.loadtxt(path)
+    except Exception as exc:
+        raise ValueError(f"{path}: unreadable mask ({exc})") from exc
+    arr = np.asarray(arr).ravel()
+    if arr.shape != (n,):
+        raise ValueError(f"{path}: mask has {arr.size} entries, the full shape has {n} vertices")
+    if not np.all(np.isin(arr, (0, 1))):
+        raise ValueError(f"{path}: mask entries must be 0/1 or bool")
+    return arr.astype(bool)
+
+
+def _parse_sets(items) -> dict:
+    import yaml
+
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ValueError(f"--set expects key=value, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = yaml.safe_load(v)
+    return out
+
+
+def _cli_refine(args) -> int:
+    import json
+    import sys
+
+    from .io import read_mesh
+
+    try:
+        overrides = _parse_sets(args.set)
+        if args.mode:
+            overrides["mode"] = args.mode
+        cfg = RefineConfig.from_yaml(args.config)
+        cfg = RefineConfig(**{**dataclasses.asdict(cfg), **overrides})
+        partial, full = read_mesh(args.partial), read_mesh(args.full)
+        if args.init_mask:
+            init = load_mask_file(args.init_mask, full.n_vertices)
+            res = refine(partial, full, init, cfg)
+        else:
+            res = multistart(partial, full, cfg)
+    except (ValueError, TypeError) as exc:
+        print(f"mmpartial refine: error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.suffix == ".npy":
+        np.save(out, res.mask)
+    else:
+        np.savetxt(out, res.mask.astype(int), fmt="%d")
+    summary = {"out": str(out), "n_full": int(full.n_vertices), "region_vertices": int(res.mask.sum()),
+               "cost": res.cost, "seconds": round(res.seconds, 3), "eigen_seconds": round(res.eigen_seconds, 3),
+               "n_iter": res.n_iter, "mode": cfg.mode, "init": "mask" if args.init_mask else "multistart"}
+    print(json.dumps(summary) if args.json else
+          f"{out}: {summary['region_vertices']} / {summary['n_full']} vertices in the region, "
+          f"cost {res.cost:.3g}, {res.seconds:.1f} s ({res.eigen_seconds:.1f} s eigen-solves)")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("refine", help="find the region of FULL that PARTIAL is (dual-Hamiltonian spectral alignment)")
+    p.add_argument("partial", help="partial shape mesh file")
+    p.add_argument("full", help="full shape mesh file")
+    p.add_argument("--init-mask", default=None,
+                   help="initial mask on FULL (.npy bool or text 0/1 per vertex); without it: multi-start")
+    p.add_argument("--out", required=True, help="output mask (.npy, or text 0/1 per line)")
+    p.add_argument("--config", default=None, help="YAML config (default configs/refine/default.yaml)")
+    p.add_argument("--mode", choices=MODES, default=None, help="dual | lbo | si (default from config)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config field (repeatable)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cli_refine)

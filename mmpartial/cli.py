@@ -14,6 +14,7 @@ SUBCOMMAND_MODULES = [
     "mmpartial.data.inspect",
     "mmpartial.export",
     "mmpartial.localize",
+    "mmpartial.align",
 ]
 
 
