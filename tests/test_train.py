@@ -107,3 +107,27 @@ def test_bad_config_and_overrides_are_rejected(tmp_path):
         load_config(REPO / "configs/train/default.yaml", ["--trainer.max_epochs"])
     with pytest.raises(ValueError, match="features"):
         OverlapModule({**MODEL, "features": "shot"}, LOSS, OPTIM, AUG)
+
+
+@pytest.mark.slow
+def test_train_py_runs_a_fold_end_to_end_on_the_synthetic_benchmark(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, str(REPO / "train.py"), "--config", str(REPO / "configs/train/default.yaml"), "--fold", "0",
+           "--no-progress", "--data.dataset", "synthetic", "--data.cache", str(tmp_path / "cache"),
+           "--data.synthetic", "{n_classes: 2, poses_per_class: 2, partials_per_pose: 2, n_vertices: 800}",
+           "--data.n_full", "500", "--data.n_partial", "400", "--data.k", "24", "--data.n_samples", "48",
+           "--model.width", "16", "--model.n_blocks", "2", "--model.head_blocks", "1", "--model.n_attention", "1",
+           "--trainer.max_epochs", "2", "--trainer.check_val_every_n_epoch", "1",
+           "--output.dir", str(tmp_path / "runs"), "--checkpoint.export_dir", str(tmp_path / "ck")]
+    subprocess.run(cmd, check=True, cwd=REPO, capture_output=True, timeout=900)
+    report = json.loads((tmp_path / "runs/fold0/report.json").read_text())
+    assert report["global_step"] == 2 * report["n_train"] and 0 <= report["mean_iou"] <= 1
+    assert (tmp_path / "ck/fold0.ckpt").is_file() and (tmp_path / "runs/fold0/version_0/metrics.csv").is_file()
+    # resume from last.ckpt with one more epoch continues the count
+    subprocess.run(cmd + ["--resume", "auto", "--trainer.max_epochs", "3"], check=True, cwd=REPO,
+                   capture_output=True, timeout=900)
+    report = json.loads((tmp_path / "runs/fold0/report.json").read_text())
+    assert report["global_step"] == 3 * report["n_train"] and report["resumed_from"].endswith("last.ckpt")

@@ -30,6 +30,8 @@ loss:
   bce: 1.0                 # class-balanced, area-weighted BCE
   dice: 1.0                # soft area-weighted Dice
   partial_weight: 0.5      # weight of the partial shape's mask loss
+  correspondence: 0.0      # InfoNCE on extractor features with the ground-truth map (0 = off)
+  temperature: 0.07
 optim:
   lr: 0.001
   weight_decay: 0.0001

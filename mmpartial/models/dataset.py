@@ -80,7 +80,8 @@ class PairDataset(torch.utils.data.Dataset):
     """Working-resolution pairs as dicts of tensors (one pair per item; use ``batch_size=None``).
 
     Each item holds the :data:`SHAPE_INPUTS` of the partial (``_p``) and full (``_f``) coarse shapes,
-    the targets ``target_p`` / ``target_f`` (float 0/1 at working resolution), and, to score on the
+    the targets ``target_p`` / ``target_f`` (float 0/1 at working resolution), ``corr`` (n_p,) the coarse
+    full vertex matched to each coarse partial vertex (-1: none), and, to score on the
     original full shape, ``fine_idx`` (n_fine, 3) coarse vertices and ``fine_w`` (n_fine, 3) weights
     of each original full vertex, ``fine_mass`` (n_fine,) and ``fine_gt`` (n_fine,) bool, plus
     ``index``. ``names[i]`` and ``classes[i]`` label item ``i``.
@@ -112,6 +113,11 @@ class PairDataset(torch.utils.data.Dataset):
         item.update(shape_tensors(dec_f.coarse, ops_f, scale, "_f"))
         item["target_p"] = torch.as_tensor(dec_p.mask_to_coarse(s.gt_partial), dtype=torch.float32)
         item["target_f"] = torch.as_tensor(dec_f.mask_to_coarse(s.gt_full), dtype=torch.float32)
+        # coarse partial vertex -> nearest fine partial vertex -> matched fine full vertex -> nearest coarse
+        fine_p = dec_p.to_fine.nearest_vertex
+        c = s.corr[fine_p]
+        item["corr"] = torch.as_tensor(np.where(c >= 0, dec_f.to_coarse.nearest_vertex[np.maximum(c, 0)], -1),
+                                       dtype=torch.int64)
         m = dec_f.to_coarse
         item["fine_idx"] = torch.as_tensor(m.target_F[m.faces], dtype=torch.int64)
         item["fine_w"] = torch.as_tensor(m.weights, dtype=torch.float32)

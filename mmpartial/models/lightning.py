@@ -31,6 +31,20 @@ def soft_dice(logits, target, mass):
     return 1 - 2 * inter / ((mass * p).sum() + (mass * target).sum()).clamp_min(1e-12)
 
 
+def correspondence_loss(fp, ff, samples_p, corr, temperature: float):
+    """InfoNCE: each sampled partial vertex's feature must pick its matched full vertex among all.
+
+    ``fp`` (n_p, W), ``ff`` (n_f, W) features; ``samples_p`` (S,); ``corr`` (n_p,) full vertex or -1.
+    """
+    target = corr[samples_p]
+    keep = target >= 0
+    if not bool(keep.any()):
+        return fp.new_zeros(())
+    q = torch.nn.functional.normalize(fp[samples_p[keep]], dim=1)
+    k = torch.nn.functional.normalize(ff, dim=1)
+    return torch.nn.functional.cross_entropy(q @ k.T / temperature, target[keep])
+
+
 def mask_loss(logits, target, mass, bce: float, dice: float):
     out = logits.new_zeros(())
     if bce:
@@ -65,7 +79,9 @@ class OverlapModule(pl.LightningModule):
 
     Args:
         model: keyword arguments of :class:`OverlapNet`.
-        loss: ``bce``, ``dice`` weights and ``partial_weight`` (weight of the partial shape's mask loss).
+        loss: ``bce``, ``dice`` weights, ``partial_weight`` (weight of the partial shape's mask loss),
+            ``correspondence`` (weight of :func:`correspondence_loss` on the extractor features, 0 = off)
+            and its ``temperature``.
         optim: ``lr``, ``weight_decay``, ``scheduler`` ("cosine" or "none"), ``warmup_epochs``.
         augment: ``rotation`` ("so3", "z" or "none", only used with xyz features) and
             ``independent`` (rotate the two shapes independently).
@@ -94,11 +110,15 @@ class OverlapModule(pl.LightningModule):
         return pair
 
     def pair_loss(self, pair: dict):
-        lp, lf = self(pair)
         c = self.loss_cfg
+        fp, ff, lp, lf = self.net.forward_pair(pair, features=True)
         loss_f = mask_loss(lf, pair["target_f"], pair["mass_f"], c["bce"], c["dice"])
         loss_p = mask_loss(lp, pair["target_p"], pair["mass_p"], c["bce"], c["dice"])
-        return loss_f + c["partial_weight"] * loss_p, lf
+        loss = loss_f + c["partial_weight"] * loss_p
+        if c.get("correspondence", 0.0) and "corr" in pair:
+            loss = loss + c["correspondence"] * correspondence_loss(fp, ff, pair["samples_p"], pair["corr"],
+                                                                    c.get("temperature", 0.07))
+        return loss, lf
 
     def training_step(self, pair, batch_idx):
         loss, _ = self.pair_loss(self._augment(pair))

@@ -140,6 +140,15 @@ class OverlapNet(nn.Module):
         """Logits (n_partial,), (n_full,). Per shape: :data:`SHAPE_INPUTS`, shapes as in
         :mod:`mmpartial.models.diffusionnet`; ``samples`` (S,) int64, ``knn`` (n, 3) int64 into
         ``samples``, ``knn_w`` (n, 3)."""
+        out = self.features_and_logits(xyz_p, mass_p, evals_p, evecs_p, rows_p, cols_p, gx_p, gy_p, samples_p, knn_p,
+                                       knnw_p, xyz_f, mass_f, evals_f, evecs_f, rows_f, cols_f, gx_f, gy_f, samples_f,
+                                       knn_f, knnw_f)
+        return out[2], out[3]
+
+    def features_and_logits(self, xyz_p, mass_p, evals_p, evecs_p, rows_p, cols_p, gx_p, gy_p, samples_p, knn_p,
+                            knnw_p, xyz_f, mass_f, evals_f, evecs_f, rows_f, cols_f, gx_f, gy_f, samples_f, knn_f,
+                            knnw_f):
+        """(extractor features (n_p, W), (n_f, W), logits (n_p,), (n_f,)); arguments as :meth:`forward`."""
         fp = self._extract(xyz_p, mass_p, evals_p, evecs_p, rows_p, cols_p, gx_p, gy_p)
         ff = self._extract(xyz_f, mass_f, evals_f, evecs_f, rows_f, cols_f, gx_f, gy_f)
         sp, sf = fp.index_select(0, samples_p), ff.index_select(0, samples_f)
@@ -149,9 +158,9 @@ class OverlapNet(nn.Module):
         af = (sf[knn_f] * knnw_f[:, :, None]).sum(dim=1)
         lp = self.head(torch.cat([fp, ap], 1), mass_p, evals_p, evecs_p, rows_p, cols_p, gx_p, gy_p)
         lf = self.head(torch.cat([ff, af], 1), mass_f, evals_f, evecs_f, rows_f, cols_f, gx_f, gy_f)
-        return lp[:, 0], lf[:, 0]
+        return fp, ff, lp[:, 0], lf[:, 0]
 
-    def forward_pair(self, pair: dict):
+    def forward_pair(self, pair: dict, features: bool = False):
         """Logits from a dict with keys ``<name>_p`` / ``<name>_f`` for each name in :data:`SHAPE_INPUTS`."""
         args = [pair[f"{n}_p"] for n in SHAPE_INPUTS] + [pair[f"{n}_f"] for n in SHAPE_INPUTS]
-        return self(*args)
+        return self.features_and_logits(*args) if features else self(*args)
