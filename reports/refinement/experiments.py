@@ -175,10 +175,174 @@ def cmd_multistart(args):
         print(f"{tag}: IoU {rec['iou']:.3f} ({res.seconds:.1f} s)", flush=True)
 
 
+# ----------------------------------------------------------------------------- tuning and summary
+
+THRESHOLDS = (0.3, 0.4, 0.5, 0.6, 0.7)
+MIN_COMPONENTS = (0.0, 0.1, 0.3, 0.6, 1.0)
+RINGS = (-1, 0, 1)
+
+
+def load_runs(out: Path, prefix: str) -> list:
+    p = Path(out) / "runs.jsonl"
+    recs = [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+    return [r for r in recs if r["tag"].startswith(prefix)]
+
+
+class _Samples:
+    def __init__(self, root):
+        self.root, self.cache = root, {}
+
+    def get(self, name):
+        if name not in self.cache:
+            s = load_sample(self.root, name)
+            self.cache[name] = (s, scores.full_mass(s))
+        return self.cache[name]
+
+
+def rule_ious(recs, out: Path, samples: _Samples, rule) -> list:
+    th, mc, rings = rule
+    ious = []
+    for r in recs:
+        s, mass = samples.get(r["name"])
+        u = np.load(Path(out) / "u" / f"{r['tag']}.npz")["u_full"]
+        mask = cleanup_mask(u < th, s.full.F, mass, mc, rings)
+        ious.append(scores.iou(mask, s.gt_full, mass))
+    return ious
+
+
+def tune_rule(recs, out, samples) -> dict:
+    """Grid search of (threshold, min_component, rings) maximising the mean IoU over ``recs``."""
+    table = []
+    for th in THRESHOLDS:
+        for mc in MIN_COMPONENTS:
+            for rings in RINGS:
+                table.append({"threshold": th, "min_component": mc, "rings": rings,
+                              "mean_iou": float(np.mean(rule_ious(recs, out, samples, (th, mc, rings))))})
+    best = max(table, key=lambda d: d["mean_iou"])
+    return {"best": best, "grid": table}
+
+
+def cmd_tune(args):
+    out = Path(args.out)
+    samples = _Samples(args.root)
+    train = [r for r in load_runs(out, "corrupt_") if r["fold"] != args.fold]
+    res = tune_rule(train, out, samples)
+    res["tuned_on"] = sorted({r["name"] for r in train})
+    res["n_runs"] = len(train)
+    (out / "rule.json").write_text(json.dumps(res, indent=1))
+    print(json.dumps(res["best"]))
+
+
+def _mean(xs):
+    return float(np.mean(xs)) if len(xs) else None
+
+
+def cmd_summary(args):
+    """reports/refinement/summary.json from the runs (rule tuned on the training folds)."""
+    out = Path(args.out)
+    samples = _Samples(args.root)
+    rule_file = out / "rule.json"
+    if not rule_file.exists():
+        cmd_tune(args)
+    rule = json.loads(rule_file.read_text())
+    best = rule["best"]
+    tuned = (best["threshold"], best["min_component"], best["rings"])
+    cfg = RefineConfig.from_yaml(args.config)
+    default_rule = (cfg.threshold, cfg.min_component, cfg.rings)
+    summary = {"command": "python reports/refinement/experiments.py {corrupt,multistart,tune,summary} "
+                          "(see docs/refinement.md)",
+               "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count()},
+               "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(cfg).items()},
+               "test_fold": args.fold,
+               "mask_rule": {"default": dict(zip(("threshold", "min_component", "rings"), default_rule)),
+                             "tuned_on_training_folds": best, "tuned_on": rule["tuned_on"],
+                             "n_training_runs": rule["n_runs"]}}
+    test = [r for r in load_runs(out, "corrupt_") if r["fold"] == args.fold]
+    corr = {}
+    for kind in CORRUPTIONS:
+        rs = [r for r in test if r["kind"] == kind]
+        if not rs:
+            continue
+        names = [r["name"] for r in rs]
+        base = [scores.trivial_baselines(samples.get(n)[0], n_draws=5) for n in names]
+        corr[kind] = {
+            "n_shapes": len(rs),
+            "initial_mean_iou": _mean([r["init_iou"] for r in rs]),
+            "refined_mean_iou_default_rule": _mean([r["iou"] for r in rs]),
+            "refined_mean_iou_tuned_rule": _mean(rule_ious(rs, out, samples, tuned)),
+            "improved_fraction_default_rule": _mean([r["iou"] > r["init_iou"] for r in rs]),
+            "all_ones_mean_iou": _mean([b["all_ones_iou"] for b in base]),
+            "random_region_mean_iou": _mean([b["random_region_iou"] for b in base]),
+            "median_seconds": float(np.median([r["seconds"] for r in rs])),
+        }
+    summary["corrupted_ground_truth"] = corr
+    ms = {}
+    for mode in ("dual", "lbo", "si"):
+        rs = load_runs(out, f"multistart_{mode}_")
+        rs = [r for r in rs if r["fold"] == args.fold]
+        if not rs:
+            continue
+        ms[mode] = {
+            "n_shapes": len(rs), "shapes": [r["name"] for r in rs],
+            "mean_iou_default_rule": _mean([r["iou"] for r in rs]),
+            "mean_iou_tuned_rule": _mean(rule_ious(rs, out, samples, tuned)),
+            "mean_iou_if_selected_by_cost": None,
+            "oracle_best_of_kept_starts": None,
+            "all_ones_mean_iou": _mean([r["all_ones_iou"] for r in rs]),
+            "random_region_mean_iou": _mean([r["random_region_iou"] for r in rs]),
+            "median_seconds": float(np.median([r["seconds"] for r in rs])),
+        }
+    # the same subset for every mode, so modes compare on equal shapes
+    if ms:
+        common = set.intersection(*[set(v["shapes"]) for v in ms.values()])
+        for mode, v in ms.items():
+            rs = [r for r in load_runs(out, f"multistart_{mode}_") if r["name"] in common and r["fold"] == args.fold]
+            v["common_subset"] = {"n_shapes": len(rs), "mean_iou_default_rule": _mean([r["iou"] for r in rs]),
+                                  "mean_iou_tuned_rule": _mean(rule_ious(rs, out, samples, tuned))}
+    summary["multistart"] = ms
+    dest = HERE / "summary.json"
+    dest.write_text(json.dumps(summary, indent=1))
+    print(json.dumps({k: summary[k] for k in ("corrupted_ground_truth", "multistart")}, indent=1))
+
+
+def cmd_pictures(args):
+    """PNG per shape: initial (corrupted) mask | refined mask | ground truth, on the full shape."""
+    from mmpartial.viz import render_masks
+
+    out = Path(args.out)
+    samples = _Samples(args.root)
+    rule = json.loads((out / "rule.json").read_text())["best"] if (out / "rule.json").exists() else None
+    picks = (args.names.split(",") if args.names else
+             ["cuts_dog_shape_1:erode3", "cuts_centaur_shape_4:dilate3", "cuts_wolf_shape_7:blob20"])
+    recs = {r["tag"]: r for r in load_runs(out, "corrupt_")}
+    written = []
+    for pick in picks:
+        name, kind = pick.split(":")
+        tag = f"corrupt_{kind}_{name}"
+        if tag not in recs:
+            print(f"skip {tag}: not run")
+            continue
+        s, mass = samples.get(name)
+        seed = int(name.split("_")[-1]) * 10 + CORRUPTIONS.index(kind)
+        init = corrupt(s.gt_full, s.full.F, mass, kind, seed=seed)
+        u = np.load(out / "u" / f"{tag}.npz")["u_full"]
+        th, mc, rings = ((rule["threshold"], rule["min_component"], rule["rings"]) if rule else (0.5, 0.1, 0))
+        refined = cleanup_mask(u < th, s.full.F, mass, mc, rings)
+        V, F = s.full.V, s.full.F
+        path = HERE / f"{name}_{kind}.png"
+        render_masks(path, [
+            (V, F, init, f"initial ({kind}) IoU {scores.iou(init, s.gt_full, mass):.2f}"),
+            (V, F, refined, f"refined IoU {scores.iou(refined, s.gt_full, mass):.2f}"),
+            (V, F, s.gt_full, "ground truth"),
+        ], title=name)
+        written.append(str(path.relative_to(REPO)))
+    print("\n".join(written))
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
-    for name in ("corrupt", "multistart", "summary", "pictures"):
+    for name in ("corrupt", "multistart", "tune", "summary", "pictures"):
         q = sub.add_parser(name)
         q.add_argument("--root", type=Path, default=default_root())
         q.add_argument("--out", default="/tmp/refine_runs")
@@ -189,7 +353,8 @@ def main(argv=None):
         q.add_argument("--names", default=None)
         q.add_argument("--mode", default="dual")
     args = p.parse_args(argv)
-    {"corrupt": cmd_corrupt, "multistart": cmd_multistart}[args.cmd](args)
+    {"corrupt": cmd_corrupt, "multistart": cmd_multistart, "tune": cmd_tune, "summary": cmd_summary,
+     "pictures": cmd_pictures}[args.cmd](args)
 
 
 if __name__ == "__main__":
