@@ -132,26 +132,26 @@ def test_cleanup_fills_sampling_holes_keeps_cut_holes_drops_islands():
     A = G._adjacency(F, len(V))
     cap = V[:, 2] > 0.0
     bpts = np.c_[np.cos(np.linspace(0, 6.28, 200)), np.sin(np.linspace(0, 6.28, 200)), np.zeros(200)]
-    m, holes, islands = G.clean_region(V, F, cap, bpts)
-    assert np.array_equal(m, cap) and holes == 0 and islands == 0
+    m, holes, pockets, islands = G.clean_region(V, F, cap, bpts)
+    assert np.array_equal(m, cap) and holes == pockets == islands == 0
     # a single vertex missing inside: a sampling hole, filled
     top = int(np.argmax(V[:, 2]))
-    m, holes, _ = G.clean_region(V, F, cap & (np.arange(len(V)) != top), bpts)
+    m, holes, _, _ = G.clean_region(V, F, cap & (np.arange(len(V)) != top), bpts)
     assert m[top] and holes == 1
     # a 20-vertex disk missing, away from any mapped boundary: filled (below 1 % of the area)
     disk = np.argsort(np.linalg.norm(V - V[top], axis=1))[:20]
     punched = cap.copy()
     punched[disk] = False
-    m, holes, _ = G.clean_region(V, F, punched, bpts)
+    m, holes, _, _ = G.clean_region(V, F, punched, bpts)
     assert m[disk].all() and holes == 1
     # the same disk with a partial boundary loop around it is a real hole: kept
-    m, holes, _ = G.clean_region(V, F, punched, np.concatenate([bpts, V[disk]]))
-    assert not m[disk].any() and holes == 0
+    m, holes, pockets, _ = G.clean_region(V, F, punched, np.concatenate([bpts, V[disk]]))
+    assert not m[disk].any() and holes == pockets == 0
     # an island of one vertex far away: dropped
     bottom = int(np.argmin(V[:, 2]))
     island = cap.copy()
     island[bottom] = True
-    m, _, islands = G.clean_region(V, F, island, bpts)
+    m, _, _, islands = G.clean_region(V, F, island, bpts)
     assert not m[bottom] and islands == 1
     assert G._components(A, m).max() == 0
 
@@ -201,8 +201,9 @@ def check_holes(shrec_root, res):
     from mmpartial.data.shrec16 import read_full
 
     sm = res["summary"]
-    # (holes_filled counts the single-vertex pockets along the cut too)
-    assert sm["holes_filled_total"] <= 2 * len(res["shapes"]) and sm["islands_removed_total"] <= len(res["shapes"]) / 2
+    # sampling holes are rare; pockets (single vertices enclosed where the cut zig-zags) are few
+    assert sm["holes_filled_total"] <= 0.2 * len(res["shapes"])
+    assert sm["pockets_filled_total"] <= 2 * len(res["shapes"]) and sm["islands_removed_total"] <= len(res["shapes"]) / 2
     fulls, tiny_holes, pieces = {}, 0, []
     for s in res["shapes"]:
         if s["cls"] not in fulls:

@@ -201,13 +201,16 @@ class RegionInfo:
     Attributes:
         distance: (n_full,) distance of each full vertex to the image of the partial.
         image_area: area of the image triangle soup.
-        holes_filled: complement components filled (sampling holes).
+        holes_filled: complement components filled as sampling holes (no partial boundary near).
+        pockets_filled: complement components of at most ``max_pocket_vertices`` vertices filled
+            although a mapped partial boundary point is near (zig-zag of the cut).
         islands_removed: small mask components dropped.
     """
 
     distance: np.ndarray
     image_area: float
     holes_filled: int = 0
+    pockets_filled: int = 0
     islands_removed: int = 0
     tests: dict = field(default_factory=dict)
     boundary_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -285,11 +288,12 @@ def region_from_image(
     mask = near & ~beyond
 
     bpts = X[np.flatnonzero(bverts)]
-    mask, holes, islands = clean_region(V, F, mask, bpts, max_hole_frac, min_island_frac, max_pocket_vertices)
+    mask, holes, pockets, islands = clean_region(V, F, mask, bpts, max_hole_frac, min_island_frac,
+                                                 max_pocket_vertices)
     if not return_info:
         return mask
     info = RegionInfo(distance=sp_.distance, image_area=float(face_areas(X, Fp).sum()),
-                      holes_filled=holes, islands_removed=islands, boundary_points=bpts,
+                      holes_filled=holes, pockets_filled=pockets, islands_removed=islands, boundary_points=bpts,
                       tests={"near": near, "beyond": beyond, "h": h})
     return mask, info
 
@@ -304,7 +308,8 @@ def clean_region(V, F, mask, boundary_points, max_hole_frac: float = MAX_HOLE_FR
             has at most ``max_pocket_vertices`` vertices).
 
     Returns:
-        ``(mask, holes_filled, islands_removed)`` (a new mask).
+        ``(mask, holes_filled, pockets_filled, islands_removed)`` (a new mask); holes are the
+        untouched components, pockets the small touched ones.
     """
     n = V.shape[0]
     mask = np.array(mask, bool)
@@ -317,7 +322,7 @@ def clean_region(V, F, mask, boundary_points, max_hole_frac: float = MAX_HOLE_FR
         small = np.flatnonzero(area < min_island_frac * area.sum())
         islands = small.size
         mask[np.isin(lab, small) & mask] = False
-    holes = 0
+    holes = pockets = 0
     lab = _components(A, ~mask)
     if (~mask).any():
         touched = np.zeros(lab.max() + 1, bool)
@@ -329,10 +334,11 @@ def clean_region(V, F, mask, boundary_points, max_hole_frac: float = MAX_HOLE_FR
             touched[np.unique(lab[ring & ~mask])] = True
         area = np.bincount(lab[~mask], weights=mass[~mask], minlength=touched.size)
         size = np.bincount(lab[~mask], minlength=touched.size)
-        fill = np.flatnonzero((~touched & (area < max_hole_frac * mass.sum())) | (size <= max_pocket_vertices))
-        holes = fill.size
-        mask[np.isin(lab, fill) & ~mask] = True
-    return mask, holes, islands
+        hole = ~touched & (area < max_hole_frac * mass.sum())
+        pocket = ~hole & (size <= max_pocket_vertices)
+        holes, pockets = int(hole.sum()), int(pocket.sum())
+        mask[np.isin(lab, np.flatnonzero(hole | pocket)) & ~mask] = True
+    return mask, holes, pockets, islands
 
 
 def matched_faces(Fp: np.ndarray, matched: np.ndarray) -> np.ndarray:

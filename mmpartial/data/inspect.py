@@ -42,14 +42,22 @@ def shape_record(full, file_F, partial, gt, mass_full) -> tuple[dict, np.ndarray
         "image_area_ratio": info.image_area / pa,
         "region_fraction": float(mass_full[mask].sum() / mass_full.sum()),
         "holes_filled": info.holes_filled,
+        "pockets_filled": info.pockets_filled,
         "islands_removed": info.islands_removed,
     }
-    rec.update({f"boundary_{k}": v for k, v in G.boundary_agreement(full, mask, X, partial.F).items() if k != "h"})
+    ag = G.boundary_agreement(full, mask, X, partial.F)
+    rec.update({f"boundary_{k}": v for k, v in ag.items() if k != "h"})
+    bedges, _ = G.image_boundary(partial.F, partial.n_vertices)
+    length = float(np.linalg.norm(X[bedges[:, 0]] - X[bedges[:, 1]], axis=1).sum())
+    # region area beyond the image, as a band along the mapped boundary, in full edge lengths
+    rec["excess_band_width"] = (float(mass_full[mask].sum()) - info.image_area) / max(length * ag["h"], 1e-300)
     return rec, mask, X
 
 
-def inspect_shrec16(root, names=None, sym: bool = True, progress: bool = False) -> dict:
-    """Per-shape ground-truth numbers for the SHREC'16 cuts (see module docstring)."""
+def inspect_shrec16(root, names=None, sym: bool = True, progress: bool = False, baselines: bool = False,
+                    seed: int = 0) -> dict:
+    """Per-shape ground-truth numbers for the SHREC'16 cuts (see module docstring); with
+    ``baselines`` also :func:`mmpartial.scores.trivial_baselines` per shape (seeded by ``seed``)."""
     root = resolve_root(root)
     names = list_cuts(root) if names is None else list(names)
     fulls, shapes, masks = {}, [], {}
@@ -73,6 +81,12 @@ def inspect_shrec16(root, names=None, sym: bool = True, progress: bool = False) 
             rec["sym_area_ratio"] = rsym["area_ratio"]
             rec["sym_holes_filled"] = rsym["holes_filled"]
             rec["sym_islands_removed"] = rsym["islands_removed"]
+        if baselines:
+            from ..scores import trivial_baselines
+
+            tb = trivial_baselines(mask, mass=mass, F=full.F, V=full.V, seed=seed)
+            rec["baseline_all_ones_iou"] = tb["all_ones_iou"]
+            rec["baseline_random_region_iou"] = tb["random_region_iou"]
         shapes.append(rec)
         masks[name] = mask
     return {"shapes": shapes, "summary": summarize(shapes), "masks": masks}
@@ -89,13 +103,19 @@ def summarize(shapes) -> dict:
     out = {"n_shapes": len(shapes), "area_ratio": _stats([s["area_ratio"] for s in shapes]),
            "image_area_ratio": _stats([s["image_area_ratio"] for s in shapes]),
            "mask_over_image": _stats([s["area_ratio"] / s["image_area_ratio"] for s in shapes]),
+           "excess_band_width": _stats([s["excess_band_width"] for s in shapes]),
            "holes_filled_total": int(sum(s["holes_filled"] for s in shapes)),
+           "pockets_filled_total": int(sum(s["pockets_filled"] for s in shapes)),
            "islands_removed_total": int(sum(s["islands_removed"] for s in shapes)),
            "boundary_forward_p95": _stats([s["boundary_forward_p95"] for s in shapes]),
            "boundary_backward_p95": _stats([s["boundary_backward_p95"] for s in shapes]),
            "per_class": {}}
     if all("sym_area_ratio" in s for s in shapes):
         out["sym_area_ratio"] = _stats([s["sym_area_ratio"] for s in shapes])
+    if all("baseline_all_ones_iou" in s for s in shapes):
+        out["baselines_mean_iou"] = {
+            "all_ones": float(np.mean([s["baseline_all_ones_iou"] for s in shapes])),
+            "random_connected_region": float(np.mean([s["baseline_random_region_iou"] for s in shapes]))}
     worst = max(shapes, key=lambda s: abs(np.log(s["area_ratio"])))
     out["worst"] = {"name": worst["name"], "area_ratio": worst["area_ratio"], "image_area_ratio": worst["image_area_ratio"]}
     for cls in sorted({s["cls"] for s in shapes}):
@@ -125,11 +145,18 @@ def print_report(result, out=sys.stdout) -> None:
           f"(the map's own stretch)", file=out)
     print(f"       region area / image area    median {mi['median']:.3f}, min {mi['min']:.3f}, max {mi['max']:.3f} "
           f"(vertex-mass discretisation at the boundary)", file=out)
+    e = sm["excess_band_width"]
+    print(f"       (region - image) area / (mapped boundary length x full edge)  median {e['median']:.2f}, "
+          f"p05 {e['p05']:.2f}, p95 {e['p95']:.2f}", file=out)
     if "sym_area_ratio" in sm:
         s = sm["sym_area_ratio"]
         print(f"       symmetric gt: region / partial median {s['median']:.3f}, min {s['min']:.3f}, max {s['max']:.3f}", file=out)
-    print(f"clean-up: {sm['holes_filled_total']} sampling holes filled, {sm['islands_removed_total']} islands removed "
-          f"(over all shapes)", file=out)
+    print(f"clean-up over all shapes: {sm['holes_filled_total']} sampling holes filled, {sm['pockets_filled_total']} "
+          f"pockets (<= 4 vertices at the cut) filled, {sm['islands_removed_total']} islands removed", file=out)
+    if "baselines_mean_iou" in sm:
+        bl = sm["baselines_mean_iou"]
+        print(f"trivial baselines, mean IoU: all-ones mask {bl['all_ones']:.3f}, random connected region of the "
+              f"ground truth's area {bl['random_connected_region']:.3f}", file=out)
     f, b = sm["boundary_forward_p95"], sm["boundary_backward_p95"]
     print(f"boundary (units of full median edge): mapped partial boundary -> mask boundary p95 median {f['median']:.2f} "
           f"(max {f['max']:.2f}); mask boundary -> mapped partial boundary p95 median {b['median']:.2f} (max {b['max']:.2f})",
@@ -167,7 +194,8 @@ def _run(args) -> int:
     names = None
     if args.classes:
         names = [n for n in list_cuts(root) if parse_name(n)[0] in args.classes.split(",")]
-    result = inspect_shrec16(root, names=names, sym=not args.no_sym, progress=args.progress)
+    result = inspect_shrec16(root, names=names, sym=not args.no_sym, progress=args.progress,
+                             baselines=not args.no_baselines, seed=args.seed)
     print_report(result)
     out_dir = Path(args.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -198,6 +226,8 @@ def add_arguments(p) -> None:
     p.add_argument("--classes", default=None, help="comma-separated classes (default: all)")
     p.add_argument("--no-sym", action="store_true", help="skip the symmetric ground truth")
     p.add_argument("--no-png", action="store_true", help="do not render the PNG")
+    p.add_argument("--no-baselines", action="store_true", help="skip the trivial baselines")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random-region baseline")
     p.add_argument("--progress", action="store_true", help="progress bar")
 
 

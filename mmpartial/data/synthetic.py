@@ -380,3 +380,55 @@ def make_benchmark_barycentric(seed: int = 0, n_classes: int = 3, poses_per_clas
                                    fold=i % 3), sp_.face, sp_.weights))
                 i += 1
     return out
+
+
+def summary(samples) -> list[dict]:
+    """Per-sample numbers: vertex counts, region fraction, region area / partial area."""
+    from ..operators import face_areas, lumped_mass
+
+    rows = []
+    for s in samples:
+        mf = lumped_mass(s.full.V, s.full.F)
+        rows.append({"name": s.name, "cls": s.cls, "n_full": s.full.n_vertices, "n_partial": s.partial.n_vertices,
+                     "region_fraction": float(mf[s.gt_full].sum() / mf.sum()),
+                     "area_ratio": float(mf[s.gt_full].sum() / face_areas(s.partial.V, s.partial.F).sum())})
+    return rows
+
+
+def main(argv=None) -> int:
+    """``python -m mmpartial.data.synthetic [--seed S] [--png PATH]``: generate, time, summarise."""
+    import argparse
+    import time
+
+    p = argparse.ArgumentParser(prog="python -m mmpartial.data.synthetic", description="synthetic benchmark summary")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--n-classes", type=int, default=3)
+    p.add_argument("--png", default=None, help="write a PNG of partials and full shapes with their regions")
+    args = p.parse_args(argv)
+    t0 = time.perf_counter()
+    samples = make_benchmark(seed=args.seed, n_classes=args.n_classes)
+    dt = time.perf_counter() - t0
+    rows = summary(samples)
+    for r in rows:
+        print(f"{r['name']:<18} full {r['n_full']:>5} V  partial {r['n_partial']:>5} V  region {r['region_fraction']:.3f}"
+              f"  area ratio {r['area_ratio']:.3f}")
+    ratios = np.array([r["area_ratio"] for r in rows])
+    print(f"{len(rows)} samples in {dt:.2f} s; area ratio median {np.median(ratios):.3f}, "
+          f"min {ratios.min():.3f}, max {ratios.max():.3f}")
+    if args.png:
+        from ..viz import render_masks
+
+        panels = []
+        for s in samples[::2]:
+            panels.append((s.partial.V, s.partial.F, None, f"{s.name} (partial)"))
+            panels.append((s.full.V, s.full.F, s.gt_full, f"{s.cls}: region"))
+        render_masks(args.png, panels, ncols=4, elev=20, azim=60,
+                     title=f"synthetic benchmark, seed {args.seed}: partial | full shape with region (red)")
+        print(f"wrote {args.png}")
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())
