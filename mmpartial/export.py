@@ -12,8 +12,8 @@ every operator as a plain tensor input (the :data:`~mmpartial.models.overlap.SHA
 partial, suffix ``_p``, then of the full shape, suffix ``_f``: xyz, mass, eigenvalues, eigenvectors,
 the gradient operator as COO rows/cols/values, farthest-point sample indices and the 3-nearest-sample
 interpolation), every axis dynamic (vertex counts, eigenbasis size, sample count, gradient nnz), the
-sparse products as gather + ScatterElements(reduction="add"), opset :data:`ONNX_OPSET` (16 is the
-least that has ScatterElements with reduction). The working resolution and the checkpoint's
+sparse products as gather + ScatterND(reduction="add") (one index per row of channels; see
+:class:`_ScatterND`), opset :data:`ONNX_OPSET` (16 is the least that has scatter reductions). The working resolution and the checkpoint's
 provenance travel in the ONNX file's metadata (key ``mmpartial``), so an ONNX file alone is enough
 to run :class:`OnnxInitializer`. Inputs the graph does not use (xyz with HKS-only features) are
 dropped by the exporter; the initializer feeds only the inputs the graph declares.
@@ -287,6 +287,49 @@ class OnnxInitializer(Initializer):
 
 # ----------------------------------------------------------------------------- export
 
+SCATTERS = ("nd", "elements")
+
+
+def _index_add_symbolic(g, self, dim, index, source, alpha=None):
+    """``zeros.index_add(0, rows, src)`` as ONNX ScatterND(reduction="add") with (nnz, 1) indices."""
+    idx = g.op("Unsqueeze", index, g.op("Constant", value_t=torch.tensor([1], dtype=torch.int64)))
+    return g.op("ScatterND", self, idx, source, reduction_s="add")
+
+
+def _sparse_apply_index_add(rows, cols, vals, x, n: int):
+    """Same value as :func:`mmpartial.models.diffusionnet.sparse_apply`, written with index_add."""
+    src = vals[:, None] * x.index_select(0, cols)
+    return torch.zeros(n, x.shape[1], dtype=x.dtype, device=x.device).index_add(0, rows, src)
+
+
+class _ScatterND:
+    """During export only: trace the gradient's scatter-add as one ScatterND(reduction="add") per
+    product (a row of C channels per index) instead of torch's default ScatterElements over the
+    expanded (nnz, C) index, which onnxruntime runs element by element (4-8x slower than torch eager
+    on this machine, see bench/results/onnx.json)."""
+
+    def __init__(self, opset: int):
+        self.opset = opset
+
+    def __enter__(self):
+        from torch.onnx import register_custom_op_symbolic
+
+        from .models import diffusionnet
+
+        self._orig = diffusionnet.sparse_apply
+        diffusionnet.sparse_apply = _sparse_apply_index_add
+        register_custom_op_symbolic("aten::index_add", _index_add_symbolic, self.opset)
+        return self
+
+    def __exit__(self, *exc):
+        from torch.onnx import unregister_custom_op_symbolic
+
+        from .models import diffusionnet
+
+        diffusionnet.sparse_apply = self._orig
+        unregister_custom_op_symbolic("aten::index_add", self.opset)
+        return False
+
 def example_pair(settings, which: int = 0) -> PreparedPair:
     """A small analytic pair (``which`` 0: sphere, 1: torus, cut by a plane) prepared at a reduced
     resolution, for tracing and parity checks."""
@@ -300,8 +343,11 @@ def example_pair(settings, which: int = 0) -> PreparedPair:
 
 
 def export_onnx(checkpoint, out, opset: int = ONNX_OPSET, check: bool = True, net=None, settings=None,
-                info: dict | None = None) -> dict:
+                info: dict | None = None, scatter: str = "nd") -> dict:
     """Export a checkpoint (or ``net`` + ``settings``) to ONNX at ``out``; returns a description.
+
+    ``scatter``: "nd" (default) writes each sparse product's scatter-add as ScatterND(reduction
+    "add") over rows, "elements" as torch's default ScatterElements (slower in onnxruntime).
 
     The file is written to ``out.part`` and renamed when complete. With ``check``, onnxruntime runs
     it on the tracing pair and on a second pair of another size against torch (max |logit diff|
@@ -309,6 +355,8 @@ def export_onnx(checkpoint, out, opset: int = ONNX_OPSET, check: bool = True, ne
     """
     import onnx
 
+    if scatter not in SCATTERS:
+        raise ExportError(f"scatter must be one of {SCATTERS}, got {scatter!r}")
     if opset < MIN_OPSET:
         raise ExportError(f"opset {opset} is unsupported: the gradient operator's scatter-add needs "
                           f"ScatterElements with reduction='add' (opset >= {MIN_OPSET})")
@@ -326,9 +374,12 @@ def export_onnx(checkpoint, out, opset: int = ONNX_OPSET, check: bool = True, ne
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".part")
     t0 = time.perf_counter()
+    import contextlib
+
     try:
-        torch.onnx.export(net.eval(), args, str(tmp), input_names=names, output_names=list(OUTPUT_NAMES),
-                          dynamic_axes=dyn, opset_version=int(opset), dynamo=False)
+        with _ScatterND(int(opset)) if scatter == "nd" else contextlib.nullcontext():
+            torch.onnx.export(net.eval(), args, str(tmp), input_names=names, output_names=list(OUTPUT_NAMES),
+                              dynamic_axes=dyn, opset_version=int(opset), dynamo=False)
     except Exception as exc:
         tmp.unlink(missing_ok=True)
         raise ExportError(f"export of {checkpoint or 'the model'} failed at opset {opset}: {exc}") from exc
@@ -337,7 +388,7 @@ def export_onnx(checkpoint, out, opset: int = ONNX_OPSET, check: bool = True, ne
     if sparse:
         tmp.unlink(missing_ok=True)
         raise ExportError(f"the exported graph has sparse operators {sorted(set(sparse))}; unsupported")
-    meta = {"data": dataclasses.asdict(settings), "opset": int(opset), "inputs": names,
+    meta = {"data": dataclasses.asdict(settings), "opset": int(opset), "scatter": scatter, "inputs": names,
             "outputs": list(OUTPUT_NAMES), "torch": torch.__version__, "onnx_version": onnx.__version__,
             **{k: v for k, v in info.items() if k in ("checkpoint", "checkpoint_sha256", "model", "fold", "commit")}}
     if "model" not in meta:

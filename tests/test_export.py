@@ -77,12 +77,19 @@ def test_onnx_file_metadata_and_inputs(exported):
     model = onnx.load(str(onnx_path))
     assert model.opset_import[0].version == info["opset"] == 17
     assert not [n for n in model.graph.node if "Sparse" in n.op_type]
-    assert "ScatterElements" in {n.op_type for n in model.graph.node}
+    scatters = [n for n in model.graph.node if n.op_type.startswith("Scatter")]
+    assert scatters and all(n.op_type == "ScatterND" and n.attribute[0].s == b"add" for n in scatters)
     for inp in model.graph.input:  # every axis dynamic
         dims = inp.type.tensor_type.shape.dim
         assert all(d.dim_param for d in dims), inp.name
     meta = json.loads({p.key: p.value for p in model.metadata_props}["mmpartial"])
     assert meta["data"]["k"] == SETTINGS.k and meta["model"]["features"] == "hks+xyz"
+
+
+def test_scatter_elements_variant_agrees(exported, tmp_path):
+    ckpt, _, _ = exported
+    info = export_onnx(ckpt, tmp_path / "el.onnx", scatter="elements")
+    assert info["parity"]["max_abs_prob_diff"] <= 1e-4
 
 
 def test_unsupported_configurations_fail_clearly(exported, tmp_path):
