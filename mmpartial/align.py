@@ -101,9 +101,9 @@ class RefineConfig:
     rings: int = 0
     n_centres: int = 10
     widths: tuple = (0.6, 1.2)
-    screen_iter: int = 6
-    n_keep: int = 3
-    ms_max_iter: int = 100
+    screen_iter: int = 5
+    n_keep: int = 2
+    ms_max_iter: int = 80
     select: str = "shot"
     shot_radius: float = 0.08
     area_weight: float = 1.0
@@ -179,8 +179,8 @@ def total_area(bundle) -> float:
 
 
 def partial_targets(partial: Mesh, counts: dict, full_work: WorkShape | None = None,
-                    partial_work: str = "density", alpha: float = 0.33, eps: float = 1e-8) -> dict:
-    """{metric: (k,) Dirichlet eigenvalues of the partial shape}.
+                    partial_work: str = "density", alpha: float = 0.33, eps: float = 1e-8):
+    """Targets of the alignment: ``({metric: (k,) Dirichlet eigenvalues}, mesh used, its bundle)``.
 
     With ``partial_work="density"`` and a decimated ``full_work``, the partial is first decimated to
     the working shape's vertex density (vertices per unit area), so that target and Hamiltonian
@@ -527,8 +527,9 @@ def edge_graph(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
 def ball_membership(d: np.ndarray, mass: np.ndarray, area: float) -> tuple[np.ndarray, float]:
     """Soft membership (n,) in [0,1] of a geodesic ball of the given area around a centre.
 
-    ``d`` (n,) distances from the centre; the radius r is where the ball reaches ``area``;
-    membership is ``exp(-(d / r)^2 ln 2)`` clipped... a Gaussian equal to 1/2 at radius r.
+    ``d`` (n,) distances from the centre; r is the radius at which the ball's mass reaches
+    ``area``; membership is the Gaussian ``exp(-ln 2 (d / r)^2)``, equal to 1/2 at radius r.
+    Returns (membership, r).
     """
     order = np.argsort(d)
     cum = np.cumsum(mass[order])
@@ -589,8 +590,7 @@ def spectral_shot(desc: np.ndarray, evecs: np.ndarray, mass: np.ndarray) -> np.n
 
 
 def _run_start(refiner: Refiner, x0, iters):
-    res = refiner.optimise(x0, max_iter=iters)
-    return res
+    return refiner.optimise(x0, max_iter=iters)
 
 
 def multistart(partial: Mesh, full: Mesh, config: RefineConfig | None = None, refiner: Refiner | None = None,
@@ -619,15 +619,13 @@ def multistart(partial: Mesh, full: Mesh, config: RefineConfig | None = None, re
     soft = descriptor_start(r.work.mesh, r.partial_work, desc_full, desc_part, min(p_area / full_area, 1.0), b.mass)
     starts = multistart_inits(r.work, p_area, cfg, soft)
 
-    def screen(x0):
-        return r.optimise(x0, max_iter=cfg.screen_iter)
-
     if cfg.n_jobs > 1:
         from joblib import Parallel, delayed
 
+        # each worker gets a pickled copy of the refiner (its own solvers); eigen timings stay there
         screened = Parallel(n_jobs=cfg.n_jobs)(delayed(_run_start)(r, x0, cfg.screen_iter) for _, x0 in starts)
     else:
-        screened = [screen(x0) for _, x0 in starts]
+        screened = [_run_start(r, x0, cfg.screen_iter) for _, x0 in starts]
     order = np.argsort([s.cost for s in screened])[: cfg.n_keep]
     finals = []
     for i in order:

@@ -20,9 +20,9 @@ rings: 0              # ring grow (> 0) / shrink (< 0) after cleanup
 area_weight: 1.0      # weight of the area term (region area vs partial area); 0 = paper's cost
 n_centres: 10         # multi-start: farthest-point centres
 widths: [0.6, 1.2]    # multi-start: bump areas as multiples of the partial's area
-screen_iter: 6        # multi-start: iterations per start before screening
-n_keep: 3             # multi-start: starts continued after screening
-ms_max_iter: 100      # multi-start: iterations of each continued start
+screen_iter: 5        # multi-start: iterations per start before screening
+n_keep: 2             # multi-start: starts continued after screening
+ms_max_iter: 80       # multi-start: iterations of each continued start
 select: shot          # shot | cost: final choice among the continued starts
 shot_radius: 0.08     # SHOT support radius / sqrt(full area)
 alpha: 0.33
