@@ -112,3 +112,25 @@ def test_bad_input_is_rejected(bumpy_disk):
         HamiltonianEigs(b.W, b.mass, b.n, pinned=b.boundary)
     with pytest.raises(ValueError, match="NaN"):
         HamiltonianEigs(b.W, b.mass, 3).solve(np.full(b.n, np.nan))
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("metric", ["lbo", "si"])
+def test_gradient_on_a_shrec_shape(shrec_root, metric):
+    from mmpartial.decimate import decimate
+    from mmpartial.io import read_mesh
+
+    full = decimate(read_mesh(shrec_root / "null" / "wolf.off"), n_vertices=400).coarse
+    b = operator_bundle(full)
+    H = Hamiltonian(b.W, b.metric_mass(metric), 10, pinned=b.boundary, tol=1e-12)
+    rng = np.random.default_rng(3)
+    ev0 = H(torch.zeros(b.n, dtype=torch.float64)).numpy()
+    v = torch.tensor(rng.uniform(0, 20 * ev0[-1], b.n), requires_grad=True)
+    ev = H(v)
+    assert np.min(np.diff(ev.detach().numpy())) > 1e-4 * float(ev[-1])
+    w = torch.tensor(rng.normal(size=10))
+    (g,) = torch.autograd.grad((ev * w).sum(), v)
+    d = torch.tensor(rng.normal(size=b.n)) * float(ev[-1])
+    h = 1e-6
+    fd = ((H(v.detach() + h * d) - H(v.detach() - h * d)) * w).sum() / (2 * h)
+    assert float(g @ d) == pytest.approx(float(fd), rel=1e-4)
