@@ -38,6 +38,7 @@ import numpy as np
 from .mesh import Mesh
 
 REFINE_CHOICES = ("dual", "lbo", "si", "off")
+INIT_CHOICES = ("network", "multistart")
 
 
 class LocalizeError(ValueError):
@@ -195,7 +196,8 @@ def _scores(mask, gt, mass) -> dict:
 def localize(partial_path, full_path, out, model=None, refine: str = "dual", refine_config=None,
              refine_overrides: dict | None = None, gt=None, cache="default", threshold: float = 0.5,
              force: bool = False, quiet: bool = False, up: str = "z", max_area_ratio: float = 1.1,
-             initializer=None, command: str = "localize", reusable=None, threads: int | None = None) -> dict:
+             initializer=None, command: str = "localize", reusable=None, threads: int | None = None,
+             init: str = "network") -> dict:
     """Run the pipeline of the module docstring; returns the summary (also in ``out/summary.json``).
 
     Args:
@@ -208,6 +210,8 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         gt: ground-truth file (see :func:`load_gt`) or (n_full,) bool array; adds IoU to the summary.
         cache: OperatorCache folder, "default" ($MMPARTIAL_CACHE or ~/.cache/mmpartial) or None.
         initializer: an :class:`mmpartial.export.Initializer` to use instead of ``model``.
+        init: "network" (the overlap network's mask, refined) or "multistart" (no network: the
+            axiomatic multi-start refinement of :func:`mmpartial.align.multistart`).
     """
     from .export import make_initializer, shipped_model
     from .io import read_mesh, write_ply
@@ -216,6 +220,10 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
 
     if refine not in REFINE_CHOICES:
         raise LocalizeError(f"refine must be one of {REFINE_CHOICES}, got {refine!r}")
+    if init not in INIT_CHOICES:
+        raise LocalizeError(f"init must be one of {INIT_CHOICES}, got {init!r}")
+    if init == "multistart" and refine == "off":
+        raise LocalizeError("--init multistart is a refinement: it needs --refine dual, lbo or si")
     out = Path(out)
     _prepare_out(out, force, reusable)
     stages = Stages(5, quiet)
@@ -237,22 +245,26 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
             raise LocalizeError(f"ground truth has shape {gt_mask.shape}, expected ({full.n_vertices},)")
     partial_n, full_n, scale = stages.run("normalise (full shape to unit area)", normalize_pair, partial, full)
 
-    def init():
+    def run_init():
         nonlocal initializer
+        if init == "multistart":
+            return None
         if initializer is None:
             m = model or shipped_model("onnx") or shipped_model("torch")
             if m is None:
-                raise LocalizeError("no shipped model found (checkpoints/all.onnx or fold0.onnx); pass --model")
+                raise LocalizeError("no shipped model found (checkpoints/all.onnx or checkpoints/fold0.onnx); "
+                                    "pass --model M.onnx|M.ckpt, or use --init multistart (no network)")
             from .cache import OperatorCache
 
             c = OperatorCache(None if cache == "default" else cache) if cache else None
             initializer = make_initializer(m, cache=c, threshold=threshold, threads=threads)
         return initializer.predict(partial_n, full_n)
 
-    res = stages.run("network initialisation", init)
+    res = stages.run("network initialisation" if init == "network" else "initialisation (multi-start: none)",
+                     run_init)
     mass = lumped_mass(full_n.V, full_n.F)
-    init_mask = res.mask.copy()
-    if not init_mask.any() and refine != "off":
+    init_mask = res.mask.copy() if res is not None else None
+    if res is not None and not init_mask.any() and refine != "off":
         init_mask = fallback_mask(res.prob_full, mass, min(area_ratio, 1.0))
         caught.append("network mask is empty at threshold "
                       f"{threshold}; refinement starts from the top-probability region of the partial's area")
@@ -263,9 +275,13 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         from .align import RefineConfig, refine as run_refine
 
         cfg = RefineConfig.from_yaml(refine_config, **{**(refine_overrides or {}), "mode": refine})
+        if init == "multistart":
+            from .align import multistart
+
+            return multistart(partial_n, full_n, cfg)
         return run_refine(partial_n, full_n, init_mask, cfg)
 
-    ref = stages.run(f"refinement ({refine})", do_refine)
+    ref = stages.run(f"refinement ({refine}{', multi-start' if init == 'multistart' else ''})", do_refine)
     mask = init_mask if ref is None else ref.mask
     quality = res.prob_full if ref is None else 1.0 - ref.u_full
     if not mask.any():
@@ -279,17 +295,19 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
                  "area": mesh_area(full)},
         "normalisation": "both shapes scaled by c = 1/sqrt(area(full)) (full shape of unit area)", "scale": scale,
         "partial_area_fraction": area_ratio,
-        "init_area_fraction": float(mass[init_mask].sum() / mass.sum()),
+        "init": init,
+        "init_area_fraction": None if init_mask is None else float(mass[init_mask].sum() / mass.sum()),
         "area_fraction": float(mass[mask].sum() / mass.sum()),
         "model": getattr(initializer, "info", None), "threshold": threshold, "refine": refine,
         "refine_config": None if ref is None else ref.config,
         "refine_cost": None if ref is None else ref.cost, "refine_iterations": None if ref is None else ref.n_iter,
-        "init_operator_seconds": res.operator_seconds, "init_network_seconds": res.network_seconds,
+        "init_operator_seconds": None if res is None else res.operator_seconds,
+        "init_network_seconds": None if res is None else res.network_seconds,
         "warnings": caught,
     }
     if gt_mask is not None:
         summary["gt_area_fraction"] = float(mass[gt_mask].sum() / mass.sum())
-        summary["init"] = _scores(res.mask, gt_mask, mass)
+        summary["init_scores"] = None if res is None else _scores(res.mask, gt_mask, mass)
         summary.update(_scores(mask, gt_mask, mass))
 
     def write():
@@ -330,7 +348,8 @@ def _is_demo_dir(out: Path) -> bool:
 
 
 def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000, refine: str = "dual",
-         refine_overrides: dict | None = None, quiet: bool = False, cache="default", initializer=None) -> dict:
+         refine_overrides: dict | None = None, quiet: bool = False, cache="default", initializer=None,
+         init: str = "network") -> dict:
     """Make a synthetic pair (:mod:`mmpartial.data.synthetic`), localize it, and score it beside the
     all-ones and random-region baselines. Returns the summary (with ``baselines``)."""
     import tempfile
@@ -350,7 +369,8 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
         write_off(fp, s.full.V, s.full.F)
         np.save(gp, s.gt_full)
         summary = localize(pp, fp, out, model=model, refine=refine, refine_overrides=refine_overrides, gt=gp,
-                           cache=cache, quiet=quiet, command="demo", reusable=_is_demo_dir, initializer=initializer)
+                           cache=cache, quiet=quiet, command="demo", reusable=_is_demo_dir, initializer=initializer,
+                           init=init)
         inputs = out / "inputs"
         inputs.mkdir(exist_ok=True)
         for p in (pp, fp, gp):
@@ -391,13 +411,13 @@ def _localize_cmd(args) -> int:
                      refine_config=args.refine_config, refine_overrides=parse_settings(args.set), gt=args.gt,
                      cache=None if args.cache == "none" else args.cache, threshold=args.threshold,
                      force=args.force, quiet=args.quiet, up=args.up, max_area_ratio=args.max_area_ratio,
-                     threads=args.threads)
+                     threads=args.threads, init=args.init)
     except _errors() as exc:
         print(f"mmpartial localize: error: {exc}", file=sys.stderr)
         return 2
     line = f"region: {100 * s['area_fraction']:.1f} % of the full shape's area"
     if "iou" in s:
-        line += f"; IoU {s['iou']:.3f} (network alone {s['init']['iou']:.3f})"
+        line += f"; IoU {s['iou']:.3f}" + _alone(s)
     print(f"{line}; wrote {args.out}/mask.ply, mask.npy, summary.json, view.png")
     return 0
 
@@ -406,18 +426,26 @@ def _demo_cmd(args) -> int:
     try:
         s = demo(args.out, model=args.model, seed=args.seed, n_vertices=args.n_vertices, refine=args.refine,
                  refine_overrides=parse_settings(args.set), quiet=args.quiet,
-                 cache=None if args.cache == "none" else args.cache)
+                 cache=None if args.cache == "none" else args.cache, init=args.init)
     except _errors() as exc:
         print(f"mmpartial demo: error: {exc}", file=sys.stderr)
         return 2
     b = s["baselines"]
-    print(f"demo pair {s['sample']}: IoU {s['iou']:.3f} (network alone {s['init']['iou']:.3f}; baselines: "
-          f"all-ones {b['all_ones_iou']:.3f}, random region {b['random_region_iou']:.3f}); "
+    print(f"demo pair {s['sample']}: IoU {s['iou']:.3f}{_alone(s)}; baselines on this pair: "
+          f"all-ones {b['all_ones_iou']:.3f}, random region {b['random_region_iou']:.3f}; "
           f"{s['total_seconds']:.0f} s; picture: {args.out}/view.png")
     return 0
 
 
+def _alone(s) -> str:
+    if s.get("init_scores") is None or s.get("refine") == "off":
+        return ""
+    return f" (network alone {s['init_scores']['iou']:.3f})"
+
+
 def _common(p) -> None:
+    p.add_argument("--init", choices=INIT_CHOICES, default="network",
+                   help="network (default) or multistart (axiomatic, no network)")
     p.add_argument("--model", default=None, help="ONNX file or checkpoint (default: the shipped model)")
     p.add_argument("--refine", choices=REFINE_CHOICES, default="dual", help="refinement mode (default dual)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",

@@ -132,3 +132,14 @@ def test_empty_result_writes_nothing(pair, tmp_path):
     summ = localize(d / "partial.off", d / "full.off", out, refine="dual", initializer=Zero(), quiet=True,
                     cache=None, refine_overrides={"max_iter": 3, "n_work": 400, "k": 8})
     assert summ["warnings"] and np.load(out / "mask.npy").any()
+
+
+def test_multistart_needs_no_model(pair, tmp_path):
+    d, s = pair
+    out = tmp_path / "ms"
+    summ = localize(d / "partial.off", d / "full.off", out, init="multistart", gt=d / "gt.npy", quiet=True, cache=None,
+                    refine_overrides={"n_centres": 2, "screen_iter": 2, "n_keep": 1, "ms_max_iter": 3, "max_iter": 3,
+                                      "n_work": 400, "k": 8})
+    assert summ["init_scores"] is None and 0 <= summ["iou"] <= 1 and np.load(out / "mask.npy").any()
+    with pytest.raises(LocalizeError, match="multistart"):
+        localize(d / "partial.off", d / "full.off", tmp_path / "ms2", init="multistart", refine="off", quiet=True)
