@@ -109,7 +109,7 @@ def _done(out: Path) -> set:
     return {json.loads(line)["tag"] for line in p.read_text().splitlines() if line.strip()}
 
 
-def select_names(root, fold=None, train_of=None, per_class=None, names=None):
+def select_names(root, fold=None, train_of=None, per_class=None, names=None, interleave=False):
     all_names = list_cuts(root)
     if names:
         return names.split(",")
@@ -117,11 +117,15 @@ def select_names(root, fold=None, train_of=None, per_class=None, names=None):
         chosen, _ = split(all_names, train_of)
     else:
         chosen = [n for n in all_names if fold_of(n) == fold]
+    by_cls = {}
+    for n in chosen:
+        by_cls.setdefault(n.split("_")[1], []).append(n)
     if per_class:
-        by_cls = {}
-        for n in chosen:
-            by_cls.setdefault(n.split("_")[1], []).append(n)
         chosen = [n for v in by_cls.values() for n in v[:per_class]]
+    elif interleave:
+        # round-robin over classes: any prefix of the run is a class-balanced subset
+        lists = list(by_cls.values())
+        chosen = [v[i] for i in range(max(map(len, lists))) for v in lists if i < len(v)]
     return chosen
 
 
@@ -157,7 +161,7 @@ def cmd_multistart(args):
     out.mkdir(parents=True, exist_ok=True)
     done = _done(out)
     cfg = RefineConfig.from_yaml(args.config, mode=args.mode)
-    names = select_names(args.root, args.fold, None, args.per_class, args.names)
+    names = select_names(args.root, args.fold, None, args.per_class, args.names, interleave=True)
     for name in names:
         tag = f"multistart_{args.mode}_{name}"
         if tag in done:
