@@ -25,12 +25,12 @@ model:
   dropout: 0.0
   diffusion_t_min: 0.001   # initial learned diffusion times, log-spaced over channels
   diffusion_t_max: 0.1
-  match_score: false       # add best cross-attention logit per head as a feature
+  match_score: true        # add best cross-attention logit per head as a feature
 loss:
   bce: 1.0                 # class-balanced, area-weighted BCE
   dice: 1.0                # soft area-weighted Dice
   partial_weight: 0.5      # weight of the partial shape's mask loss
-  correspondence: 0.0      # InfoNCE on extractor features with the ground-truth map (0 = off)
+  correspondence: 1.0      # InfoNCE on extractor features with the ground-truth map (0 = off)
   temperature: 0.07
 optim:
   lr: 0.001
@@ -42,7 +42,7 @@ augment:
   rotation: so3            # so3 | z | none (only acts on xyz features)
   independent: true        # rotate partial and full independently
 trainer:
-  max_epochs: 40
+  max_epochs: 18
   accelerator: cpu
   devices: 1
   strategy: auto

@@ -197,6 +197,7 @@ def run_fold(cfg: dict, fold: int, resume: str | None = None, progress: bool = T
     if not out_dir.is_absolute():
         out_dir = REPO / out_dir
     fold_dir = out_dir / f"fold{fold}"
+    commit = git_commit()
     t0 = time.perf_counter()
     samples = load_samples(cfg["data"], progress=progress)
     train_s, test_s = fold_split(samples, fold)
@@ -233,7 +234,7 @@ def run_fold(cfg: dict, fold: int, resume: str | None = None, progress: bool = T
     report.update({
         "mean_iou": float(np.mean([r["iou"] for r in rows])), "per_class_iou": per_class(rows),
         "mean_iou_last_epoch": float(np.mean([r["iou"] for r in rows_last])),
-        "per_shape": rows, "machine": machine(), "config": cfg, "commit": git_commit(),
+        "per_shape": rows, "machine": machine(), "config": cfg, "commit": commit,
     })
     export_dir = cfg["checkpoint"].get("export_dir")
     if export_dir and ck.best_model_path:
