@@ -120,3 +120,19 @@ def test_bad_ground_truth_files_raise(tmp_path):
         read_baryc(tmp_path / "missing.baryc_gt", 2, 5)
     with pytest.raises(DataError, match="cuts/ and null/"):
         list_cuts(tmp_path)
+
+
+def test_ground_truth_cache_gives_the_same_samples(shrec_root, tmp_path):
+    from mmpartial.cache import OperatorCache
+
+    cache = OperatorCache(tmp_path / "cache")
+    names = ["cuts_wolf_shape_4", "cuts_wolf_shape_5"]
+    plain = load_shrec16(shrec_root, names)
+    first = load_shrec16(shrec_root, names, cache=cache)
+    again = load_shrec16(shrec_root, names, cache=cache)
+    assert cache.misses == 2 and cache.hits == 2
+    for a, b, c in zip(plain, first, again):
+        for key in ("gt_full", "gt_full_sym", "corr", "gt_partial"):
+            np.testing.assert_array_equal(getattr(a, key), getattr(c, key))
+            np.testing.assert_array_equal(getattr(b, key), getattr(c, key))
+        assert c.gt_full.dtype == bool and c.corr.dtype == np.int64

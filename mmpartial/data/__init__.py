@@ -53,6 +53,13 @@ class Sample:
             raise ValueError(f"{self.name}: corr[{bad[0]}] = {corr[bad[0]]} is not a full vertex in [-1, {n_full - 1}]")
         self.corr = corr
 
+    def bundles(self, cache=None, **kwargs):
+        """``(partial, full)`` :class:`~mmpartial.cache.OperatorBundle` s of the two shapes
+        (``cache``: an OperatorCache or folder for the spectra; kwargs go to ``operator_bundle``)."""
+        from ..cache import operator_bundle
+
+        return operator_bundle(self.partial, cache=cache, **kwargs), operator_bundle(self.full, cache=cache, **kwargs)
+
 
 def _check_mask(mask, n: int, what: str) -> np.ndarray:
     mask = np.asarray(mask)

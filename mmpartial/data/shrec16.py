@@ -120,29 +120,64 @@ def read_partial_gt(root, name: str, file_F: np.ndarray):
     return partial, gt, sym
 
 
-def _make_sample(root: Path, name: str, full: Mesh, file_F: np.ndarray) -> Sample:
+GT_VERSION = 1  # bump when the ground-truth construction changes (invalidates cached regions)
+
+
+def _regions(full: Mesh, file_F, partial: Mesh, gt, sym) -> dict:
+    out = {"gt_full": region_from_barycentric(full, partial.F, gt.tri, gt.weights, file_F=file_F),
+           "corr": corr_from_barycentric(file_F, gt.tri, gt.weights)}
+    if sym is not None:
+        out["gt_full_sym"] = region_from_barycentric(full, partial.F, sym.tri, sym.weights, file_F=file_F)
+    return out
+
+
+def _cached_regions(cache, full, file_F, partial, gt, sym) -> dict:
+    """:func:`_regions` through an :class:`~mmpartial.cache.OperatorCache` (keyed by both meshes,
+    the ground-truth arrays and :data:`GT_VERSION`)."""
+    import hashlib
+
+    from ..cache import OperatorCache, mesh_hash
+
+    if not isinstance(cache, OperatorCache):
+        cache = OperatorCache(cache)
+    h = hashlib.sha256()
+    for a in (gt.tri, gt.weights) + (() if sym is None else (sym.tri, sym.weights)):
+        h.update(np.ascontiguousarray(a).tobytes())
+    params = {"full": mesh_hash(full.V, file_F), "gt": h.hexdigest(), "sym": sym is not None, "v": GT_VERSION}
+
+    def valid(a):
+        ok = a["gt_full"].shape == (full.n_vertices,) and a["corr"].shape == (partial.n_vertices,)
+        return ok and (sym is None or a.get("gt_full_sym", np.zeros(0)).shape == (full.n_vertices,))
+
+    return cache.get(partial.V, partial.F, "shrec16_gt", params, lambda: _regions(full, file_F, partial, gt, sym), valid)
+
+
+def _make_sample(root: Path, name: str, full: Mesh, file_F: np.ndarray, cache=None) -> Sample:
     cls, _ = parse_name(name)
     partial, gt, sym = read_partial_gt(root, name, file_F)
-    gt_full = region_from_barycentric(full, partial.F, gt.tri, gt.weights, file_F=file_F)
-    gt_full_sym = None
-    if sym is not None:
-        gt_full_sym = region_from_barycentric(full, partial.F, sym.tri, sym.weights, file_F=file_F)
+    if cache is None:
+        r = _regions(full, file_F, partial, gt, sym)
+    else:
+        r = _cached_regions(cache, full, file_F, partial, gt, sym)
     return Sample(
-        name=name, cls=cls, partial=partial, full=full, gt_full=gt_full,
-        gt_partial=np.ones(partial.n_vertices, bool),
-        corr=corr_from_barycentric(file_F, gt.tri, gt.weights),
-        gt_full_sym=gt_full_sym, fold=fold_of(name),
+        name=name, cls=cls, partial=partial, full=full, gt_full=r["gt_full"].astype(bool),
+        gt_partial=np.ones(partial.n_vertices, bool), corr=r["corr"].astype(np.int64),
+        gt_full_sym=r["gt_full_sym"].astype(bool) if "gt_full_sym" in r else None, fold=fold_of(name),
     )
 
 
-def load_shrec16(root, names=None, progress: bool = False, decimate: float | None = None) -> list[Sample]:
+def load_shrec16(root, names=None, progress: bool = False, decimate: float | None = None,
+                 cache=None) -> list[Sample]:
     """Load SHREC'16 cuts samples.
 
     Args:
         root: the folder holding ``cuts/`` and ``null/`` (e.g. ``../shared/data/shrec16``).
         names: which samples (default: all of :func:`list_cuts`), in the order given.
         progress: show a tqdm progress bar.
-        decimate: optional vertex fraction in (0, 1): return :func:`decimated_sample` variants.
+        decimate: optional vertex fraction in (0, 1): return
+            :func:`mmpartial.data.decimated.decimated_sample` variants.
+        cache: optional :class:`~mmpartial.cache.OperatorCache` or folder: ground-truth regions
+            are stored there (verified on load) instead of recomputed (~0.4 s per cut).
 
     Returns:
         list of :class:`~mmpartial.data.Sample`; samples of one class share one ``full`` Mesh.
@@ -163,7 +198,7 @@ def load_shrec16(root, names=None, progress: bool = False, decimate: float | Non
         cls, _ = parse_name(name)
         if cls not in fulls:
             fulls[cls] = (read_full(root, cls), read_file_faces(root / "null" / f"{cls}.off"))
-        out.append(_make_sample(root, name, *fulls[cls]))
+        out.append(_make_sample(root, name, *fulls[cls], cache=cache))
     if decimate is not None:
         from .decimated import decimated_samples
 
@@ -171,6 +206,6 @@ def load_shrec16(root, names=None, progress: bool = False, decimate: float | Non
     return out
 
 
-def load_sample(root, name: str) -> Sample:
+def load_sample(root, name: str, cache=None) -> Sample:
     """One sample by name (reads its full shape)."""
-    return load_shrec16(root, [name])[0]
+    return load_shrec16(root, [name], cache=cache)[0]
