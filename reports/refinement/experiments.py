@@ -168,7 +168,10 @@ def cmd_multistart(args):
             continue
         s = load_sample(args.root, name)
         mass = scores.full_mass(s)
-        res = multistart(s.partial, s.full, cfg)
+        refiner = Refiner(s.partial, s.full, cfg)
+        res = multistart(s.partial, s.full, cfg, refiner=refiner)
+        for d in res.starts:  # IoU of every continued start, to compare selection rules
+            d["iou"] = scores.iou(refiner.to_mask(d["x"])[0], s.gt_full, mass)
         base = scores.trivial_baselines(s, n_draws=5)
         rec = {"tag": tag, "mode": args.mode, "name": name, "fold": fold_of(name), "cls": s.cls,
                "iou": scores.iou(res.mask, s.gt_full, mass), "cost": res.cost, "seconds": res.seconds,
@@ -182,6 +185,7 @@ def cmd_multistart(args):
 # ----------------------------------------------------------------------------- tuning and summary
 
 THRESHOLDS = (0.3, 0.4, 0.5, 0.6, 0.7)
+UNTUNED_RULE = (0.5, 0.1, 0)  # the rule before tuning (threshold, min_component, rings)
 MIN_COMPONENTS = (0.0, 0.1, 0.3, 0.6, 1.0)
 RINGS = (-1, 0, 1)
 
@@ -230,6 +234,8 @@ def cmd_tune(args):
     out = Path(args.out)
     samples = _Samples(args.root)
     train = [r for r in load_runs(out, "corrupt_") if r["fold"] != args.fold]
+    if not train:
+        raise SystemExit(f"no training-fold runs (fold != {args.fold}) in {out}/runs.jsonl: run corrupt --train-of first")
     res = tune_rule(train, out, samples)
     res["tuned_on"] = sorted({r["name"] for r in train})
     res["n_runs"] = len(train)
@@ -252,13 +258,13 @@ def cmd_summary(args):
     best = rule["best"]
     tuned = (best["threshold"], best["min_component"], best["rings"])
     cfg = RefineConfig.from_yaml(args.config)
-    default_rule = (cfg.threshold, cfg.min_component, cfg.rings)
+    untuned = UNTUNED_RULE
     summary = {"command": "python reports/refinement/experiments.py {corrupt,multistart,tune,summary} "
                           "(see docs/refinement.md)",
                "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count()},
                "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(cfg).items()},
                "test_fold": args.fold,
-               "mask_rule": {"default": dict(zip(("threshold", "min_component", "rings"), default_rule)),
+               "mask_rule": {"untuned": dict(zip(("threshold", "min_component", "rings"), untuned)),
                              "tuned_on_training_folds": best, "tuned_on": rule["tuned_on"],
                              "n_training_runs": rule["n_runs"]}}
     test = [r for r in load_runs(out, "corrupt_") if r["fold"] == args.fold]
@@ -269,12 +275,13 @@ def cmd_summary(args):
             continue
         names = [r["name"] for r in rs]
         base = [scores.trivial_baselines(samples.get(n)[0], n_draws=5) for n in names]
+        tuned_ious = rule_ious(rs, out, samples, tuned)
         corr[kind] = {
             "n_shapes": len(rs),
             "initial_mean_iou": _mean([r["init_iou"] for r in rs]),
-            "refined_mean_iou_default_rule": _mean([r["iou"] for r in rs]),
-            "refined_mean_iou_tuned_rule": _mean(rule_ious(rs, out, samples, tuned)),
-            "improved_fraction_default_rule": _mean([r["iou"] > r["init_iou"] for r in rs]),
+            "refined_mean_iou_tuned_rule": _mean(tuned_ious),
+            "refined_mean_iou_untuned_rule": _mean(rule_ious(rs, out, samples, untuned)),
+            "improved_fraction_tuned_rule": _mean([t > r["init_iou"] for t, r in zip(tuned_ious, rs)]),
             "all_ones_mean_iou": _mean([b["all_ones_iou"] for b in base]),
             "random_region_mean_iou": _mean([b["random_region_iou"] for b in base]),
             "median_seconds": float(np.median([r["seconds"] for r in rs])),
@@ -288,10 +295,14 @@ def cmd_summary(args):
             continue
         ms[mode] = {
             "n_shapes": len(rs), "shapes": [r["name"] for r in rs],
-            "mean_iou_default_rule": _mean([r["iou"] for r in rs]),
             "mean_iou_tuned_rule": _mean(rule_ious(rs, out, samples, tuned)),
-            "mean_iou_if_selected_by_cost": None,
-            "oracle_best_of_kept_starts": None,
+            "mean_iou_untuned_rule": _mean(rule_ious(rs, out, samples, untuned)),
+            "mean_iou_if_selected_by_cost": _mean([min(r["starts"], key=lambda d: d["cost"])["iou"] for r in rs]),
+            "mean_iou_if_selected_by_shot": _mean([min(r["starts"], key=lambda d: d["shot"])["iou"] for r in rs]),
+            "mean_iou_oracle_best_continued_start": _mean([max(d["iou"] for d in r["starts"]) for r in rs]),
+            "selection_note": "per-start IoUs use the mask rule in the config at run time",
+            "chosen_start_kinds": {k: sum(1 for r in rs for d in r["starts"] if d["chosen"] and d["start"].startswith(k))
+                                   for k in ("bump", "neg", "descriptor")},
             "all_ones_mean_iou": _mean([r["all_ones_iou"] for r in rs]),
             "random_region_mean_iou": _mean([r["random_region_iou"] for r in rs]),
             "median_seconds": float(np.median([r["seconds"] for r in rs])),
@@ -301,8 +312,10 @@ def cmd_summary(args):
         common = set.intersection(*[set(v["shapes"]) for v in ms.values()])
         for mode, v in ms.items():
             rs = [r for r in load_runs(out, f"multistart_{mode}_") if r["name"] in common and r["fold"] == args.fold]
-            v["common_subset"] = {"n_shapes": len(rs), "mean_iou_default_rule": _mean([r["iou"] for r in rs]),
-                                  "mean_iou_tuned_rule": _mean(rule_ious(rs, out, samples, tuned))}
+            v["common_subset"] = {"n_shapes": len(rs), "shapes": sorted(common),
+                                  "mean_iou_tuned_rule": _mean(rule_ious(rs, out, samples, tuned)),
+                                  "all_ones_mean_iou": _mean([r["all_ones_iou"] for r in rs]),
+                                  "random_region_mean_iou": _mean([r["random_region_iou"] for r in rs])}
     summary["multistart"] = ms
     dest = HERE / "summary.json"
     dest.write_text(json.dumps(summary, indent=1))
