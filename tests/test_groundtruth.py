@@ -271,3 +271,23 @@ def test_decimated_shrec_sample_preserves_area_fraction(shrec_root):
         assert md[d.gt_full].sum() / md.sum() == pytest.approx(frac, abs=0.03), fraction
         sym_frac = md[d.gt_full_sym].sum() / md.sum()
         assert sym_frac == pytest.approx(mf[s.gt_full_sym].sum() / mf.sum(), abs=0.03)
+
+
+def test_exact_on_cuts_that_are_vertex_subsets(shrec_root):
+    """Some wolf cuts are not re-meshed: every partial vertex *is* a full vertex (weight 1). There the
+    true region is known exactly, the set of matched full vertices, and must be reproduced."""
+    from mmpartial.data.shrec16 import list_cuts, read_file_faces, read_full, read_partial_gt
+
+    full = read_full(shrec_root, "wolf")
+    file_F = read_file_faces(shrec_root / "null" / "wolf.off")
+    exact_cuts = 0
+    for name in [n for n in list_cuts(shrec_root) if n.startswith("cuts_wolf_")]:
+        partial, gt, _ = read_partial_gt(shrec_root, name, file_F)
+        if (gt.weights.max(axis=1) > 1 - 1e-6).mean() < 0.99:
+            continue
+        exact_cuts += 1
+        mask = G.region_from_barycentric(full, partial.F, gt.tri, gt.weights, file_F=file_F)
+        matched = np.zeros(full.n_vertices, bool)
+        matched[G.corr_from_barycentric(file_F, gt.tri, gt.weights)] = True
+        np.testing.assert_array_equal(mask, matched, err_msg=name)
+    assert exact_cuts >= 5
