@@ -201,3 +201,33 @@ def test_exports_to_onnx_with_dynamic_vertex_counts(pairs, tmp_path):
         with torch.no_grad():
             lp, lf = net.forward_pair(item)
         assert np.abs(out[1] - lf.numpy()).max() < 1e-4 and np.abs(out[0] - lp.numpy()).max() < 1e-4
+
+
+def test_correspondence_targets_point_to_the_matching_full_vertex():
+    from mmpartial.models.dataset import cached_decimation
+
+    samples = toy_samples(1)  # a sphere cut, both shapes decimated
+    ds = PairDataset(samples, DataSettings(n_full=450, n_partial=250, k=8, n_samples=16))
+    s = samples[0]
+    c = ds[0]["corr"].numpy()
+    assert (c >= 0).all()
+    dp, df = cached_decimation(s.partial, 250), cached_decimation(s.full, 450)
+    R, *_ = np.linalg.lstsq(s.partial.V, s.full.V[s.corr], rcond=None)  # undo the toy's rotation
+    dist = np.linalg.norm(dp.coarse.V @ R - df.coarse.V[c], axis=1)
+    edge = np.linalg.norm(df.coarse.V[df.coarse.F[:, 0]] - df.coarse.V[df.coarse.F[:, 1]], axis=1).mean()
+    assert np.median(dist) < 0.6 * edge and dist.max() < 2.5 * edge
+
+
+def test_correspondence_loss_is_low_for_matching_features_and_high_for_random():
+    from mmpartial.models.lightning import correspondence_loss
+
+    g = torch.Generator().manual_seed(0)
+    ff = torch.randn(200, 16, generator=g)
+    corr = torch.randint(0, 200, (50,), generator=g)
+    corr[:5] = -1  # unmatched partial vertices are ignored
+    fp = ff[corr.clamp_min(0)]
+    samples = torch.arange(50)
+    good = correspondence_loss(fp, ff, samples, corr, 0.07)
+    bad = correspondence_loss(torch.randn(50, 16, generator=g), ff, samples, corr, 0.07)
+    assert good < 0.05 and bad > 2.0
+    assert correspondence_loss(fp, ff, samples, torch.full((50,), -1), 0.07) == 0
