@@ -108,3 +108,15 @@ def test_slice_plane_exact_area():
     # area of the cut: the polyhedral sphere's area above z = 0.3, computed by splitting the same
     # triangles: compare with the analytic cap 2 pi (1 - 0.3) within the mesh's accuracy
     assert face_areas(Vs, Fs).sum() == pytest.approx(2 * np.pi * 0.7, rel=0.01)
+
+
+@pytest.mark.parametrize("seed", [1, 10])
+def test_meshes_are_clean_for_other_seeds(seed):
+    """Seeds 1 and 10 once produced non-manifold full shapes / partials (now retried)."""
+    from mmpartial.data.synthetic import is_closed_sphere
+
+    samples = make_benchmark(seed=seed, n_classes=6, poses_per_class=1, partials_per_pose=2)
+    for s in samples:
+        assert is_closed_sphere(s.full.V, s.full.F), s.name
+        assert s.full.report.clean and s.partial.report.clean, (s.name, s.full.report.warnings,
+                                                               s.partial.report.warnings)

@@ -7,7 +7,9 @@ How a benchmark is made (:func:`make_benchmark`):
    snake, tripod), with bone lengths and radii jittered by ``rng(seed, class)``. The surface is
    the zero level set of a smooth union (soft minimum) of the bones' distance functions,
    extracted by *surface nets* on a regular grid whose cell size is chosen so that the full shape
-   has about ``n_vertices`` vertices; the full shape is that mesh, in the rest pose.
+   has about ``n_vertices`` vertices; the full shape is that mesh, in the rest pose. Where the
+   grid meets an ambiguous saddle (non-manifold edge, pinched vertex) the grid is shifted by a
+   sub-cell offset and the surface extracted again, so full shapes are closed genus-0 manifolds.
 2. **Poses.** Every pose bends each limb at its root (near the torso surface) and middle joint by
    random angles (up to 0.5 rad), applied with linear blend skinning (smooth weights from the
    distances to the bones): a non-rigid, near-isometric deformation of the full mesh (total area
@@ -15,7 +17,8 @@ How a benchmark is made (:func:`make_benchmark`):
 3. **Partials.** The posed full shape is cut by a random plane (the kept side holds between
    ``keep`` = 30 % and 70 % of the vertices) with exact triangle splitting, the largest
    connected piece is kept, re-meshed by quadric decimation to 60-90 % of its vertices (the cut
-   border preserved), and its vertices and faces are randomly permuted, so that neither vertex
+   border preserved; redone at a slightly smaller fraction if it leaves a non-manifold edge), and
+   its vertices and faces are randomly permuted, so that neither vertex
    order nor sampling gives the correspondence away.
 4. **Ground truth.** ``gt_full`` is exact: the rest-pose full vertices that lie on the kept side
    of the plane in the posed shape and in the kept piece. ``corr``: each partial vertex's closest
@@ -165,14 +168,31 @@ def surface_nets(values: np.ndarray, origin, cell: float):
     return V, F.astype(np.int64)
 
 
-def _polygonize(sk: Skeleton, cell: float):
-    lo = np.minimum(sk.a, sk.b).min(axis=0) - np.max(np.r_[sk.ra, sk.rb]) - 3 * cell
-    hi = np.maximum(sk.a, sk.b).max(axis=0) + np.max(np.r_[sk.ra, sk.rb]) + 3 * cell
+def _polygonize(sk: Skeleton, cell: float, shift=(0.0, 0.0, 0.0)):
+    pad = np.max(np.r_[sk.ra, sk.rb]) + 3 * cell
+    lo = np.minimum(sk.a, sk.b).min(axis=0) - pad - np.asarray(shift) * cell
+    hi = np.maximum(sk.a, sk.b).max(axis=0) + pad
     n = np.ceil((hi - lo) / cell).astype(int) + 1
     g = np.stack(np.meshgrid(*[lo[i] + cell * np.arange(n[i]) for i in range(3)], indexing="ij"), -1)
     vals = implicit(g.reshape(-1, 3), sk).reshape(tuple(n))
     V, F = surface_nets(vals, lo, cell)
     return _largest_component(V, F)
+
+
+def is_closed_sphere(V, F) -> bool:
+    """True when (V, F) is a closed 2-manifold of genus 0: every edge in exactly two faces, no
+    repeated face, Euler characteristic 2 (a pinched vertex or a handle lowers it)."""
+    from .groundtruth import edge_counts
+
+    if F.shape[0] == 0:
+        return False
+    edges, counts = edge_counts(F)
+    if not (counts == 2).all():
+        return False
+    if np.unique(np.sort(F, axis=1), axis=0).shape[0] != F.shape[0]:
+        return False
+    n_used = np.unique(F).size
+    return n_used - edges.shape[0] + F.shape[0] == 2
 
 
 def _largest_component(V, F):
@@ -191,13 +211,24 @@ def _largest_component(V, F):
     return V[keepv], new[F]
 
 
-def full_shape(sk: Skeleton, n_vertices: int = 2000):
-    """Rest-pose full mesh with about ``n_vertices`` vertices (surface nets, two passes)."""
+def full_shape(sk: Skeleton, n_vertices: int = 2000, tries: int = 12):
+    """Rest-pose full mesh with about ``n_vertices`` vertices (surface nets, two passes).
+
+    Surface nets give a non-manifold edge or a pinched vertex where a grid face is ambiguous
+    (a saddle of the sampled function, e.g. where two limbs nearly touch); the grid is then
+    shifted by a deterministic sub-cell offset and the surface extracted again, up to ``tries``
+    times, until :func:`is_closed_sphere` holds (if it never does, the last mesh is returned).
+    """
     size = np.linalg.norm(np.maximum(sk.a, sk.b).max(0) - np.minimum(sk.a, sk.b).min(0))
     cell = size / 40
     V, F = _polygonize(sk, cell)
     cell *= np.sqrt(V.shape[0] / n_vertices)
-    return _polygonize(sk, cell)
+    for k in range(tries):
+        shift = ((0.37 * k) % 1, (0.61 * k) % 1, (0.23 * k) % 1)
+        V, F = _polygonize(sk, cell * (1 + 0.01 * k), shift)
+        if is_closed_sphere(V, F):
+            break
+    return V, F
 
 
 def _rotation(axis, angle):
@@ -297,11 +328,47 @@ def _cut(Vp, F, rng, keep=(0.3, 0.7)):
     raise RuntimeError("could not cut a partial shape of a useful size")
 
 
-def _remesh(V, F, fraction, rng):
+def _is_clean_surface(F) -> bool:
+    """No edge in more than two faces and no repeated face (a manifold with boundary)."""
+    from .groundtruth import edge_counts
+
+    _, counts = edge_counts(F)
+    return bool((counts <= 2).all()) and np.unique(np.sort(F, axis=1), axis=0).shape[0] == F.shape[0]
+
+
+def _drop_nonmanifold(V, F):
+    """Remove every copy of a repeated face and the faces on edges with more than two faces, then
+    keep the largest component (last resort after :func:`_remesh`'s retries)."""
+    from .groundtruth import edge_counts
+
+    key = np.sort(F, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    F = F[cnt[inv.ravel()] == 1]
+    edges, counts = edge_counts(F)
+    bad = edges[counts > 2]
+    if bad.size:
+        n = V.shape[0]
+        bkeys = bad[:, 0] * n + bad[:, 1]
+        E = np.sort(np.stack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]], 1), axis=2)
+        on_bad = np.isin(E[:, :, 0] * n + E[:, :, 1], bkeys).any(axis=1)
+        F = F[~on_bad]
+    return _largest_component(V, F)
+
+
+def _remesh(V, F, fraction, rng, tries: int = 6):
+    """Quadric decimation to ``fraction`` of the vertices (border preserved), then a random
+    permutation of vertices, faces and each face's corners (cyclic, orientation kept). A result
+    with a non-manifold edge or a repeated face is redone at a slightly smaller fraction."""
     import fast_simplification
 
-    Vd, Fd = fast_simplification.simplify(V, F, target_reduction=1.0 - fraction, preserve_border=True)
-    Vd, Fd = _largest_component(np.asarray(Vd, float), np.asarray(Fd, np.int64))
+    for k in range(tries):
+        f = fraction * (1 - 0.03 * k)
+        Vd, Fd = fast_simplification.simplify(V, F, target_reduction=1.0 - f, preserve_border=True)
+        Vd, Fd = _largest_component(np.asarray(Vd, float), np.asarray(Fd, np.int64))
+        if _is_clean_surface(Fd):
+            break
+    else:
+        Vd, Fd = _drop_nonmanifold(Vd, Fd)
     perm = rng.permutation(Vd.shape[0])
     inv = np.empty_like(perm)
     inv[perm] = np.arange(perm.size)
