@@ -11,7 +11,14 @@ Conventions (units for a mesh measured in length units L):
   the closed 1-ring (total angle defect of the ring divided by the ring's mass).
 * ``s`` (n,): conformal factor of the scale-invariant metric ``g~ = s g``,
   ``s = (sqrt(eps + K^2))^alpha``. A conformal change of the metric leaves the 2D Dirichlet energy
-  (hence ``W``) unchanged and scales areas: the SI mass is ``s * mass``.
+  (hence ``W``) unchanged and scales areas: the SI mass is ``s * mass``. Discretely: scaling each
+  face's edge lengths by the square root of a per-face factor keeps the face similar to itself,
+  so its cotangents are unchanged and its area scales by the factor
+  (:func:`stiffness_from_lengths`, :func:`mass_from_lengths`; tests/test_operators.py).
+
+``laplacian="intrinsic"`` in :func:`mmpartial.cache.operator_bundle` swaps ``W`` and ``mass`` for
+those of the intrinsic Delaunay triangulation (:func:`intrinsic_laplacian`), which is accurate on
+meshes whose cotangent weights are badly negative (border slivers).
 """
 from __future__ import annotations
 

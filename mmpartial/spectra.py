@@ -30,8 +30,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 
-# BLAS threads during eigen-solves (ARPACK's dense steps are small; on the 2-core benchmark machine
-# one thread was 2.5-3x faster than OpenBLAS's default, bench/results/spectral.json "threads").
+# BLAS threads during eigen-solves (ARPACK's dense steps are small; on the shared 2-core benchmark
+# machine OPENBLAS_NUM_THREADS=1 was 2-10x faster than OpenBLAS's default threads,
+# bench/results/spectral.json "threads").
 # 0 leaves the BLAS thread count alone. Override with $MMPARTIAL_BLAS_THREADS.
 BLAS_THREADS = int(os.environ.get("MMPARTIAL_BLAS_THREADS", "1"))
 _CONTROLLER = []
@@ -123,6 +124,9 @@ def _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check=
     return evals, evecs
 
 
+DETECT_TOL = 1e-3  # relative tolerance of the quick search for a skipped eigenvalue
+
+
 def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20):
     """Find eigenpairs that ARPACK skipped and merge them in (keeping the k smallest).
 
@@ -130,9 +134,10 @@ def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20):
     rounding, so on symmetric shapes (a sphere: multiplicity 2l + 1) it can return a later
     eigenvalue instead of a copy. Deflated restart: with ``Y = M^1/2 X`` (orthonormal), the
     symmetric shift-invert operator ``S = M^1/2 (H - sigma M)^-1 M^1/2`` restricted to the
-    complement of ``Y`` is searched (same factorization) for its ``p`` largest eigenvalues
-    ``mu``; any ``lambda = sigma + 1 / mu`` below the largest found eigenvalue is a missed one.
-    Repeats until none is found.
+    complement of ``Y`` is searched (same factorization): first loosely (tolerance
+    :data:`DETECT_TOL`) for its largest eigenvalue ``mu``; only if ``lambda = sigma + 1 / mu`` lies
+    below the largest found eigenvalue, accurately for its ``p`` largest, which are merged in.
+    Repeats until nothing is found.
     """
     nf, k = evecs.shape
     p = min(p, nf - k - 1)
@@ -151,6 +156,10 @@ def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20):
             return z - Y @ (Y.T @ z)
 
         S = sla.LinearOperator((nf, nf), matvec=matvec, dtype=np.float64)
+        # a cheap, loose search first: most solves have nothing to recover
+        mu = sla.eigsh(S, k=1, which="LA", tol=DETECT_TOL, ncv=min(nf, 8), return_eigenvectors=False)
+        if not np.any(sigma + 1.0 / mu[mu > 0] < evals[-1] - DETECT_TOL * max(abs(evals[-1]), abs(sigma))):
+            return evals, evecs
         mu, Z = sla.eigsh(S, k=p, which="LA", tol=tol, ncv=min(nf, max(2 * p + 1, 20)))
         ok = mu > 0
         lam = sigma + 1.0 / mu[ok]
@@ -297,13 +306,14 @@ class HamiltonianSolver:
     potential and solves. Strategies (measured in ``bench/spectral.py``):
 
     * ``"cholespy"``: shift-invert ARPACK, cholespy Cholesky of ``H - sigma M`` refactored per
-      solve (0.84x the baseline's time, geometric mean over 11 SHREC'16 shapes).
-    * ``"splu"``: the same with scipy's LU (0.95x).
-    * ``"cholespy_v0"`` (default, fastest: 0.75x): as ``"cholespy"``, ARPACK started from the sum
-      of the previous solve's eigenvectors.
+      solve (0.77x the time of scipy's own shift-invert ``eigsh``, geometric mean over 11
+      SHREC'16 shapes, bench/results/spectral.json; both without ``check``).
+    * ``"splu"``: the same with scipy's LU (0.98x).
+    * ``"cholespy_v0"`` (default, fastest: 0.70x without ``check``, 0.80x with it): as
+      ``"cholespy"``, ARPACK started from the sum of the previous solve's eigenvectors.
     * ``"lobpcg"``: scipy LOBPCG warm-started from the previous eigenvectors, preconditioned by the
       Cholesky factor of the current ``H - sigma M``; accepted only when every relative residual is
-      below ``10 tol``, else the solve falls back to ``"cholespy"`` (1.2x: slower).
+      below ``10 tol``, else the solve falls back to ``"cholespy"`` (1.56x: slower).
 
     Args:
         W: (n, n) stiffness; mass: (n,) diagonal mass (regular ``A`` or scale-invariant ``A~``).

@@ -222,3 +222,22 @@ def test_potential_shape_checked(unit_disk):
     with pytest.raises(ValueError, match="factorization"):
         HamiltonianSolver(unit_disk.W, unit_disk.mass, 4, factorization="magic")
     assert isinstance(sp.csr_matrix(unit_disk.W), sp.csr_matrix)
+
+
+def test_exact_multiplicities_are_not_skipped():
+    """ARPACK alone returns, for some k, an l = 3 eigenvalue instead of the fourth and fifth copy of
+    l = 2 on an icosphere (printed below); the deflated restart recovers them. Compared with a
+    dense solve."""
+    import scipy.linalg as la
+
+    V, F = icosphere(3)
+    W, m = ops.stiffness(V, F), ops.lumped_mass(V, F)
+    dense = la.eigh(W.toarray(), np.diag(m), eigvals_only=True)
+    ks = (7, 9, 12, 16, 20, 25)
+    for k in ks:
+        ev = generalized_eigs(W, m, k)[0]
+        assert np.allclose(ev, dense[:k], rtol=1e-7, atol=1e-9), k
+    wrong = [k for k in ks if not np.allclose(generalized_eigs(W, m, k, check=False)[0], dense[:k], rtol=1e-7, atol=1e-9)]
+    print(f"without the check, ARPACK skipped eigenvalues at k = {wrong} of {list(ks)}")
+    solver = HamiltonianSolver(W, m, 9)
+    assert np.allclose(solver.solve(np.zeros(V.shape[0]))[0], dense[:9], rtol=1e-6, atol=1e-9)
