@@ -3,6 +3,7 @@
     python eval.py --config configs/eval/default.yaml --fold {0,1,2,all} \\
         --init {learned,onnx,multistart,gt-corrupt,none} --refine {dual,lbo,si,off} [--key value ...]
     python eval.py --merge DIR [DIR ...] --out OUT     # join shard folders and summarise
+    python eval.py --collect DIR [DIR ...] --out reports/eval [--labels ...]   # one report of several settings
 
 Every setting is in the YAML (see mmpartial/evaluation.py); any can be overridden as ``--key value``
 or ``--section.key value`` (values parsed as YAML), e.g. ``--refine_settings.max_iter 30``.
@@ -30,12 +31,21 @@ def main(argv=None) -> int:
     p.add_argument("--force", action="store_true", help="recompute shapes already in the output folder")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--merge", nargs="+", default=None, metavar="DIR", help="merge these output folders into --out")
+    p.add_argument("--collect", nargs="+", default=None, metavar="DIR",
+                   help="gather finished evaluation folders (one setting each) into the report folder --out")
+    p.add_argument("--labels", nargs="+", default=None, help="with --collect: a label per folder")
     args, rest = p.parse_known_args(argv)
-    from mmpartial.evaluation import EvalError, load_settings, merge, run
+    from mmpartial.evaluation import EvalError, collect, load_settings, merge, run
     from mmpartial.export import ExportError
     from mmpartial.mesh import MeshError
 
     try:
+        if args.collect:
+            if not args.out:
+                p.error("--collect needs --out")
+            rep = collect(args.collect, args.out, args.labels)
+            print(json.dumps({k: v["mean"] for k, v in rep["settings"].items()}, indent=1))
+            return 0
         if args.merge:
             if not args.out:
                 p.error("--merge needs --out")

@@ -16,9 +16,10 @@ Settings (``configs/eval/*.yaml``, every key overridable as ``--key value`` / ``
   templates with ``{fold}``;
 * ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode, from
   ``refine_config`` with ``refine_settings`` on top) or ``off``;
-* ``normalize``: ``area`` scales both shapes by ``1 / sqrt(area(full))`` before anything (see
-  :func:`mmpartial.localize.normalize_pair`), ``none`` keeps the file's units; scores are
-  computed on the original full shape (IoU is scale-free);
+* ``normalize``: ``area`` scales both shapes by ``1 / sqrt(area(full))`` before the refinement (see
+  :func:`mmpartial.localize.normalize_pair`), ``none`` keeps the file's units; the network always
+  gets the pair as given and normalises it itself (by the area of its decimated full shape, as in
+  training); scores are computed on the original full shape (IoU is scale-free);
 * ``out``: output folder (template with ``{name}``, ``{init}``, ``{refine}``, ``{fold}``, ``{dec}``).
 
 Output folder: ``per_shape/<name>.json`` (scores of the initial and final masks, baselines, times),
@@ -363,7 +364,9 @@ def evaluate_sample(sample, cfg: dict, model=None) -> dict:
     t0 = time.perf_counter()
     init_mask, prob, notes = None, None, []
     if cfg["init"] in ("learned", "onnx"):
-        res = initializer_for(model, cfg).predict(partial, full)
+        # the network gets the pair as given and normalises it itself, after decimation, as in training
+        # (decimation is not scale-equivariant; see docs/end_to_end.md, "Scale")
+        res = initializer_for(model, cfg).predict(sample.partial, sample.full)
         init_mask, prob = res.mask, res.prob_full
         rec["init_operator_s"], rec["init_network_s"] = res.operator_seconds, res.network_seconds
     elif cfg["init"] == "gt-corrupt":
@@ -609,3 +612,33 @@ def merge(sources, out) -> dict:
             shutil.copyfile(p, dest.with_name(f".{p.name}.part"))
             os.replace(dest.with_name(f".{p.name}.part"), dest)
     return summarize(out)
+
+
+def collect(sources, out, labels=None) -> dict:
+    """Gather evaluation folders (one setting each) into a report folder: ``out/summary.json`` (per
+    setting: mean, per fold, mean over folds, per class, shape count, settings, models), one
+    sub-folder per setting with its ``per_class.md`` and ``cumulative_iou.png``, and
+    ``out/cumulative_iou.png`` with every setting's final IoU curve (plus the baselines once)."""
+    from .scores import plot_cumulative_iou
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    report, curves, base = {"settings": {}}, {}, None
+    for i, src in enumerate(Path(s) for s in sources):
+        summ = json.loads((src / "summary.json").read_text())
+        label = labels[i] if labels else src.name
+        rows = read_records(src, summ["settings_key"])
+        report["settings"][label] = {k: summ[k] for k in ("n_shapes", "missing", "mean", "per_fold", "mean_over_folds",
+                                                          "per_class", "settings", "models", "commit", "machine")}
+        report["settings"][label]["names"] = sorted(r["name"] for r in rows)
+        dest = out / label
+        dest.mkdir(exist_ok=True)
+        for name in ("per_class.md", "cumulative_iou.png"):
+            shutil.copyfile(src / name, dest / name)
+        curves[label] = [r["iou"] for r in rows]
+        if base is None and all("all_ones_iou" in r for r in rows):
+            base = {"all-ones": [r["all_ones_iou"] for r in rows],
+                    "random region": [r["random_region_iou"] for r in rows]}
+    plot_cumulative_iou(out / "cumulative_iou.png", {**curves, **(base or {})})
+    _write_json(out / "summary.json", report)
+    return report

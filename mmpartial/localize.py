@@ -4,10 +4,11 @@ Stages (each reported on stderr with its time):
 
 1. **read** both meshes (OFF/PLY/OBJ/STL) and validate them (:func:`mmpartial.io.read_mesh`);
    refuse a partial whose area exceeds ``max_area_ratio`` (default 1.1) times the full shape's;
-2. **normalise** (:func:`normalize_pair`): both shapes are scaled by the *same* factor
-   ``c = 1 / sqrt(area(full))``, so the full shape has unit area and the partial keeps its relative
-   size. Eigenvalues scale as ``1 / c^2`` for both shapes alike, so the spectral alignment sees the
-   same problem in any unit; the network normalises by its (decimated) full shape's area too;
+2. **normalise** (:func:`normalize_pair`): for the refinement both shapes are scaled by the *same*
+   factor ``c = 1 / sqrt(area(full))``, so the full shape has unit area and the partial keeps its
+   relative size. Eigenvalues scale as ``1 / c^2`` for both shapes alike, so the spectral alignment
+   sees the same problem in any unit. The network gets the meshes as given and applies the same
+   normalisation itself after decimating them to its working resolution (exactly as in training);
 3. **initialise**: the overlap network (the shipped ONNX model, or ``--model`` ONNX/checkpoint) gives
    a probability per full vertex; the initial mask is ``prob >= threshold``. If it is empty, the
    ``area(partial) / area(full)`` fraction of the full shape with the highest probabilities is used
@@ -258,7 +259,9 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
 
             c = OperatorCache(None if cache == "default" else cache) if cache else None
             initializer = make_initializer(m, cache=c, threshold=threshold, threads=threads)
-        return initializer.predict(partial_n, full_n)
+        # the network normalises the pair itself after decimating it, as in training (decimation is
+        # not scale-equivariant, so pre-scaled meshes would decimate differently from training's)
+        return initializer.predict(partial, full)
 
     res = stages.run("network initialisation" if init == "network" else "initialisation (multi-start: none)",
                      run_init)

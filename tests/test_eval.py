@@ -102,6 +102,11 @@ def test_shards_and_jobs_merge_to_the_whole(tmp_path, capsys):
     assert sm["n_shapes"] == 6 and sm["missing"] == []
     for k in ("iou", "init_iou", "random_region_iou"):
         assert sm["mean"][k] == pytest.approx(sw["mean"][k], abs=1e-6), k
+    report = tmp_path / "report"
+    assert eval_script.main(["--collect", str(whole), str(merged), "--labels", "w", "m", "--out", str(report)]) == 0
+    rep = json.loads((report / "summary.json").read_text())
+    assert set(rep["settings"]) == {"w", "m"} and rep["settings"]["m"]["n_shapes"] == 6
+    assert (report / "cumulative_iou.png").is_file() and (report / "w" / "per_class.md").is_file()
 
 
 def test_onnx_init_and_bad_settings(models, tmp_path, capsys):

@@ -26,18 +26,22 @@ def exported(tmp_path_factory):
     return ckpt, d / "model.onnx", info
 
 
-def spread_outputs(net, gain: float = 300.0):
-    """Scale the untrained net's last layer and centre its logits on the sphere pair, so that the
-    probabilities spread over (0, 1) and the 0.5-thresholded masks are not trivially all/none."""
+def spread_outputs(net, spread: float = 3.0):
+    """Rescale the untrained net's last layer so that its full-shape logits on the sphere pair have
+    median 0 and standard deviation ``spread``: the probabilities then spread over (0, 1) and the
+    0.5-thresholded masks are not trivially all or nothing."""
     import torch
 
+    from mmpartial.export import prepare_pair
+
     lin = net.head.lin_out
+    s = toy_samples(1)[0]
+    _, lf = TorchInitializer(net=net).logits(prepare_pair(s.partial, s.full, SETTINGS).tensors)
+    g = spread / max(float(np.std(lf)), 1e-12)
     with torch.no_grad():
-        lin.weight *= gain
-        lin.bias *= gain
-        s = toy_samples(1)[0]
-        p = TorchInitializer(net=net, settings=SETTINGS).predict(s.partial, s.full).prob_full
-        lin.bias -= float(np.median(np.log(p / (1 - p))))
+        lin.weight *= g
+        lin.bias *= g
+        lin.bias -= float(np.median(lf)) * g
 
 
 def _gap_threshold(p):
