@@ -87,7 +87,7 @@ def test_shrec_all(shrec_root):
         for w in r["warnings"]:
             kinds[w.split(" ", 1)[1].split("(")[0].strip()] += 1
     # the only problems in SHREC'16: cat's 12 duplicated faces and the non-manifold edges they make
-    assert {k for k in kinds} == {"12 duplicated faces kept", "non-manifold edges"}, dict(kinds)
+    assert set(kinds) == {"duplicated faces kept", "non-manifold edges"}, dict(kinds)
     # every cut is a surface with boundary
     assert all(r["boundary"] > 0 for p, r in results.items() if p.stem.startswith("cuts_"))
     assert sum(bool(r["warnings"]) for r in results.values()) >= 1
