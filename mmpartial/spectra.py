@@ -12,6 +12,10 @@ least ``min(v)`` (W is positive semi-definite), so ``sigma = min(0, min v) - 1 /
 (cholespy/CHOLMOD). scipy's ``splu`` (what ``eigsh`` uses by default) is the fallback and the
 benchmark baseline.
 
+Skipped eigenvalues: ARPACK can return a later eigenvalue instead of a copy of an exactly
+multiple one (a sphere's 2l + 1); with ``check=True`` (default) a deflated restart with the same
+factorization finds and merges such pairs (:func:`_recover_missed`).
+
 Failure handling: when ARPACK does not converge, the factorization fails (matrix not positive
 definite, e.g. a user-given shift inside the spectrum) or the result is not finite, the solve is
 retried once with a *regularised* set-up: the shift moved to ten times the safe distance below
