@@ -20,7 +20,17 @@ def _files(root):
     return files
 
 
+def _same_as_potpourri3d(path):
+    """The strict OFF parser gives exactly potpourri3d's arrays on well-formed files."""
+    import potpourri3d as pp3d
+
+    mesh = read_mesh(path, validate=False)
+    V, P = pp3d.read_polygon_mesh(str(path))
+    return np.array_equal(mesh.V, V) and np.array_equal(mesh.F, np.asarray(P))
+
+
 def _check(path):
+    assert _same_as_potpourri3d(path), path
     mesh = read_mesh(path, quiet=True)
     b = operator_bundle(mesh)
     out = {"n": mesh.n_vertices, "n_faces": mesh.n_faces, "warnings": list(mesh.report.warnings), "boundary": int(b.boundary.sum()),
