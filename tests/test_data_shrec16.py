@@ -136,3 +136,19 @@ def test_ground_truth_cache_gives_the_same_samples(shrec_root, tmp_path):
             np.testing.assert_array_equal(getattr(a, key), getattr(c, key))
             np.testing.assert_array_equal(getattr(b, key), getattr(c, key))
         assert c.gt_full.dtype == bool and c.corr.dtype == np.int64
+
+
+def test_inspect_subcommand(shrec_root, tmp_path, capsys):
+    import json
+
+    from mmpartial.cli import main
+
+    assert main(["inspect", "--data-root", str(shrec_root.parent), "--classes", "wolf", "--no-sym",
+                 "--no-png", "--no-baselines", "--out-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "wolf" in out and "region area / partial area" in out
+    doc = json.loads((tmp_path / "gt_area.json").read_text())
+    assert doc["summary"]["n_shapes"] == 15 and len(doc["shapes"]) == 15
+    assert doc["summary"]["per_class"]["wolf"]["folds"] == {"0": ["1", "4", "7", "10", "13"],
+                                                            "1": ["2", "5", "8", "11", "14"],
+                                                            "2": ["3", "6", "9", "12", "15"]}

@@ -215,6 +215,15 @@ def _run(args) -> int:
     if not args.no_png:
         render_examples(root, result, png)
         print(f"wrote {out_dir / 'gt_area.json'} and {png}")
+        if not args.no_baselines:
+            from ..scores import plot_cumulative_iou
+
+            curve = out_dir / "baselines_cumulative_iou.png"
+            plot_cumulative_iou(curve, {
+                "all-ones mask": [s["baseline_all_ones_iou"] for s in result["shapes"]],
+                "random connected region": [s["baseline_random_region_iou"] for s in result["shapes"]]},
+                title=f"trivial baselines, SHREC'16 cuts ({len(result['shapes'])} shapes)")
+            print(f"wrote {curve}")
     else:
         print(f"wrote {out_dir / 'gt_area.json'}")
     return 0
