@@ -61,11 +61,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     from .mesh import MeshError
+    from .spectra import SpectralError
 
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except MeshError as exc:
+    except (MeshError, SpectralError) as exc:
         print(f"mmpartial {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
