@@ -291,3 +291,19 @@ def test_exact_on_cuts_that_are_vertex_subsets(shrec_root):
         matched[G.corr_from_barycentric(file_F, gt.tri, gt.weights)] = True
         np.testing.assert_array_equal(mask, matched, err_msg=name)
     assert exact_cuts >= 5
+
+
+def test_region_is_insensitive_to_its_parameters(shrec_root):
+    """Halving or doubling the tolerances changes the region by a few boundary vertices only."""
+    from mmpartial.data.shrec16 import read_file_faces, read_full, read_partial_gt
+
+    for name, cls in [("cuts_michael_shape_2", "michael"), ("cuts_horse_shape_12", "horse"),
+                      ("cuts_dog_shape_7", "dog")]:
+        full = read_full(shrec_root, cls)
+        file_F = read_file_faces(shrec_root / "null" / f"{cls}.off")
+        partial, gt, _ = read_partial_gt(shrec_root, name, file_F)
+        X = G.points_from_barycentric(full.V, file_F, gt.tri, gt.weights)
+        mf = lumped_mass(full.V, full.F)
+        base = G.region_from_image(full, X, partial.F)
+        for kw in ({"tau": 0.3}, {"tau": 0.8}, {"tol_t": 0.05}, {"tol_t": 0.2}):
+            assert iou(G.region_from_image(full, X, partial.F, **kw), base, mf) > 0.97, (name, kw)
