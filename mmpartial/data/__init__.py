@@ -53,6 +53,11 @@ class Sample:
             raise ValueError(f"{self.name}: corr[{bad[0]}] = {corr[bad[0]]} is not a full vertex in [-1, {n_full - 1}]")
         self.corr = corr
 
+    def __repr__(self) -> str:  # the arrays would drown a log line or a test failure
+        sym = "" if self.gt_full_sym is None else ", sym"
+        return (f"Sample({self.name!r}, cls={self.cls!r}, partial={self.partial.n_vertices}V, "
+                f"full={self.full.n_vertices}V, region={int(self.gt_full.sum())}V{sym}, fold={self.fold})")
+
     def bundles(self, cache=None, **kwargs):
         """``(partial, full)`` :class:`~mmpartial.cache.OperatorBundle` s of the two shapes
         (``cache``: an OperatorCache or folder for the spectra; kwargs go to ``operator_bundle``)."""
