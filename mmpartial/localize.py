@@ -354,15 +354,23 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
          refine_overrides: dict | None = None, quiet: bool = False, cache="default", initializer=None,
          init: str = "network") -> dict:
     """Make a synthetic pair (:mod:`mmpartial.data.synthetic`), localize it, and score it beside the
-    all-ones and random-region baselines. Returns the summary (with ``baselines``)."""
+    all-ones and random-region baselines. Returns the summary (with ``baselines``). Without a model
+    (none given and none shipped) it says so and runs the multi-start refinement instead."""
     import tempfile
 
     from .data.synthetic import make_benchmark
     from .io import write_off
     from .scores import trivial_baselines
 
+    from .export import shipped_model
+
     out = Path(out)
     _prepare_out(out, False, _is_demo_dir)
+    if init == "network" and model is None and initializer is None and shipped_model("onnx") is None \
+            and shipped_model("torch") is None:
+        print("mmpartial demo: no shipped model found (checkpoints/all.onnx or fold0.onnx): running the axiomatic "
+              "multi-start refinement instead (no network); pass --model to use one", file=sys.stderr)
+        init = "multistart"
     if not quiet:
         print(f"making a synthetic pair (seed {seed}, about {n_vertices} vertices) ...", file=sys.stderr)
     s = make_benchmark(seed=seed, n_classes=1, poses_per_class=1, partials_per_pose=1, n_vertices=n_vertices)[0]

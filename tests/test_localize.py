@@ -143,3 +143,16 @@ def test_multistart_needs_no_model(pair, tmp_path):
     assert summ["init_scores"] is None and 0 <= summ["iou"] <= 1 and np.load(out / "mask.npy").any()
     with pytest.raises(LocalizeError, match="multistart"):
         localize(d / "partial.off", d / "full.off", tmp_path / "ms2", init="multistart", refine="off", quiet=True)
+
+
+def test_demo_without_a_model_falls_back_to_multistart(tmp_path, monkeypatch, capsys):
+    import mmpartial.export
+
+    monkeypatch.setattr(mmpartial.export, "shipped_model", lambda *a, **k: None)
+    out = tmp_path / "demo"
+    argv = ["demo", "--out", str(out), "--n-vertices", "600", *FAST, "--set", "n_centres=2", "--set", "screen_iter=2",
+            "--set", "n_keep=1", "--set", "ms_max_iter=3"]
+    assert cli_main(argv) == 0
+    cap = capsys.readouterr()
+    assert "no shipped model" in cap.err and "IoU" in cap.out
+    assert json.loads((out / "summary.json").read_text())["init"] == "multistart"
