@@ -23,9 +23,11 @@ Conventions (decisions documented in docs/descriptors.md):
 * Efficiency over alpha: ``W``, the mass and K do not depend on alpha; only the SI mass
   ``s * mass`` does, so one :class:`SpectralShape` per mesh builds them once and only the SI
   eigenproblem is solved per alpha (eigenvalues cached per alpha in the operator cache).
-* Decimation: big meshes are quadric-decimated (fast-simplification, the same decimation as
-  :func:`mmpartial.decimate.decimate`, without the transfer maps, which a global descriptor does
-  not need) to ``n_vertices`` (default 5000); the decimated mesh is cached.
+* Decimation (optional, off by default): big meshes can be quadric-decimated (fast-simplification,
+  the same decimation as :func:`mmpartial.decimate.decimate`, without the transfer maps, which a
+  global descriptor does not need) to ``n_vertices``; the decimated mesh is cached. On TOSCA,
+  decimating to 5000 vertices moves descriptors by a sizeable fraction of the intra-class spread
+  and changes the scores (bench/results/descriptors.json), so the default is full resolution.
 """
 from __future__ import annotations
 
@@ -45,7 +47,8 @@ from .operators import DEFAULT_ALPHA, DEFAULT_EPS, scale_invariant_factor
 from .spectra import generalized_eigs
 
 DEFAULT_K = 20
-DEFAULT_N_VERTICES = 5000
+DEFAULT_N_VERTICES = None  # full resolution: decimation measurably moves TOSCA descriptors (docs)
+PREVIEW_N_VERTICES = 5000  # the fast option: ~8x fewer vertices on TOSCA, different scores
 DESCRIPTOR_KINDS = ("lbo", "si", "both")
 BOUNDARY_CONDITIONS = ("neumann", "dirichlet")
 FOCUS_CLASSES = ("cat", "dog", "wolf")
@@ -94,7 +97,7 @@ def normalised_spectrum(evals: np.ndarray, bc: str = "neumann") -> np.ndarray:
     return kept / norm
 
 
-def coarse_mesh(mesh: Mesh, n_vertices: int | None = DEFAULT_N_VERTICES, cache=None) -> Mesh:
+def coarse_mesh(mesh: Mesh, n_vertices: int | None = PREVIEW_N_VERTICES, cache=None) -> Mesh:
     """``mesh`` quadric-decimated to about ``n_vertices`` (itself if not larger, or if None).
 
     The decimated arrays are cached (kind ``"decimated"``) under the full mesh's hash.
@@ -434,16 +437,19 @@ def plot_mds(path, embeddings: dict, labels, title: str | None = None) -> None:
 
 
 def plot_separation(path, alphas, curves: dict, title: str | None = None,
-                    ylabel: str = "separation / separation at alpha = 0") -> None:
-    """PNG of ``{name: (len(alphas),) values}`` against alpha (paper Fig. 5)."""
+                    ylabel: str = "separation / separation at alpha = 0", scores: dict | None = None) -> None:
+    """PNG of ``{name: (len(alphas),) values}`` against alpha (paper Fig. 5); with ``scores``
+    (``{label: values}``, e.g. mAP per alpha) a second panel shows them."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(5.2, 3.8))
+    ncols = 1 if scores is None else 2
+    fig, axes = plt.subplots(1, ncols, figsize=(5.2 * ncols, 3.9), squeeze=False)
     styles = {"lbo": dict(ls="--", color="0.4"), "si": dict(marker="s", color="tab:orange"),
               "both": dict(marker="o", color="tab:blue")}
+    ax = axes[0][0]
     for name, values in curves.items():
         ax.plot(alphas, values, label=name, **styles.get(name, dict(marker=".")))
     ax.set_xlabel("alpha")
@@ -452,6 +458,19 @@ def plot_separation(path, alphas, curves: dict, title: str | None = None,
     ax.legend(fontsize=9)
     if title:
         ax.set_title(title, fontsize=10)
+    if scores is not None:
+        ax = axes[0][1]
+        for label, values in scores.items():
+            name = label.split()[-1]
+            ls = ":" if label.startswith("nn") else "-"
+            st = dict(styles.get(name, {}))
+            st["ls"] = "--" if name == "lbo" else ls
+            ax.plot(alphas, values, label=label, **st)
+        ax.set_xlabel("alpha")
+        ax.set_ylabel("retrieval score")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        ax.set_title("mAP (solid) and 1-NN accuracy (dotted)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -644,7 +663,7 @@ def run_retrieval(shapes_source, out_dir, k=DEFAULT_K, alphas=None, alpha=DEFAUL
         f"SI-LBO only (alpha={alpha:g})": classical_mds(descriptor_distances(data["si"][float(alpha)])),
         f"both (alpha={alpha:g})": classical_mds(descriptor_distances(combine(data["lbo"], data["si"][float(alpha)]))),
     }
-    plot_mds(out_dir / "mds.png", embeddings, lab, title=f"classical MDS of descriptor distances, k={k} ({note})")
+    plot_mds(out_dir / "mds.png", embeddings, lab, title=f"classical MDS of descriptor distances, k={k}\n{note}")
     sweep = [r["alpha"] for r in study["per_alpha"]]
     plot_separation(
         out_dir / "separation_vs_alpha.png", sweep,
@@ -652,6 +671,12 @@ def run_retrieval(shapes_source, out_dir, k=DEFAULT_K, alphas=None, alpha=DEFAUL
          "si": [r["si"]["separation_normalised"] for r in study["per_alpha"]],
          "lbo": [1.0] * len(sweep)},
         title=f"class separation vs alpha, k={k} ({len(classes)} classes)",
+        scores={"mAP both": [r["both"]["map"] for r in study["per_alpha"]],
+                "mAP si": [r["si"]["map"] for r in study["per_alpha"]],
+                "mAP lbo": [study["per_descriptor"]["lbo"]["map"]] * len(sweep),
+                "nn both": [r["both"]["nn_accuracy"] for r in study["per_alpha"]],
+                "nn si": [r["si"]["nn_accuracy"] for r in study["per_alpha"]],
+                "nn lbo": [study["per_descriptor"]["lbo"]["nn_accuracy"]] * len(sweep)},
     )
     summary = {
         "command": command,
@@ -707,8 +732,9 @@ def register(sub) -> None:
                    help="SI exponent of the per-descriptor table and MDS plots (default 0.33)")
     p.add_argument("--eps", type=float, default=DEFAULT_EPS, help="SI metric regulariser (default 1e-8)")
     p.add_argument("--bc", choices=BOUNDARY_CONDITIONS, default="neumann", help="boundary condition (default neumann)")
-    p.add_argument("--n-vertices", type=int, default=DEFAULT_N_VERTICES,
-                   help="decimate larger meshes to about this many vertices; 0 = full resolution (default 5000)")
+    p.add_argument("--n-vertices", type=int, default=0,
+                   help="decimate larger meshes to about this many vertices (e.g. 5000, ~8x faster on TOSCA, "
+                        "but the scores change); default 0 = full resolution")
     p.add_argument("--cache", default=os.environ.get("MMPARTIAL_CACHE", "/tmp/mmpartial-cache"),
                    help="operator cache folder (default $MMPARTIAL_CACHE or /tmp/mmpartial-cache)")
     p.add_argument("--out", required=True, help="output folder for summary.json and the PNGs")
