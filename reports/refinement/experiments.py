@@ -207,14 +207,18 @@ class _Samples:
         return self.cache[name]
 
 
-def rule_ious(recs, out: Path, samples: _Samples, rule) -> list:
+def rule_ious(recs, out: Path, samples: _Samples, rule, sym: bool = False) -> list:
+    """IoU of each run's mask under ``rule`` (with ``sym``: the better of GT and symmetric GT)."""
     th, mc, rings = rule
     ious = []
     for r in recs:
         s, mass = samples.get(r["name"])
         u = np.load(Path(out) / "u" / f"{r['tag']}.npz")["u_full"]
         mask = cleanup_mask(u < th, s.full.F, mass, mc, rings)
-        ious.append(scores.iou(mask, s.gt_full, mass))
+        if sym:
+            ious.append(scores.best_of_sym(mask, s.gt_full, s.gt_full_sym, mass)["iou_best_of_sym"])
+        else:
+            ious.append(scores.iou(mask, s.gt_full, mass))
     return ious
 
 
@@ -297,6 +301,7 @@ def cmd_summary(args):
             "n_shapes": len(rs), "shapes": [r["name"] for r in rs],
             "mean_iou_tuned_rule": _mean(rule_ious(rs, out, samples, tuned)),
             "mean_iou_untuned_rule": _mean(rule_ious(rs, out, samples, untuned)),
+            "mean_iou_best_of_sym_tuned_rule": _mean(rule_ious(rs, out, samples, tuned, sym=True)),
             "mean_iou_if_selected_by_cost": _mean([min(r["starts"], key=lambda d: d["cost"])["iou"] for r in rs]),
             "mean_iou_if_selected_by_shot": _mean([min(r["starts"], key=lambda d: d["shot"])["iou"] for r in rs]),
             "mean_iou_oracle_best_continued_start": _mean([max(d["iou"] for d in r["starts"]) for r in rs]),
