@@ -19,6 +19,7 @@ import hashlib
 import os
 import re
 import tarfile
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -120,8 +121,8 @@ def extract_archive(archive, dest=None) -> Path:
                 raise ToscaError(f"{archive}: two members share a file name; cannot unpack flat")
             for m, name in zip(members, names):
                 src = tar.extractfile(m)
-                tmp = dest / (name + ".part")
-                with open(tmp, "wb") as fh:
+                fd, tmp = tempfile.mkstemp(dir=dest, suffix=".part")  # unique: safe if two processes unpack
+                with os.fdopen(fd, "wb") as fh:
                     fh.write(src.read())
                 os.replace(tmp, dest / name)
     except (tarfile.TarError, OSError, EOFError) as exc:
