@@ -267,3 +267,24 @@ def test_retrieval_labels_file(tmp_path):
     with pytest.raises(ValueError, match="name,class"):
         labels.write_text("a,b,c\n")
         d.run_retrieval(shapes, tmp_path / "out", k=6, alphas=[0.0], labels=str(labels))
+
+
+def test_synthetic_benchmark_classes_in_poses_are_retrieved():
+    """The synthetic benchmark's classes (skeleton shapes of mmpartial.data.synthetic), each in
+    three articulated poses (near-isometric deformations): every descriptor retrieves the class."""
+    S = pytest.importorskip("mmpartial.data.synthetic")
+    X, labels = [], []
+    for template in ("quadruped", "biped", "star", "hexapod"):
+        sk, full = S.make_class(template, template, 0, 1000)
+        weights = S.skin_weights(full.V, sk)
+        for p in range(3):
+            V = S.pose(full.V, sk, weights, np.random.default_rng([0, p, 5]))
+            shape = d.SpectralShape(Mesh.from_arrays(V, full.F, quiet=True))
+            main = shape.dual(12, 0.33)
+            X.append(d.combine(d.normalised_spectrum(main["lbo_evals"]), d.normalised_spectrum(main["si_evals"]))[0])
+            labels.append(template)
+    X, labels = np.asarray(X), np.asarray(labels)
+    for Y in (X[:, :12], X[:, 12:], X):
+        D = d.descriptor_distances(Y)
+        assert d.nearest_neighbour_accuracy(D, labels) == 1.0
+        assert d.separation_ratio(D, labels) > 2.0
