@@ -301,7 +301,8 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         "init": init,
         "init_area_fraction": None if init_mask is None else float(mass[init_mask].sum() / mass.sum()),
         "area_fraction": float(mass[mask].sum() / mass.sum()),
-        "model": getattr(initializer, "info", None), "threshold": threshold, "refine": refine,
+        "model": {k: v for k, v in (getattr(initializer, "info", None) or {}).items() if k not in ("inputs", "outputs")}
+        or None, "threshold": threshold, "refine": refine,
         "refine_config": None if ref is None else ref.config,
         "refine_cost": None if ref is None else ref.cost, "refine_iterations": None if ref is None else ref.n_iter,
         "init_operator_seconds": None if res is None else res.operator_seconds,
