@@ -48,7 +48,7 @@ from .spectra import generalized_eigs
 
 DEFAULT_K = 20
 DEFAULT_N_VERTICES = None  # full resolution: decimation measurably moves TOSCA descriptors (docs)
-PREVIEW_N_VERTICES = 5000  # the fast option: ~8x fewer vertices on TOSCA, different scores
+PREVIEW_N_VERTICES = 5000  # the fast option: ~7x fewer vertices on TOSCA, different SI scores
 DESCRIPTOR_KINDS = ("lbo", "si", "both")
 BOUNDARY_CONDITIONS = ("neumann", "dirichlet")
 FOCUS_CLASSES = ("cat", "dog", "wolf")
@@ -636,14 +636,14 @@ def run_retrieval(shapes_source, out_dir, k=DEFAULT_K, alphas=None, alpha=DEFAUL
     With ``save_descriptors`` also ``descriptors.npz`` (names, labels, lbo (N, k), alphas, si (A, N, k),
     sfm (N, k, k)). Returns the summary dict.
     """
-    from .data.tosca import default_extract_dir, load_shapes
+    from .data.tosca import default_extract_dir, is_archive, load_shapes
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     alphas = list(alphas) if alphas is not None else [0.0, alpha, 1.0]
     t0 = time.perf_counter()
     extract_dir = None
-    if cache is not None and not Path(shapes_source).is_dir():
+    if cache is not None and Path(shapes_source).is_file() and is_archive(shapes_source):
         root = cache.root if isinstance(cache, OperatorCache) else Path(cache)
         extract_dir = root / "shapes" / default_extract_dir(shapes_source).name
     shapes = load_shapes(shapes_source, labels=_read_labels(labels), extract_dir=extract_dir)
@@ -704,13 +704,17 @@ def run_retrieval(shapes_source, out_dir, k=DEFAULT_K, alphas=None, alpha=DEFAUL
 
 
 def _retrieval_cli(args) -> int:
-    alphas = parse_alphas(args.alphas)
     command = "mmpartial " + " ".join(sys.argv[1:])
-    summary = run_retrieval(
-        args.shapes, args.out, k=args.k, alphas=alphas, alpha=args.alpha, eps=args.eps, bc=args.bc,
-        n_vertices=args.n_vertices or None, labels=args.labels, cache=args.cache, command=command,
-        progress=not args.quiet, save_descriptors=args.save_descriptors,
-    )
+    try:
+        alphas = parse_alphas(args.alphas)
+        summary = run_retrieval(
+            args.shapes, args.out, k=args.k, alphas=alphas, alpha=args.alpha, eps=args.eps, bc=args.bc,
+            n_vertices=args.n_vertices or None, labels=args.labels, cache=args.cache, command=command,
+            progress=not args.quiet, save_descriptors=args.save_descriptors,
+        )
+    except ValueError as exc:  # bad options, unreadable collections (ToscaError), bad meshes (MeshError)
+        print(f"mmpartial retrieval: error: {exc}", file=sys.stderr)
+        return 2
     print(summary["note"])
     print(f"{'descriptor':<10} {'nn_acc':>7} {'mAP':>7} {'separation':>11} {'sep/sep(0)':>11}")
     for name, s in summary["per_descriptor"].items():

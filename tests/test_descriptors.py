@@ -288,3 +288,12 @@ def test_synthetic_benchmark_classes_in_poses_are_retrieved():
         D = d.descriptor_distances(Y)
         assert d.nearest_neighbour_accuracy(D, labels) == 1.0
         assert d.separation_ratio(D, labels) > 2.0
+
+
+def test_retrieval_command_reports_bad_input(tmp_path, capsys):
+    from mmpartial.cli import main
+
+    assert main(["retrieval", "--shapes", str(tmp_path / "missing"), "--out", str(tmp_path / "o")]) == 2
+    assert "missing" in capsys.readouterr().err
+    assert main(["retrieval", "--shapes", str(tmp_path), "--alphas", "0,2", "--out", str(tmp_path / "o")]) == 2
+    assert "outside [0, 1]" in capsys.readouterr().err
