@@ -96,6 +96,24 @@ def _ints(tokens, path, lineno, what):
         raise MeshReadError(f"{path}: line {lineno}: cannot parse {what} {' '.join(tokens)!r}") from None
 
 
+def _parse_off_fast(body, nv, nf):
+    """Vectorised path for the common case (3 coordinates per vertex line, triangles only).
+
+    Returns None whenever anything is unusual, so that the strict loop below parses the file and
+    reports the exact line; ``nan``/``inf`` parse here as numbers and are rejected by validation.
+    """
+    vlines = [t for _, t in body[:nv]]
+    flines = [t for _, t in body[nv:nv + nf]]
+    if any(len(t) != 3 for t in vlines) or any(len(t) != 4 or t[0] != "3" for t in flines):
+        return None
+    try:
+        V = np.array(vlines, dtype=np.float64).reshape(nv, 3)
+        F = np.array([t[1:] for t in flines], dtype=np.int64).reshape(nf, 3)
+    except ValueError:
+        return None
+    return V, F
+
+
 def _parse_off(text: str, path) -> tuple[np.ndarray, list]:
     """Strict OFF (also COFF/NOFF/CNOFF: extra per-vertex columns ignored; per-face colours ignored)."""
     lines = [(i + 1, ln.split("#", 1)[0].split()) for i, ln in enumerate(text.splitlines())]
@@ -119,6 +137,9 @@ def _parse_off(text: str, path) -> tuple[np.ndarray, list]:
             f"{path}: cannot parse OFF file (truncated: header promises {nv} vertices and {nf} faces, "
             f"the file has {len(body)} data lines)"
         )
+    fast = _parse_off_fast(body, nv, nf)
+    if fast is not None:
+        return fast
     V = np.empty((nv, 3))
     for r, (ln, tok) in enumerate(body[:nv]):
         if len(tok) < 3:
