@@ -44,7 +44,6 @@ def main(argv=None) -> int:
     from mmpartial.data.shrec16 import list_cuts, load_shrec16
     from mmpartial.export import (OnnxInitializer, TorchInitializer, export_onnx, load_checkpoint, prepare_pair,
                                   untrained_net, write_checkpoint)
-    from mmpartial.localize import normalize_pair
     from mmpartial.models.dataset import DataSettings
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -87,7 +86,7 @@ def main(argv=None) -> int:
                     samples[: args.native_pairs])]
     for label, st, group in resolutions:
         for s in group:
-            partial, full, _ = normalize_pair(s.partial, s.full)
+            partial, full = s.partial, s.full  # as localize and eval.py give them to the network
             t0 = time.perf_counter()
             pair = prepare_pair(partial, full, st, cache=None)
             pre = time.perf_counter() - t0
@@ -96,11 +95,13 @@ def main(argv=None) -> int:
             t_el = median_time(lambda: oe.logits(pair.tensors), args.repeats)
             a, b = ti.logits(pair.tensors), oi.logits(pair.tensors)
             diff = max(float(np.abs(x - y).max()) for x, y in zip(a, b))
+            sig = lambda z: 1.0 / (1.0 + np.exp(-z))  # noqa: E731
+            pdiff = max(float(np.abs(sig(x) - sig(y)).max()) for x, y in zip(a, b))
             rows.append({"resolution": label, "name": s.name, "n_partial": int(pair.tensors["mass_p"].shape[0]),
                          "n_full": int(pair.tensors["mass_f"].shape[0]), "precompute_s": pre,
                          "torch_eager_s": t_torch, "onnxruntime_s": t_ort, "ratio_torch_over_ort": t_torch / t_ort,
                          "onnxruntime_scatter_elements_s": t_el, "ratio_torch_over_ort_scatter_elements": t_torch / t_el,
-                         "max_abs_logit_diff": diff})
+                         "max_abs_logit_diff": diff, "max_abs_prob_diff": pdiff})
             print(json.dumps(rows[-1]), flush=True)
     summary = {}
     for label, _, _ in resolutions:

@@ -254,7 +254,8 @@ class OnnxInitializer(Initializer):
     Args:
         path: ONNX file written by :func:`export_onnx` (working resolution read from its metadata).
         providers: onnxruntime providers (default :func:`default_providers`).
-        threads: intra-op threads (None: onnxruntime's default).
+        threads: intra-op threads (None: onnxruntime's default); always 1 for the default ScatterND
+            export, whose multi-threaded CPU kernel is not safe with repeated indices.
     """
 
     def __init__(self, path, cache=None, threshold: float = 0.5, providers=None, threads: int | None = None):
@@ -269,6 +270,15 @@ class OnnxInitializer(Initializer):
         self.info["onnx"] = str(path)
         self.settings = DataSettings(**self.info["data"])
         opts = ort.SessionOptions()
+        if self.info.get("scatter") == "nd":
+            # onnxruntime's multi-threaded CPU ScatterND(reduction="add") races on repeated indices
+            # (measured: up to 0.03 probability error, different on every run, with 2 threads);
+            # one intra-op thread is exact and still faster than torch eager (bench/results/onnx.json)
+            if threads and int(threads) > 1:
+                import warnings
+
+                warnings.warn(f"{path}: ScatterND export runs with 1 onnxruntime thread (not {threads})")
+            threads = 1
         if threads:
             opts.intra_op_num_threads = int(threads)
             opts.inter_op_num_threads = 1

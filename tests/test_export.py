@@ -8,7 +8,7 @@ pytest.importorskip("onnxruntime")
 
 from mmpartial.cli import main as cli_main
 from mmpartial.export import (REPO, ExportError, OnnxInitializer, TorchInitializer, export_onnx, load_checkpoint,
-                              untrained_net, write_checkpoint)
+                              prepare_pair, untrained_net, write_checkpoint)
 from mmpartial.models.dataset import DataSettings
 from mmpartial.models.toy import toy_samples
 
@@ -31,8 +31,6 @@ def spread_outputs(net, spread: float = 3.0):
     median 0 and standard deviation ``spread``: the probabilities then spread over (0, 1) and the
     0.5-thresholded masks are not trivially all or nothing."""
     import torch
-
-    from mmpartial.export import prepare_pair
 
     lin = net.head.lin_out
     s = toy_samples(1)[0]
@@ -59,7 +57,8 @@ def test_onnx_matches_torch_on_two_mesh_sizes(exported):
     assert oi.settings == ti.settings == SETTINGS
     sizes = set()
     for s in toy_samples(2):  # a sphere and a torus pair: different vertex counts on both shapes
-        a, b = ti.predict(s.partial, s.full), oi.predict(s.partial, s.full)
+        pair = prepare_pair(s.partial, s.full, SETTINGS)  # the same inputs for both (ARPACK's start is random)
+        a, b = ti.predict_prepared(pair), oi.predict_prepared(pair)
         sizes.add((s.partial.n_vertices, s.full.n_vertices))
         assert a.prob_full.shape == (s.full.n_vertices,) and a.prob_partial.shape == (s.partial.n_vertices,)
         assert np.abs(a.prob_full - b.prob_full).max() <= 1e-4
@@ -130,6 +129,20 @@ def test_shipped_onnx_matches_its_checkpoint(fold):
         pytest.skip(f"{ckpt.name} / {onnx_path.name} not shipped")
     ti, oi = TorchInitializer(ckpt), OnnxInitializer(onnx_path, providers=["CPUExecutionProvider"])
     for s in toy_samples(2):
-        a, b = ti.predict(s.partial, s.full), oi.predict(s.partial, s.full)
+        pair = prepare_pair(s.partial, s.full, ti.settings)
+        a, b = ti.predict_prepared(pair), oi.predict_prepared(pair)
         assert np.abs(a.prob_full - b.prob_full).max() <= 1e-4
         assert np.array_equal(a.mask, b.mask)
+
+
+def test_onnx_initializer_is_deterministic_with_threads(exported):
+    """The ScatterND export must not race: repeated runs (threads requested) give identical output."""
+    _, onnx_path, _ = exported
+    with pytest.warns(UserWarning, match="1 onnxruntime thread"):
+        oi = OnnxInitializer(onnx_path, providers=["CPUExecutionProvider"], threads=2)
+    s = toy_samples(2)[1]
+    pair = prepare_pair(s.partial, s.full, SETTINGS)
+    first = oi.logits(pair.tensors)
+    for _ in range(3):
+        again = oi.logits(pair.tensors)
+        assert all(np.array_equal(a, b) for a, b in zip(first, again))
