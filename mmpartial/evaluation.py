@@ -188,15 +188,15 @@ def _file_sha(path) -> str:
     return sha256(path)
 
 
-def settings_key(cfg: dict, models: dict) -> str:
-    """Hash of everything that changes a per-shape result (not jobs, shard, progress, out)."""
+def settings_key(cfg: dict) -> str:
+    """Hash of every setting that changes a per-shape result (not the fold, jobs, shard, progress,
+    out; the model file is checked per shape by its sha256, so folds can be added to a folder)."""
     keep = {k: cfg[k] for k in ("dataset", "root", "synthetic", "decimate", "init", "refine", "threshold",
                                 "normalize", "refine_settings", "baselines")}
     if cfg["init"] == "gt-corrupt":
         keep["gt_corrupt"] = cfg["gt_corrupt"]
     if cfg["refine_config"]:
         keep["refine_config"] = Path(_repo_path(cfg["refine_config"])).read_text()
-    keep["models"] = {str(k): _file_sha(v) for k, v in sorted(models.items(), key=lambda kv: str(kv[0]))}
     return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -428,11 +428,20 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o)}")
 
 
-def _job(sample, cfg, model, key, path):
+def _job(sample, cfg, model, key, path, model_sha=None):
     rec = evaluate_sample(sample, cfg, model)
     rec["settings_key"] = key
+    rec["model_sha256"] = model_sha
     _write_json(path, rec)
     return rec
+
+
+def _record_ok(rec: dict, key: str, models: dict) -> bool:
+    """A record made with these settings and with the model this folder now holds for its fold."""
+    if rec.get("settings_key") != key:
+        return False
+    m = models.get(str(rec.get("fold")))
+    return m is None or rec.get("model_sha256") == m["sha256"]
 
 
 # ----------------------------------------------------------------------------- a run
@@ -446,18 +455,21 @@ def run(cfg: dict, force: bool = False, log=print) -> dict:
         m = model_path(cfg, s.fold)
         if m is not None:
             models[s.fold] = m
-    key = settings_key(cfg, models)
-    expected = [s.name for s in samples]
+    key = settings_key(cfg)
+    shas = {f: _file_sha(m) for f, m in models.items()}
     per_shape = out / "per_shape"
     per_shape.mkdir(parents=True, exist_ok=True)
-    settings = {"settings": cfg, "settings_key": key, "expected": expected,
-                "models": {str(k): {"path": os.path.relpath(v, REPO), "sha256": _file_sha(v)} for k, v in models.items()}}
     old = out / "settings.json"
+    prev_models = {}
     if old.is_file() and not force:
         prev = json.loads(old.read_text())
         if prev.get("settings_key") != key:
             raise EvalError(f"{out}: holds results of other settings (key {prev.get('settings_key')} != {key}); "
                             "use --force to recompute or another --out")
+        prev_models = prev.get("models") or {}
+    cur = {str(f): {"path": os.path.relpath(m, REPO), "sha256": shas[f]} for f, m in models.items()}
+    settings = {"settings": cfg, "settings_key": key, "expected": [s.name for s in samples],
+                "models": {**prev_models, **cur}}
     _write_json(old, settings)
     shard = cfg["shard"]
     mine = [s for i, s in enumerate(samples) if shard is None or i % shard[1] == shard[0]]
@@ -466,14 +478,14 @@ def run(cfg: dict, force: bool = False, log=print) -> dict:
         path = per_shape / f"{s.name}.json"
         if path.is_file() and not force:
             try:
-                if json.loads(path.read_text()).get("settings_key") == key:
+                if _record_ok(json.loads(path.read_text()), key, settings["models"]):
                     continue
             except ValueError:
                 pass  # a corrupt record: recompute it
         todo.append((s, path))
     log(f"eval: {len(mine)} shapes{'' if shard is None else f' in shard {shard[0]}/{shard[1]}'}, "
         f"{len(mine) - len(todo)} already done, {len(todo)} to do -> {out}")
-    _run_jobs(todo, cfg, models, key)
+    _run_jobs(todo, cfg, models, key, shas)
     if shard is not None and shard[1] > 1:
         _write_json(out / f"shard-{shard[0]}-of-{shard[1]}.json",
                     {"settings_key": key, "names": [s.name for s in mine]})
@@ -481,7 +493,7 @@ def run(cfg: dict, force: bool = False, log=print) -> dict:
     return summarize(out)
 
 
-def _run_jobs(todo, cfg, models, key) -> None:
+def _run_jobs(todo, cfg, models, key, shas) -> None:
     from tqdm import tqdm
 
     if not todo:
@@ -491,13 +503,13 @@ def _run_jobs(todo, cfg, models, key) -> None:
         from joblib import Parallel, delayed
 
         gen = Parallel(n_jobs=cfg["jobs"], return_as="generator_unordered")(
-            delayed(_job)(s, cfg, models.get(s.fold), key, p) for s, p in todo)
+            delayed(_job)(s, cfg, models.get(s.fold), key, p, shas.get(s.fold)) for s, p in todo)
         for rec in gen:
             bar.set_postfix_str(f"{rec['name']} IoU {rec['iou']:.3f}")
             bar.update()
     else:
         for s, p in todo:
-            rec = _job(s, cfg, models.get(s.fold), key, p)
+            rec = _job(s, cfg, models.get(s.fold), key, p, shas.get(s.fold))
             bar.set_postfix_str(f"{rec['name']} IoU {rec['iou']:.3f}")
             bar.update()
     bar.close()
@@ -523,10 +535,15 @@ def _means(rows) -> dict:
 
 
 def read_records(out: Path, key: str | None = None) -> list[dict]:
+    """Per-shape records of the folder's current settings: its key, its expected shapes, and the
+    model it holds for each fold (all records when ``key`` is None)."""
+    out = Path(out)
+    st = json.loads((out / "settings.json").read_text()) if (out / "settings.json").is_file() else {}
+    expected = set(st.get("expected") or [])
     rows = []
-    for p in sorted((Path(out) / "per_shape").glob("*.json")):
+    for p in sorted((out / "per_shape").glob("*.json")):
         r = json.loads(p.read_text())
-        if key is None or r.get("settings_key") == key:
+        if key is None or (_record_ok(r, key, st.get("models") or {}) and (not expected or r["name"] in expected)):
             rows.append(r)
     return rows
 
@@ -600,17 +617,18 @@ def merge(sources, out) -> dict:
     if len(keys) != 1:
         raise EvalError(f"cannot merge results of different settings (keys {sorted(keys)})")
     (out / "per_shape").mkdir(parents=True, exist_ok=True)
-    if not (out / "settings.json").is_file() or json.loads((out / "settings.json").read_text())["settings_key"] not in keys:
-        _write_json(out / "settings.json", sts[0])
+    merged = dict(sts[0])
+    merged["expected"] = sorted({n for st in sts for n in st["expected"]})
+    merged["models"] = {k: v for st in sts for k, v in (st.get("models") or {}).items()}
     for s in sources:
         if s.resolve() == out.resolve():
             continue
         for p in sorted((s / "per_shape").glob("*.json")):
             dest = out / "per_shape" / p.name
-            if dest.is_file() and json.loads(dest.read_text()).get("settings_key") == sts[0]["settings_key"]:
-                continue
-            shutil.copyfile(p, dest.with_name(f".{p.name}.part"))
-            os.replace(dest.with_name(f".{p.name}.part"), dest)
+            tmp = dest.with_name(f".{p.name}.part")
+            shutil.copyfile(p, tmp)
+            os.replace(tmp, dest)
+    _write_json(out / "settings.json", merged)
     return summarize(out)
 
 

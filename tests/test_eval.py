@@ -120,3 +120,25 @@ def test_onnx_init_and_bad_settings(models, tmp_path, capsys):
     assert run(tmp_path / "x", "--fold", "5") == 2
     assert run(tmp_path / "x", "--no_such_key", "1") == 2
     assert "unknown setting" in capsys.readouterr().err
+
+
+def test_folds_can_be_added_to_a_folder(models, tmp_path, capsys):
+    out = tmp_path / "grow"
+    ck = ["--init", "learned", "--refine", "off", "--checkpoint", str(models / "fold{fold}.ckpt")]
+    assert run(out, "--fold", "0", *ck) == 0
+    capsys.readouterr()
+    assert run(out, "--fold", "all", *ck) == 0
+    assert "2 already done, 4 to do" in capsys.readouterr().err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["n_shapes"] == 6 and sorted(s["per_fold"]) == ["0", "1", "2"] and s["missing"] == []
+    # a different model for fold 1: its shapes are recomputed, the others kept
+    import shutil
+
+    other = tmp_path / "m"
+    other.mkdir()
+    for f in range(3):
+        shutil.copyfile(models / f"fold{f}.ckpt", other / f"fold{f}.ckpt")
+    shutil.copyfile(models / "fold2.ckpt", other / "fold1.ckpt")
+    assert run(out, "--fold", "all", "--init", "learned", "--refine", "off",
+               "--checkpoint", str(other / "fold{fold}.ckpt")) == 0
+    assert "4 already done, 2 to do" in capsys.readouterr().err
