@@ -261,7 +261,11 @@ def summarize(cfg: dict, folds=(0, 1, 2), out_path=None, baseline_draws: int = 1
 
     out_dir = Path(cfg["output"]["dir"])
     out_dir = out_dir if out_dir.is_absolute() else REPO / out_dir
-    samples = {s.name: s for s in load_samples(cfg["data"], progress=False)}
+    from .lightning import OverlapModule
+
+    loaded = load_samples(cfg["data"], progress=False)
+    samples = {s.name: s for s in loaded}
+    cache, settings = operator_cache(cfg["data"]), settings_of(cfg["data"])
     summary = {"folds": {}, "config": cfg, "commit": git_commit(),
                "command": "python train.py --config CONFIG --fold K (K = 0, 1, 2), then python train.py "
                           "--config CONFIG --summarize"}
@@ -271,14 +275,22 @@ def summarize(cfg: dict, folds=(0, 1, 2), out_path=None, baseline_draws: int = 1
         if not path.is_file():
             raise FileNotFoundError(f"{path}: no report for fold {k} (train it first)")
         rep = json.loads(path.read_text())
+        at_training = {r["name"]: r["iou"] for r in rep["per_shape"]}
         rows = rep["per_shape"]
+        if rep.get("exported_checkpoint"):  # re-score the shipped checkpoint on freshly loaded shapes
+            _, test_s = fold_split(loaded, k)
+            module = OverlapModule.load_from_checkpoint(rep["exported_checkpoint"], map_location="cpu")
+            rows = evaluate(module, PairDataset(test_s, settings, cache))
+            for r in rows:
+                r["iou_at_training"] = at_training.get(r["name"])
         for r in rows:
             b = trivial_baselines(samples[r["name"]], n_draws=baseline_draws)
             r["all_ones_iou"], r["random_region_iou"] = b["all_ones_iou"], b["random_region_iou"]
         all_rows += rows
         summary["folds"][str(k)] = {
-            "mean_iou": rep["mean_iou"], "mean_iou_last_epoch": rep["mean_iou_last_epoch"],
-            "per_class_iou": rep["per_class_iou"],
+            "mean_iou": float(np.mean([r["iou"] for r in rows])), "mean_iou_at_training": rep["mean_iou"],
+            "mean_iou_last_epoch": rep["mean_iou_last_epoch"],
+            "per_class_iou": per_class(rows),
             "all_ones_iou": float(np.mean([r["all_ones_iou"] for r in rows])),
             "random_region_iou": float(np.mean([r["random_region_iou"] for r in rows])),
             "per_class_all_ones_iou": per_class(rows, "all_ones_iou"),
@@ -294,15 +306,17 @@ def summarize(cfg: dict, folds=(0, 1, 2), out_path=None, baseline_draws: int = 1
     f = summary["folds"]
     summary["mean_over_folds"] = {
         key: float(np.mean([f[str(k)][key] for k in folds]))
-        for key in ("mean_iou", "mean_iou_last_epoch", "all_ones_iou", "random_region_iou", "fit_s")
+        for key in ("mean_iou", "mean_iou_at_training", "mean_iou_last_epoch", "all_ones_iou", "random_region_iou",
+                    "fit_s", "precompute_s")
     }
     summary["per_class_iou_all_folds"] = per_class(all_rows)
     summary["per_class_all_ones_iou_all_folds"] = per_class(all_rows, "all_ones_iou")
     summary["per_class_random_region_iou_all_folds"] = per_class(all_rows, "random_region_iou")
     summary["checkpoints_total_bytes"] = int(sum(f[str(k)]["checkpoint_bytes"] or 0 for k in folds))
-    summary["note"] = ("mean_iou: the best checkpoint by validation IoU on the test fold (SHREC'16 has no separate "
-                       "validation split, so this selection is optimistic); mean_iou_last_epoch: the final weights, "
-                       "no selection. IoU: area-weighted on the original full shape, network mask thresholded "
+    summary["note"] = ("mean_iou: the shipped checkpoint (best by validation IoU on the test fold; SHREC'16 has no "
+                       "separate validation split, so this selection is optimistic) re-scored by this summary on "
+                       "freshly loaded shapes; mean_iou_at_training: the same scored at the end of training; "
+                       "mean_iou_last_epoch: the final weights, no selection. IoU: area-weighted on the original full shape, network mask thresholded "
                        "at 0.5, no refinement.")
     if out_path is not None:
         Path(out_path).parent.mkdir(parents=True, exist_ok=True)
