@@ -223,3 +223,13 @@ def test_cli_refine(pair, tmp_path):
     bad = tmp_path / "bad.npy"
     np.save(bad, np.ones(5, bool))
     assert main(["refine", str(pp), str(fp), "--init-mask", str(bad), "--out", str(out)]) == 2
+
+
+@pytest.mark.slow
+def test_multistart_parallel_matches_serial(pair):
+    full, partial, _ = pair
+    kw = dict(k=5, n_work=None, n_centres=2, widths=(1.0,), screen_iter=2, n_keep=2, ms_max_iter=5)
+    serial = multistart(partial, full, RefineConfig(**kw, n_jobs=1))
+    parallel = multistart(partial, full, RefineConfig(**kw, n_jobs=2))
+    assert [d["start"] for d in serial.starts] == [d["start"] for d in parallel.starts]
+    np.testing.assert_allclose([d["cost"] for d in serial.starts], [d["cost"] for d in parallel.starts], rtol=1e-4)
