@@ -128,7 +128,7 @@ def _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check=
     return evals, evecs
 
 
-DETECT_TOL = 1e-3  # relative tolerance of the quick search for a skipped eigenvalue
+DETECT_TOL = 1e-4  # relative tolerance of the quick search for a skipped eigenvalue
 
 
 def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20):
@@ -162,7 +162,10 @@ def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20):
         S = sla.LinearOperator((nf, nf), matvec=matvec, dtype=np.float64)
         # a cheap, loose search first: most solves have nothing to recover
         mu = sla.eigsh(S, k=1, which="LA", tol=DETECT_TOL, ncv=min(nf, 8), return_eigenvectors=False)
-        if not np.any(sigma + 1.0 / mu[mu > 0] < evals[-1] - DETECT_TOL * max(abs(evals[-1]), abs(sigma))):
+        # the loose estimate errs by about DETECT_TOL * (lambda - sigma): search accurately whenever
+        # it falls below the largest found eigenvalue plus that error band
+        band = 2 * DETECT_TOL * (evals[-1] - sigma)
+        if not np.any(sigma + 1.0 / mu[mu > 0] < evals[-1] + band):
             return evals, evecs
         mu, Z = sla.eigsh(S, k=p, which="LA", tol=tol, ncv=min(nf, max(2 * p + 1, 20)))
         ok = mu > 0

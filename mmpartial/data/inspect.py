@@ -129,7 +129,8 @@ def summarize(shapes) -> dict:
     return out
 
 
-def print_report(result, out=sys.stdout) -> None:
+def print_report(result, out=None) -> None:
+    out = sys.stdout if out is None else out  # bound late: callers may swap sys.stdout
     sm = result["summary"]
     print(f"{'class':<10} {'shapes':>6} {'full V':>7} {'partial V':>12} {'area ratio med [min, max]':>28}  "
           f"folds 0/1/2 (shape i)", file=out)
