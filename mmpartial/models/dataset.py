@@ -83,7 +83,8 @@ class PairDataset(torch.utils.data.Dataset):
     the targets ``target_p`` / ``target_f`` (float 0/1 at working resolution), ``corr`` (n_p,) the coarse
     full vertex matched to each coarse partial vertex (-1: none), and, to score on the
     original full shape, ``fine_idx`` (n_fine, 3) coarse vertices and ``fine_w`` (n_fine, 3) weights
-    of each original full vertex, ``fine_mass`` (n_fine,) and ``fine_gt`` (n_fine,) bool, plus
+    of each original full vertex, ``fine_mass`` (n_fine,) and ``fine_gt`` (n_fine,) bool (and ``fine_gt_sym``, the symmetric ground
+    truth, when the sample has one), plus
     ``index``. ``names[i]`` and ``classes[i]`` label item ``i``.
     """
 
@@ -125,6 +126,8 @@ class PairDataset(torch.utils.data.Dataset):
 
         item["fine_mass"] = torch.as_tensor(lumped_mass(s.full.V, s.full.F), dtype=torch.float32)
         item["fine_gt"] = torch.as_tensor(s.gt_full, dtype=torch.bool)
+        if s.gt_full_sym is not None:
+            item["fine_gt_sym"] = torch.as_tensor(s.gt_full_sym, dtype=torch.bool)
         return item
 
     def __len__(self):

@@ -141,7 +141,9 @@ def evaluate(module, dataset, threshold: float = 0.5) -> list[dict]:
         prob = module.predict_full(pair)
         dt = time.perf_counter() - t0
         iou = area_iou(prob >= threshold, pair["fine_gt"], pair["fine_mass"])
-        rows.append({"name": dataset.names[i], "cls": dataset.classes[i], "iou": iou,
+        sym = area_iou(prob >= threshold, pair["fine_gt_sym"], pair["fine_mass"]) if "fine_gt_sym" in pair else None
+        rows.append({"name": dataset.names[i], "cls": dataset.classes[i], "iou": iou, "iou_sym": sym,
+                     "iou_best_of_sym": iou if sym is None else max(iou, sym),
                      "area_fraction_pred": float((pair["fine_mass"] * (prob >= threshold)).sum() / pair["fine_mass"].sum()),
                      "area_fraction_gt": float((pair["fine_mass"] * pair["fine_gt"]).sum() / pair["fine_mass"].sum()),
                      "inference_s": dt})
@@ -291,6 +293,7 @@ def summarize(cfg: dict, folds=(0, 1, 2), out_path=None, baseline_draws: int = 1
             "mean_iou": float(np.mean([r["iou"] for r in rows])), "mean_iou_at_training": rep["mean_iou"],
             "mean_iou_last_epoch": rep["mean_iou_last_epoch"],
             "per_class_iou": per_class(rows),
+            "mean_iou_best_of_sym": float(np.mean([r.get("iou_best_of_sym", r["iou"]) for r in rows])),
             "all_ones_iou": float(np.mean([r["all_ones_iou"] for r in rows])),
             "random_region_iou": float(np.mean([r["random_region_iou"] for r in rows])),
             "per_class_all_ones_iou": per_class(rows, "all_ones_iou"),
@@ -306,8 +309,8 @@ def summarize(cfg: dict, folds=(0, 1, 2), out_path=None, baseline_draws: int = 1
     f = summary["folds"]
     summary["mean_over_folds"] = {
         key: float(np.mean([f[str(k)][key] for k in folds]))
-        for key in ("mean_iou", "mean_iou_at_training", "mean_iou_last_epoch", "all_ones_iou", "random_region_iou",
-                    "fit_s", "precompute_s")
+        for key in ("mean_iou", "mean_iou_best_of_sym", "mean_iou_at_training", "mean_iou_last_epoch",
+                    "all_ones_iou", "random_region_iou", "fit_s", "precompute_s")
     }
     summary["per_class_iou_all_folds"] = per_class(all_rows)
     summary["per_class_all_ones_iou_all_folds"] = per_class(all_rows, "all_ones_iou")
@@ -316,7 +319,8 @@ def summarize(cfg: dict, folds=(0, 1, 2), out_path=None, baseline_draws: int = 1
     summary["note"] = ("mean_iou: the shipped checkpoint (best by validation IoU on the test fold; SHREC'16 has no "
                        "separate validation split, so this selection is optimistic) re-scored by this summary on "
                        "freshly loaded shapes; mean_iou_at_training: the same scored at the end of training; "
-                       "mean_iou_last_epoch: the final weights, no selection. IoU: area-weighted on the original full shape, network mask thresholded "
+                       "mean_iou_last_epoch: the final weights, no selection; mean_iou_best_of_sym: per shape the better "
+                       "of the ground truth and its left-right symmetric version (SHREC'16 accepts either). IoU: area-weighted on the original full shape, network mask thresholded "
                        "at 0.5, no refinement.")
     if out_path is not None:
         Path(out_path).parent.mkdir(parents=True, exist_ok=True)
