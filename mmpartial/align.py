@@ -96,8 +96,8 @@ class RefineConfig:
     x_in: float = -2.0
     x_out: float = 1.0
     start_x_in: float = -3.0
-    threshold: float = 0.7
-    min_component: float = 1.0
+    threshold: float = 0.65
+    min_component: float = 0.6
     rings: int = 0
     n_centres: int = 10
     widths: tuple = (0.6, 1.2)

@@ -14,8 +14,8 @@ adam_lr: 0.1
 x_in: -2.0            # initial x inside an initial mask
 x_out: 1.0            # initial x outside
 start_x_in: -3.0      # inside value of the multi-start potentials
-threshold: 0.7        # region = u < threshold, u = (tanh(x) + 1) / 2; tuned on folds 1, 2 (reports/refinement)
-min_component: 1.0    # drop mask components / fill holes smaller than this fraction of the largest (1.0: keep the largest only); tuned
+threshold: 0.65       # region = u < threshold, u = (tanh(x) + 1) / 2; tuned on folds 1, 2 (min-improvement objective, reports/refinement)
+min_component: 0.6    # drop mask components / fill holes smaller than this fraction of the largest (1.0: keep the largest only); tuned
 rings: 0              # ring grow (> 0) / shrink (< 0) after cleanup
 area_weight: 1.0      # weight of the area term (region area vs partial area); 0 = paper's cost
 n_centres: 10         # multi-start: farthest-point centres

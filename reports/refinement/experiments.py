@@ -8,7 +8,9 @@ afterwards (on training folds only) and applied to test-fold runs without re-opt
     python reports/refinement/experiments.py corrupt --fold 0 --out /tmp/refine_runs
     python reports/refinement/experiments.py corrupt --train-of 0 --per-class 2 --out /tmp/refine_runs
     python reports/refinement/experiments.py multistart --fold 0 --mode dual --out /tmp/refine_runs
-    python reports/refinement/experiments.py summary --out /tmp/refine_runs
+    python reports/refinement/experiments.py tune --objective min_improvement --grid fine \
+        --rule-file rule_min_improvement.json --out /tmp/refine_runs
+    python reports/refinement/experiments.py summary --rule-file rule_min_improvement.json --out /tmp/refine_runs
     python reports/refinement/experiments.py pictures --out /tmp/refine_runs
 
 (root: ``--root``, default ``$MMPARTIAL_DATA/shrec16`` or ``../shared/data/shrec16``.)
@@ -185,9 +187,16 @@ def cmd_multistart(args):
 # ----------------------------------------------------------------------------- tuning and summary
 
 THRESHOLDS = (0.3, 0.4, 0.5, 0.6, 0.7)
+FINE_THRESHOLDS = tuple(round(0.4 + 0.05 * i, 2) for i in range(9))  # 0.40, 0.45, ..., 0.80
 UNTUNED_RULE = (0.5, 0.1, 0)  # the rule before tuning (threshold, min_component, rings)
 MIN_COMPONENTS = (0.0, 0.1, 0.3, 0.6, 1.0)
 RINGS = (-1, 0, 1)
+GRIDS = {"coarse": THRESHOLDS, "fine": FINE_THRESHOLDS}
+OBJECTIVES = {
+    "mean": "maximise the mean refined IoU over all training runs",
+    "min_improvement": "maximise min over corruption types of (mean refined IoU - mean initial IoU) on the "
+                       "training runs; ties broken by the mean refined IoU",
+}
 
 
 def load_runs(out: Path, prefix: str) -> list:
@@ -222,16 +231,39 @@ def rule_ious(recs, out: Path, samples: _Samples, rule, sym: bool = False) -> li
     return ious
 
 
-def tune_rule(recs, out, samples) -> dict:
-    """Grid search of (threshold, min_component, rings) maximising the mean IoU over ``recs``."""
+def _rule_row(recs, ious, rule) -> dict:
+    """Grid row: mean IoU over ``recs`` and, per corruption type, mean refined - mean initial IoU."""
+    row = dict(zip(("threshold", "min_component", "rings"), rule))
+    row["mean_iou"] = float(np.mean(ious))
+    gain = {}
+    for kind in CORRUPTIONS:
+        idx = [i for i, r in enumerate(recs) if r["kind"] == kind]
+        if idx:
+            gain[kind] = float(np.mean([ious[i] for i in idx]) - np.mean([recs[i]["init_iou"] for i in idx]))
+    row["gain"] = gain
+    row["min_gain"] = min(gain.values())
+    return row
+
+
+def _objective_key(objective: str):
+    """Sort key of a grid row under ``objective`` (larger is better)."""
+    if objective == "mean":
+        return lambda d: d["mean_iou"]
+    return lambda d: (d["min_gain"], d["mean_iou"])
+
+
+def tune_rule(recs, out, samples, objective: str = "mean", grid: str = "coarse") -> dict:
+    """Grid search of (threshold, min_component, rings) over ``recs`` (training runs only) by
+    ``objective`` (see OBJECTIVES)."""
     table = []
-    for th in THRESHOLDS:
+    for th in GRIDS[grid]:
         for mc in MIN_COMPONENTS:
             for rings in RINGS:
-                table.append({"threshold": th, "min_component": mc, "rings": rings,
-                              "mean_iou": float(np.mean(rule_ious(recs, out, samples, (th, mc, rings))))})
-    best = max(table, key=lambda d: d["mean_iou"])
-    return {"best": best, "grid": table}
+                rule = (th, mc, rings)
+                table.append(_rule_row(recs, rule_ious(recs, out, samples, rule), rule))
+    best = max(table, key=_objective_key(objective))
+    return {"objective": objective, "objective_text": OBJECTIVES[objective], "grid_name": grid,
+            "best": best, "grid": table}
 
 
 def cmd_tune(args):
@@ -240,10 +272,10 @@ def cmd_tune(args):
     train = [r for r in load_runs(out, "corrupt_") if r["fold"] != args.fold]
     if not train:
         raise SystemExit(f"no training-fold runs (fold != {args.fold}) in {out}/runs.jsonl: run corrupt --train-of first")
-    res = tune_rule(train, out, samples)
+    res = tune_rule(train, out, samples, args.objective, args.grid)
     res["tuned_on"] = sorted({r["name"] for r in train})
     res["n_runs"] = len(train)
-    (out / "rule.json").write_text(json.dumps(res, indent=1))
+    (out / args.rule_file).write_text(json.dumps(res, indent=1))
     print(json.dumps(res["best"]))
 
 
@@ -255,7 +287,7 @@ def cmd_summary(args):
     """reports/refinement/summary.json from the runs (rule tuned on the training folds)."""
     out = Path(args.out)
     samples = _Samples(args.root)
-    rule_file = out / "rule.json"
+    rule_file = out / args.rule_file
     if not rule_file.exists():
         cmd_tune(args)
     rule = json.loads(rule_file.read_text())
@@ -270,7 +302,21 @@ def cmd_summary(args):
                "test_fold": args.fold,
                "mask_rule": {"untuned": dict(zip(("threshold", "min_component", "rings"), untuned)),
                              "tuned_on_training_folds": best, "tuned_on": rule["tuned_on"],
-                             "n_training_runs": rule["n_runs"]}}
+                             "n_training_runs": rule["n_runs"], "rule_file": args.rule_file,
+                             "objective": rule.get("objective", "mean"),
+                             "objective_text": rule.get("objective_text", OBJECTIVES["mean"]),
+                             "grid": rule.get("grid_name", "coarse"),
+                             "training_top10": sorted(rule["grid"], key=_objective_key(rule.get("objective", "mean")),
+                                                      reverse=True)[:10]}}
+    # the rule tuned with the other objective (if its file is there), reported beside the chosen one
+    other_file = out / ("rule.json" if args.rule_file != "rule.json" else "rule_min_improvement.json")
+    other = json.loads(other_file.read_text()) if other_file.exists() else None
+    if other is not None:
+        ob = other["best"]
+        summary["mask_rule"]["other_objective"] = {
+            "rule_file": other_file.name, "objective": other.get("objective", "mean"),
+            "grid": other.get("grid_name", "coarse"), "best": ob}
+        other_rule = (ob["threshold"], ob["min_component"], ob["rings"])
     test = [r for r in load_runs(out, "corrupt_") if r["fold"] == args.fold]
     corr = {}
     for kind in CORRUPTIONS:
@@ -286,10 +332,16 @@ def cmd_summary(args):
             "refined_mean_iou_tuned_rule": _mean(tuned_ious),
             "refined_mean_iou_untuned_rule": _mean(rule_ious(rs, out, samples, untuned)),
             "improved_fraction_tuned_rule": _mean([t > r["init_iou"] for t, r in zip(tuned_ious, rs)]),
+            # paired per-shape gain (refined - initial) of the tuned rule: mean and standard error
+            "gain_tuned_rule": _mean([t - r["init_iou"] for t, r in zip(tuned_ious, rs)]),
+            "gain_sem_tuned_rule": float(np.std([t - r["init_iou"] for t, r in zip(tuned_ious, rs)], ddof=1)
+                                         / np.sqrt(len(rs))),
             "all_ones_mean_iou": _mean([b["all_ones_iou"] for b in base]),
             "random_region_mean_iou": _mean([b["random_region_iou"] for b in base]),
             "median_seconds": float(np.median([r["seconds"] for r in rs])),
         }
+        if other is not None:
+            corr[kind]["refined_mean_iou_other_objective_rule"] = _mean(rule_ious(rs, out, samples, other_rule))
     summary["corrupted_ground_truth"] = corr
     ms = {}
     for mode in ("dual", "lbo", "si"):
@@ -333,7 +385,8 @@ def cmd_pictures(args):
 
     out = Path(args.out)
     samples = _Samples(args.root)
-    rule = json.loads((out / "rule.json").read_text())["best"] if (out / "rule.json").exists() else None
+    rule_file = out / args.rule_file
+    rule = json.loads(rule_file.read_text())["best"] if rule_file.exists() else None
     picks = (args.names.split(",") if args.names else
              ["cuts_dog_shape_1:erode3", "cuts_centaur_shape_4:dilate3", "cuts_wolf_shape_7:blob20"])
     recs = {r["tag"]: r for r in load_runs(out, "corrupt_")}
@@ -374,6 +427,12 @@ def main(argv=None):
         q.add_argument("--per-class", type=int, default=None)
         q.add_argument("--names", default=None)
         q.add_argument("--mode", default="dual")
+        q.add_argument("--objective", choices=sorted(OBJECTIVES), default="mean",
+                       help="tune: what the mask rule maximises on the training runs")
+        q.add_argument("--grid", choices=sorted(GRIDS), default="coarse",
+                       help="tune: thresholds 0.3-0.7 step 0.1 (coarse) or 0.4-0.8 step 0.05 (fine)")
+        q.add_argument("--rule-file", default="rule.json",
+                       help="tune writes / summary and pictures read <out>/<rule-file>")
     args = p.parse_args(argv)
     {"corrupt": cmd_corrupt, "multistart": cmd_multistart, "tune": cmd_tune, "summary": cmd_summary,
      "pictures": cmd_pictures}[args.cmd](args)
