@@ -27,14 +27,15 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.sparse as sp
 import torch
 
-from .spectra import default_sigma, eigs_free
+from .spectra import HamiltonianSolver
 
 
-class HamiltonianEigs:
-    """Reusable CPU solver for ``(W + diag(M v)) phi = lambda M phi`` on one mesh.
+class HamiltonianEigs(HamiltonianSolver):
+    """:class:`~mmpartial.spectra.HamiltonianSolver` with warm starts and wall-time accounting.
+
+    Solves ``(W + diag(M v)) phi = lambda M phi`` on one mesh, repeatedly.
 
     Args:
         W: (n, n) symmetric PSD stiffness (scipy sparse).
@@ -51,45 +52,20 @@ class HamiltonianEigs:
 
     def __init__(self, W, mass, k: int, pinned=None, tol: float = 1e-6, warm_start: bool = True):
         mass = np.asarray(mass, dtype=np.float64)
-        n = mass.shape[0]
-        if W.shape != (n, n):
-            raise ValueError(f"W has shape {W.shape} but mass has {n} entries")
-        pin = mass <= 0
-        if pinned is not None:
-            pinned = np.asarray(pinned, dtype=bool)
-            if pinned.shape != (n,):
-                raise ValueError(f"pinned has shape {pinned.shape}, expected ({n},)")
-            pin = pin | pinned
-        self.n, self.k, self.tol, self.warm_start = n, int(k), float(tol), warm_start
-        self.mass = mass
-        self.pinned = pin
-        self.free = np.flatnonzero(~pin)
-        if self.k >= self.free.size:
-            raise ValueError(f"asked for {k} eigenpairs but only {self.free.size} free vertices")
-        self.Wff = sp.csr_matrix(W)[self.free][:, self.free].tocsr()
-        self.mff = mass[self.free]
-        self.sigma = default_sigma(self.mff)
-        self._v0 = None
-        self.n_solves = 0
+        if W.shape != (mass.shape[0], mass.shape[0]):
+            raise ValueError(f"W has shape {W.shape} but mass has {mass.shape[0]} entries")
+        super().__init__(W, mass, k, pinned=pinned, tol=tol,
+                         factorization="cholespy_v0" if warm_start else "cholespy")
+        self.warm_start = warm_start
         self.seconds = 0.0
 
     def solve(self, v: np.ndarray):
         """evals (k,) ascending, evecs (n, k) M-orthonormal (zero on pinned) for potential ``v`` (n,)."""
-        v = np.asarray(v, dtype=np.float64)
-        if v.shape != (self.n,):
-            raise ValueError(f"potential has shape {v.shape}, expected ({self.n},)")
-        if not np.all(np.isfinite(v)):
-            raise ValueError("potential has NaN/inf entries")
         t0 = time.perf_counter()
-        Hff = self.Wff + sp.diags(self.mff * v[self.free])
-        evals, evecs_f = eigs_free(Hff, self.mff, self.k, self.sigma, self.tol, v0=self._v0)
-        if self.warm_start:
-            self._v0 = evecs_f.sum(axis=1)
-        evecs = np.zeros((self.n, self.k))
-        evecs[self.free] = evecs_f
-        self.n_solves += 1
-        self.seconds += time.perf_counter() - t0
-        return evals, evecs
+        try:
+            return super().solve(v)
+        finally:
+            self.seconds += time.perf_counter() - t0
 
 
 def eigenvalue_gradients(evecs: np.ndarray, mass: np.ndarray) -> np.ndarray:

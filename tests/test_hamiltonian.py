@@ -5,6 +5,7 @@ import scipy.linalg as sla
 import torch
 
 from mmpartial.cache import operator_bundle
+from mmpartial.spectra import SpectralError
 from mmpartial.hamiltonian import Hamiltonian, HamiltonianEigs, HamiltonianSpectrum, cluster_ids
 from mmpartial.mesh import Mesh
 from mmpartial.primitives import disk, icosphere
@@ -108,7 +109,7 @@ def test_bad_input_is_rejected(bumpy_disk):
     H = Hamiltonian(b.W, b.mass, 3, pinned=b.boundary)
     with pytest.raises(ValueError, match="shape"):
         H(torch.zeros(b.n + 1, dtype=torch.float64))
-    with pytest.raises(ValueError, match="eigenpairs"):
+    with pytest.raises(SpectralError, match="eigenpairs"):
         HamiltonianEigs(b.W, b.mass, b.n, pinned=b.boundary)
     with pytest.raises(ValueError, match="NaN"):
         HamiltonianEigs(b.W, b.mass, 3).solve(np.full(b.n, np.nan))
