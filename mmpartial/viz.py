@@ -31,7 +31,8 @@ def draw_mesh(ax, V, F, face_colors, elev=10.0, azim=70.0, up="z"):
     shade = 0.35 + 0.65 * np.abs(normals @ np.array([0.3, -0.8, 0.5]) / np.linalg.norm([0.3, -0.8, 0.5]))
     order = np.argsort(-tri[:, :, 1].mean(axis=1))  # far to near
     colors = np.clip(np.asarray(face_colors)[order, :3] * shade[order, None], 0, 1)
-    ax.add_collection(PolyCollection(tri[order][:, :, [0, 2]], facecolors=colors, edgecolors="none"))
+    # edges in the face colour close the anti-aliasing seams through which far faces would show
+    ax.add_collection(PolyCollection(tri[order][:, :, [0, 2]], facecolors=colors, edgecolors=colors, linewidths=0.25))
     lo, hi = P[:, [0, 2]].min(axis=0), P[:, [0, 2]].max(axis=0)
     pad = 0.05 * (hi - lo).max()
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
