@@ -643,7 +643,7 @@ def collect(sources, out, labels=None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     report, curves, base = {"settings": {}}, {}, None
     for i, src in enumerate(Path(s) for s in sources):
-        summ = json.loads((src / "summary.json").read_text())
+        summ = summarize(src)  # from the folder's records, so summary and records agree
         label = labels[i] if labels else src.name
         rows = read_records(src, summ["settings_key"])
         report["settings"][label] = {k: summ[k] for k in ("n_shapes", "missing", "mean", "per_fold", "mean_over_folds",
