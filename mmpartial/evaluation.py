@@ -42,6 +42,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .config import parse_overrides
+
 REPO = Path(__file__).resolve().parents[1]
 INITS = ("learned", "onnx", "multistart", "gt-corrupt", "none")
 REFINES = ("dual", "lbo", "si", "off")
@@ -97,21 +99,8 @@ def load_settings(path=None, overrides=()) -> dict:
         cfg.setdefault("name", path.stem)
         if "name" not in data:
             cfg["name"] = path.stem
-    args = list(overrides)
-    i = 0
-    while i < len(args):
-        a = args[i]
-        if not a.startswith("--"):
-            raise EvalError(f"unexpected argument {a!r} (settings look like --key value)")
-        if "=" in a:
-            key, val = a[2:].split("=", 1)
-            i += 1
-        else:
-            if i + 1 >= len(args):
-                raise EvalError(f"setting {a} has no value")
-            key, val = a[2:], args[i + 1]
-            i += 2
-        _set(cfg, key.replace("-", "_") if "." not in key else key, yaml.safe_load(val))
+    for key, val in parse_overrides(overrides, EvalError):
+        _set(cfg, key.replace("-", "_") if "." not in key else key, val)
     return check_settings(cfg)
 
 

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 import yaml
 
+from ..config import parse_overrides
 from .dataset import DataSettings, PairDataset
 
 REPO = Path(__file__).resolve().parents[2]
@@ -37,21 +38,8 @@ def load_config(path, overrides=()) -> dict:
     unknown = set(cfg) - set(SECTIONS)
     if unknown:
         raise ConfigError(f"{path}: unknown sections {sorted(unknown)}; expected {SECTIONS}")
-    args = list(overrides)
-    i = 0
-    while i < len(args):
-        a = args[i]
-        if not a.startswith("--"):
-            raise ConfigError(f"unexpected argument {a!r} (overrides look like --section.key value)")
-        if "=" in a:
-            key, val = a[2:].split("=", 1)
-            i += 1
-        else:
-            if i + 1 >= len(args):
-                raise ConfigError(f"override {a} has no value")
-            key, val = a[2:], args[i + 1]
-            i += 2
-        set_key(cfg, key, yaml.safe_load(val), source=str(path))
+    for key, val in parse_overrides(overrides, ConfigError, "overrides look like --section.key value"):
+        set_key(cfg, key, val, source=str(path))
     return cfg
 
 
