@@ -17,7 +17,8 @@ import sys
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--config", required=True, help="YAML config (configs/train/default.yaml)")
-    parser.add_argument("--fold", type=int, choices=[0, 1, 2], help="held-out test fold")
+    parser.add_argument("--fold", type=lambda x: x if x == "all" else int(x), choices=[0, 1, 2, "all"],
+                        help="held-out test fold, or 'all' to train on all 120 shapes (zero-shot model)")
     parser.add_argument("--summarize", action="store_true",
                         help="collect the three fold reports into reports/training/summary.json")
     parser.add_argument("--summary-out", default="reports/training/summary.json")

@@ -131,3 +131,15 @@ def test_train_py_runs_a_fold_end_to_end_on_the_synthetic_benchmark(tmp_path):
                    capture_output=True, timeout=900)
     report = json.loads((tmp_path / "runs/fold0/report.json").read_text())
     assert report["global_step"] == 3 * report["n_train"] and report["resumed_from"].endswith("last.ckpt")
+
+
+def test_fold_split_all_trains_on_everything():
+    from types import SimpleNamespace
+
+    from mmpartial.models.training import fold_split
+
+    samples = [SimpleNamespace(name=f"s{i}", fold=i % 3) for i in range(9)]
+    train, test = fold_split(samples, 1)
+    assert all(s.fold != 1 for s in train) and all(s.fold == 1 for s in test) and len(train) + len(test) == 9
+    train, test = fold_split(samples, "all")
+    assert len(train) == 9 and [s.fold for s in test] == [0, 0, 0]

@@ -86,10 +86,16 @@ def load_samples(data_cfg: dict, progress: bool = True):
     raise ConfigError(f"data.dataset must be 'shrec16' or 'synthetic', got {kind!r}")
 
 
-def fold_split(samples, fold: int):
-    """(train, test) samples: test = fold ``fold`` of the SHREC'16 protocol (``Sample.fold``)."""
+def fold_split(samples, fold):
+    """(train, test) samples: test = fold ``fold`` of the SHREC'16 protocol (``Sample.fold``).
+
+    ``fold="all"`` trains on every sample (the zero-shot model for other data); its "test" set is
+    then fold 0, which is *in* the training set, so its IoU is a training score, not a test score.
+    """
     if any(s.fold is None for s in samples):
         raise ConfigError("samples without a fold: the data set does not follow the 3-fold protocol")
+    if fold == "all":
+        return list(samples), [s for s in samples if s.fold == 0]
     return [s for s in samples if s.fold != fold], [s for s in samples if s.fold == fold]
 
 
@@ -171,8 +177,12 @@ def machine() -> dict:
             "torch_threads": torch.get_num_threads(), "loadavg_at_end": load, "torch": torch.__version__}
 
 
-def run_fold(cfg: dict, fold: int, resume: str | None = None, progress: bool = True) -> dict:
-    """Train on the other folds, validate on ``fold``, evaluate the best checkpoint; returns the report."""
+def run_fold(cfg: dict, fold, resume: str | None = None, progress: bool = True) -> dict:
+    """Train on the other folds, validate on ``fold``, evaluate the best checkpoint; returns the report.
+
+    ``fold="all"`` trains on all shapes (see :func:`fold_split`); the report marks its IoU as a
+    training score.
+    """
     import pytorch_lightning as pl
     from pytorch_lightning.callbacks import ModelCheckpoint, TQDMProgressBar
     from pytorch_lightning.loggers import CSVLogger
@@ -213,6 +223,8 @@ def run_fold(cfg: dict, fold: int, resume: str | None = None, progress: bool = T
                 ckpt_path=resume)
     t_fit = time.perf_counter() - t1
     report = {"fold": fold, "resumed_from": resume, "precompute_s": t_pre, "fit_s": t_fit,
+              "iou_is": "training score (fold 0 shapes are in the training set)" if fold == "all"
+              else "test-fold score",
               "epochs": trainer.current_epoch, "global_step": trainer.global_step,
               "n_train": len(train_ds), "n_test": len(test_ds), "best_checkpoint": ck.best_model_path,
               "best_val_iou": float(ck.best_model_score) if ck.best_model_score is not None else None}
