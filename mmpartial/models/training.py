@@ -242,10 +242,11 @@ def run_fold(cfg: dict, fold, resume: str | None = None, progress: bool = True) 
     if export_dir and ck.best_model_path:
         dest = Path(export_dir)
         dest = dest if dest.is_absolute() else REPO / dest
-        size = export_checkpoint(ck.best_model_path, dest / f"fold{fold}.ckpt",
+        name = "all.ckpt" if fold == "all" else f"fold{fold}.ckpt"
+        size = export_checkpoint(ck.best_model_path, dest / name,
                                  {"fold": fold, "mean_iou": report["mean_iou"], "commit": report["commit"],
                                   "data": cfg["data"]})
-        report["exported_checkpoint"] = str(dest / f"fold{fold}.ckpt")
+        report["exported_checkpoint"] = str(dest / name)
         report["exported_checkpoint_bytes"] = size
     fold_dir.mkdir(parents=True, exist_ok=True)
     (fold_dir / "report.json").write_text(json.dumps(report, indent=1))
