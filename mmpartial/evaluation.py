@@ -43,6 +43,7 @@ import numpy as np
 import yaml
 
 from .config import parse_overrides
+from .operators import vertex_adjacency
 
 REPO = Path(__file__).resolve().parents[1]
 INITS = ("learned", "onnx", "multistart", "gt-corrupt", "none")
@@ -250,12 +251,6 @@ def _subset(names, cfg, cls_of, fold_of):
 
 # ----------------------------------------------------------------------------- initial masks
 
-def _adjacency(F, n):
-    from .operators import vertex_adjacency
-
-    return vertex_adjacency(F, n)
-
-
 def grow_region(F, V, mass, allowed: np.ndarray, area: float, rng) -> np.ndarray:
     """A connected blob of about ``area`` inside ``allowed`` (n,) bool, grown by edge-length
     distance from a random allowed vertex (drawn by mass)."""
@@ -263,7 +258,7 @@ def grow_region(F, V, mass, allowed: np.ndarray, area: float, rng) -> np.ndarray
     from scipy.sparse.csgraph import dijkstra
 
     idx = np.flatnonzero(allowed)
-    A = _adjacency(F, len(mass)).tocoo()
+    A = vertex_adjacency(F, len(mass)).tocoo()
     keep = allowed[A.row] & allowed[A.col]
     w = np.linalg.norm(V[A.row[keep]] - V[A.col[keep]], axis=1) + 1e-12
     G = sp.csr_matrix((w, (A.row[keep], A.col[keep])), shape=(len(mass),) * 2)
@@ -283,7 +278,7 @@ def corrupt_gt(gt: np.ndarray, V, F, mass, kind: str = "dilate", rings: int = 3,
     ``blob``: a connected ``fraction`` of the region's area removed and a connected blob of the same
     area added outside it (the paper-style "20 % replaced by a random wrong blob")."""
     gt = np.asarray(gt, bool)
-    adj = _adjacency(F, gt.size)
+    adj = vertex_adjacency(F, gt.size)
     m = gt.copy()
     if kind in ("dilate", "erode"):
         for _ in range(int(rings)):

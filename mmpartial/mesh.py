@@ -112,10 +112,13 @@ def _first(idx, n=5) -> str:
 
 
 def edge_face_counts(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unique undirected edges (e, 2) with ``e[:,0] < e[:,1]`` and how many faces use each."""
-    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    edges, counts = np.unique(E, axis=0, return_counts=True)
-    return edges, counts
+    """Unique undirected edges (e, 2) with ``e[:,0] < e[:,1]``, sorted, and how many faces use each."""
+    F = np.asarray(F, dtype=np.int64)
+    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    a, b = np.minimum(E[:, 0], E[:, 1]), np.maximum(E[:, 0], E[:, 1])
+    n = int(F.max()) + 1 if F.size else 1
+    keys, counts = np.unique(a * n + b, return_counts=True)  # 1-D keys: several times faster than axis=0
+    return np.stack([keys // n, keys % n], axis=1), counts
 
 
 def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .mesh import edge_face_counts
+from .mesh import edge_face_counts, face_areas
 
 DEFAULT_ALPHA = 0.33
 DEFAULT_EPS = 1e-8
@@ -58,11 +58,6 @@ def stiffness(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
     off = off + off.T
     diag = -np.asarray(off.sum(axis=1)).ravel()
     return (off + sp.diags(diag)).tocsr()
-
-
-def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """(m,) triangle areas."""
-    return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
 
 
 def lumped_mass(V: np.ndarray, F: np.ndarray) -> np.ndarray:

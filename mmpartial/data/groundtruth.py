@@ -39,8 +39,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..mesh import Mesh
-from ..operators import face_areas, lumped_mass, vertex_normals
+from ..mesh import Mesh, edge_face_counts
+from ..operators import face_areas, lumped_mass, vertex_adjacency, vertex_normals
 
 TAU = 0.5
 TOL_T = 0.1
@@ -135,15 +135,7 @@ def points_from_barycentric(V, F, tri, weights) -> np.ndarray:
     return np.einsum("kj,kjd->kd", weights, V[F[tri]])
 
 
-def edge_counts(F) -> tuple[np.ndarray, np.ndarray]:
-    """Like :func:`mmpartial.mesh.edge_face_counts` (unique sorted edges (e, 2), faces per edge),
-    with 1-D integer keys (several times faster on 10^4-vertex meshes)."""
-    F = np.asarray(F, dtype=np.int64)
-    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    a, b = np.minimum(E[:, 0], E[:, 1]), np.maximum(E[:, 0], E[:, 1])
-    n = int(F.max()) + 1 if F.size else 1
-    keys, counts = np.unique(a * n + b, return_counts=True)
-    return np.stack([keys // n, keys % n], axis=1), counts
+edge_counts = edge_face_counts  # kept as a name for the data package's callers
 
 
 def _mean_edge_length_per_vertex(V, F) -> np.ndarray:
@@ -178,10 +170,7 @@ def _full_arrays(V, F) -> dict:
 
 
 def _adjacency(F, n) -> sp.csr_matrix:
-    I = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
-    J = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
-    A = sp.coo_matrix((np.ones(I.size, dtype=np.int8), (I, J)), shape=(n, n)).tocsr()
-    return ((A + A.T) > 0).tocsr()
+    return vertex_adjacency(np.asarray(F), n)
 
 
 def _components(A: sp.csr_matrix, keep: np.ndarray):
