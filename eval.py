@@ -1,7 +1,7 @@
 """Fold evaluation: initial masks (network, ONNX, multi-start, corrupted ground truth), refinement, scores.
 
     python eval.py --config configs/eval/default.yaml --fold {0,1,2,all} \\
-        --init {learned,onnx,multistart,gt-corrupt,none} --refine {dual,lbo,si,off} [--key value ...]
+        --init {learned,onnx,multistart,gt-corrupt,none} --refine {dual,lbo,si,zoomout,off} [--key value ...]
     python eval.py --merge DIR [DIR ...] --out OUT     # join shard folders and summarise
     python eval.py --collect DIR [DIR ...] --out reports/eval [--labels ...]   # one report of several settings
 
@@ -23,7 +23,7 @@ def main(argv=None) -> int:
     p.add_argument("--config", default=None, help="YAML settings (configs/eval/default.yaml)")
     p.add_argument("--fold", default=None, help="0, 1, 2 or all")
     p.add_argument("--init", default=None, help="learned | onnx | multistart | gt-corrupt | none")
-    p.add_argument("--refine", default=None, help="dual | lbo | si | off")
+    p.add_argument("--refine", default=None, help="dual | lbo | si | zoomout | off")
     p.add_argument("--dataset", default=None, help="shrec16 | pairs | synthetic")
     p.add_argument("--out", default=None, help="output folder (with --merge: the merged folder)")
     p.add_argument("--jobs", default=None, help="parallel processes over shapes (joblib)")

@@ -79,6 +79,12 @@ class RefineConfig:
     select: "shot" (paper: SHOT projected on eigenfunctions) or "cost" for the final choice.
     area_weight: weight of the optional area term ``w (area(region) / area(partial) - 1)^2``, with
         ``area(region) = sum_j A_j (1 - u_j)`` (not in the paper; 0 disables it).
+    safeguard: keep the initial mask when the refined mask does not lower the cost of the binary
+        masks (both as step potentials; :meth:`Refiner.mask_cost`). No ground truth is
+        used; the comparison is recorded either way (``RefineResult.init_mask_cost`` / ``mask_cost``).
+    band: when set, only the potential within ``band * sqrt(partial area)`` (edge-path length) of
+        the initial mask's boundary moves; the rest keeps its initial value (a trust region around a
+        learned mask; None: everything moves).
     alpha, eps: SI metric.
     """
 
@@ -107,6 +113,8 @@ class RefineConfig:
     select: str = "shot"
     shot_radius: float = 0.08
     area_weight: float = 1.0
+    safeguard: bool = False
+    band: float | None = None
     alpha: float = 0.33
     eps: float = 1e-8
     n_jobs: int = 1
@@ -293,8 +301,11 @@ class OptResult:
 
 
 def optimize(module: DualSpectralAlignment, x0: np.ndarray, method: str = "lbfgs", max_iter: int = 150,
-             max_seconds: float = 60.0, gtol: float = 1e-7, adam_lr: float = 0.1) -> OptResult:
-    """Minimise the module's cost from ``x0``; returns the best x seen (within the caps)."""
+             max_seconds: float = 60.0, gtol: float = 1e-7, adam_lr: float = 0.1, free=None) -> OptResult:
+    """Minimise the module's cost from ``x0``; returns the best x seen (within the caps).
+
+    ``free`` (n,) bool: only these entries of x move (the gradient is zero elsewhere); None: all.
+    """
     import scipy.optimize as so
 
     t0 = time.perf_counter()
@@ -307,6 +318,8 @@ def optimize(module: DualSpectralAlignment, x0: np.ndarray, method: str = "lbfgs
         if time.perf_counter() - t0 > max_seconds:
             raise _Budget()
         f, g = module.value_and_grad(x)
+        if free is not None:
+            g[~free] = 0.0
         n_eval[0] += 1
         if f < best["cost"]:
             best.update(cost=f, x=x.copy())
@@ -440,6 +453,10 @@ class RefineResult:
     n_eval: int
     starts: list = field(default_factory=list)
     config: dict = field(default_factory=dict)
+    init_mask_cost: float | None = None
+    mask_cost: float | None = None
+    kept_init: bool = False
+    gt_mask_cost: float | None = None
 
 
 class Refiner:
@@ -459,9 +476,17 @@ class Refiner:
         self.setup_seconds = time.perf_counter() - t0
         self.full_mass = None
 
-    def optimise(self, x0: np.ndarray, max_iter: int | None = None) -> OptResult:
+    def optimise(self, x0: np.ndarray, max_iter: int | None = None, free=None) -> OptResult:
         c = self.cfg
-        return optimize(self.module, x0, c.optimizer, max_iter or c.max_iter, c.max_seconds, c.gtol, c.adam_lr)
+        return optimize(self.module, x0, c.optimizer, max_iter or c.max_iter, c.max_seconds, c.gtol, c.adam_lr,
+                        free)
+
+    def band(self, work_mask: np.ndarray) -> np.ndarray | None:
+        """(n_work,) bool: working vertices within ``band * sqrt(partial area)`` (edge-path length) of
+        the boundary of ``work_mask``; None when the band is off."""
+        if self.cfg.band is None:
+            return None
+        return boundary_band(self.work.mesh, work_mask, self.cfg.band * np.sqrt(self.partial_area))
 
     def to_mask(self, x: np.ndarray, threshold: float | None = None, min_component: float | None = None,
                 rings: int | None = None):
@@ -478,9 +503,20 @@ class Refiner:
                             c.rings if rings is None else rings)
         return mask, u_full
 
-    def run(self, x0: np.ndarray) -> RefineResult:
+    def mask_cost(self, mask: np.ndarray) -> float:
+        """Cost of a binary mask (n_full,) on the full shape as a step potential on the working mesh:
+        0 inside, the full height ``2 c mu_k`` outside (x = -/+ 8, so the spectrum is the region's
+        Dirichlet spectrum; inf for an empty mask). Comparable between masks."""
+        mask = np.asarray(mask, dtype=bool)
+        if not mask.any():
+            return float("inf")
+        x = x_from_mask(self.work.mask_to_work(mask), -8.0, 8.0)
+        with torch.no_grad():
+            return float(self.module(torch.tensor(x, dtype=self.module.x.dtype)))
+
+    def run(self, x0: np.ndarray, free=None) -> RefineResult:
         t0 = time.perf_counter()
-        res = self.optimise(x0)
+        res = self.optimise(x0, free=free)
         mask, u_full = self.to_mask(res.x)
         return RefineResult(mask=mask, x=res.x, u_full=u_full, cost=res.cost,
                             seconds=time.perf_counter() - t0 + self.setup_seconds,
@@ -488,10 +524,13 @@ class Refiner:
                             config=dataclasses.asdict(self.cfg))
 
 
-def refine(partial: Mesh, full: Mesh, init_mask: np.ndarray, config: RefineConfig | None = None) -> RefineResult:
+def refine(partial: Mesh, full: Mesh, init_mask: np.ndarray, config: RefineConfig | None = None,
+           gt_mask: np.ndarray | None = None) -> RefineResult:
     """Refine an initial mask (n_full,) bool on ``full`` into the region that ``partial`` is.
 
     The mask is moved to the working resolution, x starts at ``x_in`` on it and ``x_out`` off it.
+    ``gt_mask`` (n_full,) bool, for evaluation only: its cost is reported as ``gt_mask_cost`` and
+    never used by the refinement.
     """
     init_mask = np.asarray(init_mask, dtype=bool)
     if init_mask.shape != (full.n_vertices,):
@@ -500,8 +539,15 @@ def refine(partial: Mesh, full: Mesh, init_mask: np.ndarray, config: RefineConfi
     if not init_mask.any():
         raise ValueError("init mask is empty")
     r = Refiner(partial, full, config)
-    x0 = x_from_mask(r.work.mask_to_work(init_mask), r.cfg.x_in, r.cfg.x_out)
-    return r.run(x0)
+    work_mask = r.work.mask_to_work(init_mask)
+    x0 = x_from_mask(work_mask, r.cfg.x_in, r.cfg.x_out)
+    res = r.run(x0, free=r.band(work_mask))
+    res.init_mask_cost, res.mask_cost = r.mask_cost(init_mask), r.mask_cost(res.mask)
+    if gt_mask is not None:
+        res.gt_mask_cost = r.mask_cost(gt_mask)
+    if r.cfg.safeguard and not res.mask_cost < res.init_mask_cost:
+        res.mask, res.kept_init = init_mask.copy(), True
+    return res
 
 
 # ----------------------------------------------------------------------------- multi-start
@@ -522,6 +568,21 @@ def edge_graph(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
     A = vertex_adjacency(F, V.shape[0]).tocoo()
     w = np.linalg.norm(V[A.row] - V[A.col], axis=1)
     return sp.csr_matrix((w, (A.row, A.col)), shape=A.shape)
+
+
+def boundary_band(mesh: Mesh, mask: np.ndarray, width: float) -> np.ndarray:
+    """(n,) bool: vertices within ``width`` (edge-path length, mesh units) of the boundary of
+    ``mask`` (n,) bool, i.e. of the vertices with a neighbour on the other side."""
+    from scipy.sparse.csgraph import dijkstra
+
+    mask = np.asarray(mask, dtype=bool)
+    G = edge_graph(mesh.V, mesh.F)
+    A = G.tocoo()
+    seeds = np.unique(A.row[mask[A.row] != mask[A.col]])
+    if seeds.size == 0:
+        return np.zeros(mask.size, bool)
+    d = dijkstra(G, directed=False, indices=seeds, min_only=True, limit=width * (1 + 1e-9))  # slack: summed edges
+    return np.isfinite(d)
 
 
 def ball_membership(d: np.ndarray, mass: np.ndarray, area: float) -> tuple[np.ndarray, float]:

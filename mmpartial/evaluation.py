@@ -32,6 +32,7 @@ joins shard folders (or summarises one shared folder).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import json
 import os
@@ -47,7 +48,7 @@ from .operators import vertex_adjacency
 
 REPO = Path(__file__).resolve().parents[1]
 INITS = ("learned", "onnx", "multistart", "gt-corrupt", "none")
-REFINES = ("dual", "lbo", "si", "off")
+REFINES = ("dual", "lbo", "si", "zoomout", "off")
 DATASETS = ("shrec16", "pairs", "synthetic")
 DEFAULTS = {
     "name": "default", "dataset": "shrec16", "root": "../shared/data/shrec16", "synthetic": {},
@@ -56,7 +57,7 @@ DEFAULTS = {
     "checkpoint": "checkpoints/fold{fold}.ckpt", "onnx": "checkpoints/fold{fold}.onnx",
     "threshold": 0.5, "normalize": "area",
     "gt_corrupt": {"kind": "dilate", "rings": 3, "fraction": 0.2, "seed": 0},
-    "refine_config": None, "refine_settings": {},
+    "refine_config": None, "refine_settings": {}, "zoomout": {},
     "baselines": {"n_draws": 10, "seed": 0},
     "cache": None, "threads": 1, "jobs": 1, "shard": None, "progress": True,
     "out": "runs/eval/{name}/{init}-{refine}{dec}",
@@ -134,6 +135,9 @@ def check_settings(cfg: dict) -> dict:
             raise EvalError(f"fold must be 0, 1, 2 or 'all', got {cfg['fold']!r}") from exc
         if cfg["fold"] not in (0, 1, 2):
             raise EvalError(f"fold must be 0, 1, 2 or 'all', got {cfg['fold']!r}")
+    if cfg["refine"] == "zoomout" and cfg["init"] != "learned":
+        raise EvalError("refine zoomout refines the network's features: it needs init learned (a torch "
+                        "checkpoint; the ONNX graph exports only the logits)")
     if cfg["init"] == "multistart" and cfg["refine"] == "off":
         raise EvalError("init multistart is a refinement: it needs refine dual, lbo or si")
     if cfg["decimate"] is not None and not 0 < float(cfg["decimate"]) <= 1:
@@ -185,8 +189,11 @@ def settings_key(cfg: dict) -> str:
                                 "normalize", "refine_settings", "baselines")}
     if cfg["init"] == "gt-corrupt":
         keep["gt_corrupt"] = cfg["gt_corrupt"]
-    if cfg["refine_config"]:
-        keep["refine_config"] = Path(_repo_path(cfg["refine_config"])).read_text()
+    if cfg["refine"] == "zoomout":
+        keep["zoomout"] = dataclasses.asdict(zoomout_config(cfg))
+    elif cfg["refine"] != "off":
+        # the resolved settings, so that an edited configs/refine/default.yaml is not taken for the old one
+        keep["refine_resolved"] = dataclasses.asdict(refine_config(cfg))
     return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -323,6 +330,30 @@ def refine_config(cfg: dict):
     return RefineConfig.from_yaml(path, **{**(cfg["refine_settings"] or {}), "mode": cfg["refine"]})
 
 
+def zoomout_config(cfg: dict):
+    from .fmaps import ZoomOutConfig
+
+    try:
+        return ZoomOutConfig(**(cfg.get("zoomout") or {}))
+    except TypeError as exc:
+        raise EvalError(f"zoomout settings: {exc}") from exc
+
+
+_ZOOMOUT: dict = {}
+
+
+def zoomout_for(path, cfg: dict):
+    """One :class:`~mmpartial.fmaps.ZoomOutRefiner` per model file per process."""
+    from .cache import OperatorCache
+    from .fmaps import ZoomOutRefiner
+
+    key = str(path)
+    if key not in _ZOOMOUT:
+        cache = OperatorCache(cfg["cache"]) if cfg["cache"] != "none" else None
+        _ZOOMOUT[key] = ZoomOutRefiner(path, zoomout_config(cfg), cache=cache)
+    return _ZOOMOUT[key]
+
+
 def _prefixed(scores: dict, prefix: str) -> dict:
     return {f"{prefix}{k}": v for k, v in scores.items() if k != "best"}
 
@@ -365,7 +396,13 @@ def evaluate_sample(sample, cfg: dict, model=None) -> dict:
         rec["init_area_fraction"] = float(mass[init_mask].sum() / mass.sum())
     t0 = time.perf_counter()
     final = init_mask
-    if cfg["refine"] != "off":
+    if cfg["refine"] == "zoomout":
+        z = zoomout_for(model, cfg).run(sample.partial, sample.full)
+        final = z.mask
+        if not final.any():
+            notes.append("zoomout: empty region; the network mask is kept")
+            final = init_mask
+    elif cfg["refine"] != "off":
         from .align import multistart, refine
 
         rc = refine_config(cfg)
@@ -380,9 +417,15 @@ def evaluate_sample(sample, cfg: dict, model=None) -> dict:
                     raise EvalError(f"{sample.name}: the initial mask is empty")
                 start = fallback_mask(prob, mass, min(mesh_area(partial) / mesh_area(full), 1.0))
                 notes.append("empty initial mask: started from the top-probability region of the partial's area")
-            r = refine(partial, full, start, rc)
+            r = refine(partial, full, start, rc, gt_mask=sample.gt_full)
         final = r.mask
         rec.update({"refine_cost": r.cost, "refine_iterations": r.n_iter, "refine_eigen_s": r.eigen_seconds})
+        if r.init_mask_cost is not None:
+            # the safeguard's choice, recorded whether or not it is on, so one run gives both rows
+            rec.update({"init_mask_cost": r.init_mask_cost, "mask_cost": r.mask_cost, "kept_init": r.kept_init})
+            rec["gt_mask_cost"] = r.gt_mask_cost  # diagnostic only: does the cost prefer the true region?
+            guarded = start if not r.mask_cost < r.init_mask_cost else r.mask
+            rec["guarded_iou"] = score_sample(guarded, sample, mass)["iou"]
     rec["refine_s"] = time.perf_counter() - t0
     rec.update(_prefixed(score_sample(final, sample, mass), ""))
     rec["area_fraction"] = float(mass[final].sum() / mass.sum())
@@ -501,7 +544,7 @@ def _run_jobs(todo, cfg, models, key, shas) -> None:
 
 # ----------------------------------------------------------------------------- summaries
 
-SCORE_KEYS = ("iou", "precision", "recall", "vertex_iou", "iou_best_of_sym", "init_iou", "init_precision",
+SCORE_KEYS = ("iou", "precision", "recall", "vertex_iou", "iou_best_of_sym", "guarded_iou", "init_iou", "init_precision",
               "init_recall", "init_iou_best_of_sym", "all_ones_iou", "random_region_iou")
 
 

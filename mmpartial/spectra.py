@@ -161,13 +161,14 @@ def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20):
 
         S = sla.LinearOperator((nf, nf), matvec=matvec, dtype=np.float64)
         # a cheap, loose search first: most solves have nothing to recover
-        mu = sla.eigsh(S, k=1, which="LA", tol=DETECT_TOL, ncv=min(nf, 8), return_eigenvectors=False)
+        mu = sla.eigsh(S, k=1, which="LA", tol=DETECT_TOL, ncv=min(nf, 8), return_eigenvectors=False,
+                       v0=_default_v0(nf))
         # the loose estimate errs by about DETECT_TOL * (lambda - sigma): search accurately whenever
         # it falls below the largest found eigenvalue plus that error band
         band = 2 * DETECT_TOL * (evals[-1] - sigma)
         if not np.any(sigma + 1.0 / mu[mu > 0] < evals[-1] + band):
             return evals, evecs
-        mu, Z = sla.eigsh(S, k=p, which="LA", tol=tol, ncv=min(nf, max(2 * p + 1, 20)))
+        mu, Z = sla.eigsh(S, k=p, which="LA", tol=tol, ncv=min(nf, max(2 * p + 1, 20)), v0=_default_v0(nf))
         ok = mu > 0
         lam = sigma + 1.0 / mu[ok]
         scale = max(abs(evals[-1]), abs(sigma))
@@ -197,6 +198,12 @@ def _check_inputs(Hff, mff, k):
         raise SpectralError("operator has NaN/inf entries")
 
 
+def _default_v0(n: int) -> np.ndarray:
+    # ARPACK's own start vector comes from a per-process random stream: results would depend on the
+    # solves run before (e.g. on whether the operator cache was warm)
+    return np.random.default_rng(0).uniform(0.5, 1.5, n)
+
+
 def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=None, ncv=None, maxiter=None,
               check=True):
     """Eigenpairs of the reduced system (free vertices only); see :func:`generalized_eigs`.
@@ -205,8 +212,9 @@ def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=No
         Hff: (nf, nf) sparse symmetric operator on free vertices; mff: (nf,) positive mass.
         k: number of pairs; sigma: shift (default :func:`default_sigma`, valid for v >= 0).
         tol: ARPACK relative tolerance; factorization: ``"cholespy"`` or ``"splu"``.
-        v0: (nf,) ARPACK start vector; ncv, maxiter: ARPACK settings (defaults: ``max(2k+1, 20)``,
-            ARPACK's own).
+        v0: (nf,) ARPACK start vector (default: a fixed-seed random vector, so that a result does
+            not depend on how many solves the process ran before); ncv, maxiter: ARPACK settings
+            (defaults: ``max(2k+1, 20)``, ARPACK's own).
         check: recover eigenpairs ARPACK skipped (copies of multiple eigenvalues), see
             :func:`_recover_missed`.
 
@@ -224,6 +232,8 @@ def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=No
     if ncv is None:
         ncv = max(2 * k + 1, 20)
     ncv = min(nf, ncv)
+    if v0 is None:
+        v0 = _default_v0(nf)
     try:
         evals, evecs = _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check)
     except (sla.ArpackNoConvergence, sla.ArpackError, RuntimeError, ValueError) as first:
@@ -236,7 +246,7 @@ def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=No
             stacklevel=2,
         )
         try:
-            evals, evecs = _solve_once(Hff, mff, k, sigma_r, tol, "splu", min(nf, 2 * ncv), 20 * nf, None, check)
+            evals, evecs = _solve_once(Hff, mff, k, sigma_r, tol, "splu", min(nf, 2 * ncv), 20 * nf, _default_v0(nf), check)
         except Exception as second:
             raise SpectralError(
                 f"eigen-solve failed ({first!r}), and again after regularisation "

@@ -28,3 +28,5 @@ shot_radius: 0.08     # SHOT support radius / sqrt(full area)
 alpha: 0.33
 eps: 1.0e-8
 n_jobs: 1
+safeguard: false      # keep the initial mask when the refined one does not lower the binary-mask cost (measured: docs/end_to_end.md)
+band: null            # trust region: only the potential within band * sqrt(partial area) of the initial boundary moves (null: off)

@@ -1,0 +1,152 @@
+"""A standard refinement of the network's output to compare against (issue 8, paper Table 2):
+a partial functional map refined by ZoomOut, turned into a region on the full shape.
+
+Pipeline, all at the network's working resolution (the decimated pair of :func:`export.prepare_pair`):
+
+1. the overlap network's extractor features (trained with an InfoNCE correspondence loss,
+   :func:`models.lightning.correspondence_loss`) give a point map: each partial vertex goes to the
+   full vertex of nearest feature, among the full vertices the network predicts as overlapping
+   (probability >= ``threshold``; all vertices when none are);
+2. the point map becomes a rectangular functional map between the first ``k_full`` Neumann
+   eigenfunctions of the full shape and the first ``round(r k_full)`` of the partial shape,
+   ``r = area(partial) / area(full)`` (a partial shape's spectrum is a slanted diagonal of the
+   full one's, Rodola et al. 2017), and ZoomOut (Melzi et al. 2019) refines it up to
+   ``k_full_max`` full eigenfunctions; pyFM (``pyfmaps``) does the iterations;
+3. the refined point map sends each partial vertex to a full point; the region is what the ground
+   truth rule (:func:`data.groundtruth.region_from_image`) makes of that image, after dropping
+   image triangles stretched by map discontinuities (an edge longer than ``max_stretch`` times
+   the partial edge it comes from).
+
+No ground truth is used anywhere. The result is a mask on the original full vertices.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+from .mesh import Mesh
+from .operators import face_areas
+
+
+@dataclass(frozen=True)
+class ZoomOutConfig:
+    """k_full: full eigenfunctions of the initial map; k_full_max: after ZoomOut (<= the network's
+    eigenbasis size); step: full eigenfunctions added per iteration; threshold: network probability
+    of the full vertices the initial map may hit; max_stretch: image-triangle filter (see module)."""
+
+    k_full: int = 16
+    k_full_max: int = 64
+    step: int = 4
+    threshold: float = 0.5
+    max_stretch: float | None = None
+
+    def __post_init__(self):
+        if not (1 <= self.k_full <= self.k_full_max) or self.step < 1:
+            raise ValueError(f"need 1 <= k_full <= k_full_max and step >= 1, got {self}")
+
+
+@dataclass
+class ZoomOutResult:
+    """mask (n_full,) bool on the original full shape; corr (n_partial_coarse,) coarse full vertex of
+    each coarse partial vertex; C (k_partial, k_full) final functional map (full -> partial basis);
+    init_corr: the feature map before ZoomOut; seconds: wall time (features + ZoomOut + region)."""
+
+    mask: np.ndarray
+    corr: np.ndarray
+    init_corr: np.ndarray
+    C: np.ndarray
+    seconds: float
+
+
+def partial_k(k_full: int, ratio: float) -> int:
+    """Partial eigenfunctions matching ``k_full`` full ones for an area ratio (at least 1)."""
+    return max(1, int(round(k_full * min(max(ratio, 0.0), 1.0))))
+
+
+def feature_map(feat_p: np.ndarray, feat_f: np.ndarray, allowed: np.ndarray | None = None) -> np.ndarray:
+    """(n_p,) index of the nearest full feature row (restricted to ``allowed`` (n_f,) bool)."""
+    idx = np.arange(feat_f.shape[0]) if allowed is None or not allowed.any() else np.flatnonzero(allowed)
+    _, j = cKDTree(feat_f[idx]).query(feat_p, k=1)
+    return idx[j]
+
+
+def zoomout(corr: np.ndarray, evecs_f: np.ndarray, evecs_p: np.ndarray, mass_p: np.ndarray, ratio: float,
+            k_full: int, k_full_max: int, step: int):
+    """ZoomOut from a point map ``corr`` (n_p,) partial -> full vertex.
+
+    Args:
+        evecs_f (n_f, K_f), evecs_p (n_p, K_p): mass-orthonormal Neumann eigenfunctions;
+        mass_p (n_p,): lumped mass of the partial; ratio: area ratio; k_full .. k_full_max: schedule.
+    Returns:
+        (corr (n_p,), C (k_p, k_f)).
+    """
+    from pyFM.refine.zoomout import zoomout_iteration
+    from pyFM.spectral import FM_to_p2p, p2p_to_FM
+
+    k_full_max = min(k_full_max, evecs_f.shape[1])
+    if partial_k(k_full_max, ratio) > evecs_p.shape[1]:
+        raise ValueError(f"need {partial_k(k_full_max, ratio)} partial eigenfunctions, got {evecs_p.shape[1]}")
+    k1, k2 = k_full, partial_k(k_full, ratio)
+    C = p2p_to_FM(corr, evecs_f[:, :k1], evecs_p[:, :k2], A2=mass_p)
+    while k1 < k_full_max:
+        n1 = min(k1 + step, k_full_max)
+        n2 = partial_k(n1, ratio)
+        C = zoomout_iteration(C, evecs_f, evecs_p, step=(n1 - k1, n2 - k2), A2=mass_p, n_jobs=1)
+        k1, k2 = n1, n2
+    return np.asarray(FM_to_p2p(C, evecs_f, evecs_p, n_jobs=1)), C
+
+
+def stretch_filter(Fp: np.ndarray, Vp: np.ndarray, X: np.ndarray, max_stretch: float) -> np.ndarray:
+    """Faces (m, 3) of ``Fp`` whose image edges (``X``) are at most ``max_stretch`` times their own."""
+    e_src = np.linalg.norm(Vp[Fp] - Vp[Fp[:, [1, 2, 0]]], axis=2)
+    e_img = np.linalg.norm(X[Fp] - X[Fp[:, [1, 2, 0]]], axis=2)
+    return Fp[(e_img <= max_stretch * np.maximum(e_src, 1e-12)).all(axis=1)]
+
+
+class ZoomOutRefiner:
+    """Network features -> ZoomOut point map -> region, for a torch checkpoint (the ONNX graph
+    exports only the logits). ``cache``: an :class:`~mmpartial.cache.OperatorCache` or None."""
+
+    def __init__(self, checkpoint, config: ZoomOutConfig | None = None, cache=None):
+        from .export import TorchInitializer, input_names
+
+        self.init = TorchInitializer(checkpoint, cache=cache)
+        self.cfg = config or ZoomOutConfig()
+        self.names = input_names()
+        if self.cfg.k_full_max > self.init.settings.k:
+            raise ValueError(f"k_full_max {self.cfg.k_full_max} exceeds the network's eigenbasis ({self.init.settings.k})")
+
+    @torch.no_grad()
+    def features(self, tensors: dict):
+        """(feat_p (n_p, W), feat_f (n_f, W), prob_p (n_p,), prob_f (n_f,)) at working resolution."""
+        fp, ff, lp, lf = self.init.net.features_and_logits(*[tensors[n] for n in self.names])
+        return fp.double().numpy(), ff.double().numpy(), torch.sigmoid(lp).double().numpy(), \
+            torch.sigmoid(lf).double().numpy()
+
+    def run(self, partial: Mesh, full: Mesh) -> ZoomOutResult:
+        from .data.groundtruth import region_from_image
+        from .export import prepare_pair
+        from .models.dataset import cached_decimation
+
+        t0 = time.perf_counter()
+        s = self.init.settings
+        pair = prepare_pair(partial, full, s, self.init.cache)
+        dec_f = cached_decimation(full, s.n_full, self.init.cache).coarse
+        dec_p = cached_decimation(partial, s.n_partial, self.init.cache).coarse
+        fp, ff, _, pf = self.features(pair.tensors)
+        t = pair.tensors
+        evecs_f, evecs_p = t["evecs_f"].double().numpy(), t["evecs_p"].double().numpy()
+        mass_p = t["mass_p"].double().numpy()
+        ratio = float(face_areas(dec_p.V, dec_p.F).sum() / face_areas(dec_f.V, dec_f.F).sum())
+        c = self.cfg
+        corr0 = feature_map(fp, ff, pf >= c.threshold)
+        corr, C = zoomout(corr0, evecs_f, evecs_p, mass_p, ratio, c.k_full, c.k_full_max, c.step)
+        X = dec_f.V[corr]
+        Fp = dec_p.F if c.max_stretch is None else stretch_filter(dec_p.F, dec_p.V, X, c.max_stretch)
+        mask = region_from_image(full, X, Fp)
+        return ZoomOutResult(mask=np.asarray(mask, bool), corr=corr, init_corr=corr0, C=C,
+                             seconds=time.perf_counter() - t0)
