@@ -347,10 +347,14 @@ def zoomout_for(path, cfg: dict):
     from .cache import OperatorCache
     from .fmaps import ZoomOutRefiner
 
-    key = str(path)
+    zc = zoomout_config(cfg)
+    key = (str(path), zc)
     if key not in _ZOOMOUT:
         cache = OperatorCache(cfg["cache"]) if cfg["cache"] != "none" else None
-        _ZOOMOUT[key] = ZoomOutRefiner(path, zoomout_config(cfg), cache=cache)
+        try:
+            _ZOOMOUT[key] = ZoomOutRefiner(path, zc, cache=cache)
+        except ValueError as exc:
+            raise EvalError(f"{path}: {exc}") from exc
     return _ZOOMOUT[key]
 
 
