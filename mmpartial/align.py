@@ -655,14 +655,15 @@ def _run_start(refiner: Refiner, x0, iters):
 
 
 def multistart(partial: Mesh, full: Mesh, config: RefineConfig | None = None, refiner: Refiner | None = None,
-               progress=None) -> RefineResult:
+               progress=None, gt_mask: np.ndarray | None = None) -> RefineResult:
     """Axiomatic refinement without an initial mask: the paper's multi-start, with screening.
 
     All starts run ``screen_iter`` iterations; the ``n_keep`` lowest-cost ones continue for
     ``max_iter``; the final one is chosen by ``cfg.select``: "shot" compares SHOT descriptors of the
     partial projected on its own first eigenfunctions with SHOT of the full (working) shape projected
     on the Hamiltonian eigenfunctions of each candidate (both metrics of the mode); "cost" takes the
-    lowest cost. Starts run in ``cfg.n_jobs`` processes (joblib) when n_jobs > 1.
+    lowest cost. Starts run in ``cfg.n_jobs`` processes (joblib) when n_jobs > 1. ``gt_mask``
+    (n_full,) bool, for evaluation only: its binary-mask cost is reported (``gt_mask_cost``).
     """
     from .operators import face_areas
     from .shot import mesh_shot
@@ -709,12 +710,15 @@ def multistart(partial: Mesh, full: Mesh, config: RefineConfig | None = None, re
     mask, u_full = r.to_mask(best["x"])
     for d in info:
         d["chosen"] = d is best
-    return RefineResult(mask=mask, x=best["x"], u_full=u_full, cost=best["cost"],
-                        seconds=time.perf_counter() - t0 + r.setup_seconds,
-                        eigen_seconds=r.module.eigen_seconds() - e0,
-                        n_iter=sum(res.n_iter for _, res in finals) + sum(s.n_iter for s in screened),
-                        n_eval=sum(res.n_eval for _, res in finals) + sum(s.n_eval for s in screened),
-                        starts=info, config=dataclasses.asdict(cfg))
+    out = RefineResult(mask=mask, x=best["x"], u_full=u_full, cost=best["cost"],
+                       seconds=time.perf_counter() - t0 + r.setup_seconds,
+                       eigen_seconds=r.module.eigen_seconds() - e0,
+                       n_iter=sum(res.n_iter for _, res in finals) + sum(s.n_iter for s in screened),
+                       n_eval=sum(res.n_eval for _, res in finals) + sum(s.n_eval for s in screened),
+                       starts=info, config=dataclasses.asdict(cfg), mask_cost=r.mask_cost(mask))
+    if gt_mask is not None:
+        out.gt_mask_cost = r.mask_cost(gt_mask)
+    return out
 
 
 # ----------------------------------------------------------------------------- CLI
