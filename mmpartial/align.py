@@ -541,7 +541,11 @@ def refine(partial: Mesh, full: Mesh, init_mask: np.ndarray, config: RefineConfi
     r = Refiner(partial, full, config)
     work_mask = r.work.mask_to_work(init_mask)
     x0 = x_from_mask(work_mask, r.cfg.x_in, r.cfg.x_out)
-    res = r.run(x0, free=r.band(work_mask))
+    free = r.band(work_mask)
+    if free is not None:
+        # frozen means decided: fully inside (potential ~0) or fully outside (the whole barrier)
+        x0[~free] = np.where(work_mask[~free], -BAND_SATURATION, BAND_SATURATION)
+    res = r.run(x0, free=free)
     res.init_mask_cost, res.mask_cost = r.mask_cost(init_mask), r.mask_cost(res.mask)
     if gt_mask is not None:
         res.gt_mask_cost = r.mask_cost(gt_mask)
@@ -568,6 +572,9 @@ def edge_graph(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
     A = vertex_adjacency(F, V.shape[0]).tocoo()
     w = np.linalg.norm(V[A.row] - V[A.col], axis=1)
     return sp.csr_matrix((w, (A.row, A.col)), shape=A.shape)
+
+
+BAND_SATURATION = 3.0  # |x| of the frozen potential outside the band: u = 0.0025 inside, 0.9975 outside
 
 
 def boundary_band(mesh: Mesh, mask: np.ndarray, width: float) -> np.ndarray:

@@ -78,3 +78,18 @@ def test_eigs_free_does_not_depend_on_earlier_solves():
     sla.eigsh(sla.aslinearoperator(W), k=2, which="LM")  # moves ARPACK's own random stream
     b = eigs_free(W, m, 6)
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+def test_refine_with_band_freezes_decided_vertices_saturated(pair):  # noqa: F811
+    from mmpartial.align import BAND_SATURATION
+
+    full, partial, region = pair
+    init = full.V[:, 0] < 2.0
+    cfg = RefineConfig(n_work=None, max_iter=10, band=0.05)
+    res = refine(partial, full, init, cfg)
+    r = Refiner(partial, full, cfg)
+    free = r.band(init)
+    assert np.array_equal(res.x[~free & init], np.full((~free & init).sum(), -BAND_SATURATION))
+    assert np.array_equal(res.x[~free & ~init], np.full((~free & ~init).sum(), BAND_SATURATION))
+    # far from the initial boundary nothing changes sides
+    assert np.array_equal(res.mask[~free], init[~free])
