@@ -146,7 +146,10 @@ class RefineConfig:
         unknown = set(data) - names
         if unknown:
             raise ValueError(f"{path}: unknown refinement settings {sorted(unknown)}")
-        data.update({k: v for k, v in overrides.items() if v is not None})
+        unknown = set(overrides) - names
+        if unknown:
+            raise ValueError(f"unknown refinement settings {sorted(unknown)} (known: {sorted(names)})")
+        data.update(overrides)  # an explicit None is a value (e.g. n_work: null = full resolution)
         return cls(**data)
 
     def metric_counts(self) -> dict:

@@ -93,3 +93,10 @@ def test_refine_with_band_freezes_decided_vertices_saturated(pair):  # noqa: F81
     assert np.array_equal(res.x[~free & ~init], np.full((~free & ~init).sum(), BAND_SATURATION))
     # far from the initial boundary nothing changes sides
     assert np.array_equal(res.mask[~free], init[~free])
+
+
+def test_config_overrides_take_explicit_null_and_refuse_unknown_keys():
+    assert RefineConfig.from_yaml(None, n_work=None).n_work is None
+    assert RefineConfig.from_yaml(None).n_work == 1500
+    with pytest.raises(ValueError, match="unknown refinement settings"):
+        RefineConfig.from_yaml(None, n_wrok=10)
