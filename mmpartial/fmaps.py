@@ -48,6 +48,13 @@ class ZoomOutConfig:
         if not (1 <= self.k_full <= self.k_full_max) or self.step < 1:
             raise ValueError(f"need 1 <= k_full <= k_full_max and step >= 1, got {self}")
 
+    def fitted(self, k_basis: int) -> "ZoomOutConfig":
+        """These settings with the basis sizes capped at a network's eigenbasis size ``k_basis``."""
+        from dataclasses import replace
+
+        k_max = min(self.k_full_max, k_basis)
+        return replace(self, k_full=min(self.k_full, k_max), k_full_max=k_max)
+
 
 @dataclass
 class ZoomOutResult:
@@ -115,12 +122,15 @@ def stretch_filter(Fp: np.ndarray, Vp: np.ndarray, X: np.ndarray, max_stretch: f
 
 class ZoomOutRefiner:
     """Network features -> ZoomOut point map -> region, for a torch checkpoint (the ONNX graph
-    exports only the logits). ``cache``: an :class:`~mmpartial.cache.OperatorCache` or None."""
+    exports only the logits). ``cache``: an :class:`~mmpartial.cache.OperatorCache` or None;
+    ``initializer``: an existing :class:`~mmpartial.export.TorchInitializer` instead of a checkpoint."""
 
-    def __init__(self, checkpoint, config: ZoomOutConfig | None = None, cache=None):
+    def __init__(self, checkpoint=None, config: ZoomOutConfig | None = None, cache=None, initializer=None):
         from .export import TorchInitializer, input_names
 
-        self.init = TorchInitializer(checkpoint, cache=cache)
+        if initializer is not None and not isinstance(initializer, TorchInitializer):
+            raise ValueError("ZoomOut needs the network's features: a TorchInitializer (not ONNX)")
+        self.init = initializer if initializer is not None else TorchInitializer(checkpoint, cache=cache)
         self.cfg = config or ZoomOutConfig()
         self.names = input_names()
         if self.cfg.k_full_max > self.init.settings.k:

@@ -38,7 +38,7 @@ import numpy as np
 
 from .mesh import Mesh
 
-REFINE_CHOICES = ("dual", "lbo", "si", "off")
+REFINE_CHOICES = ("dual", "lbo", "si", "zoomout", "off")
 INIT_CHOICES = ("network", "multistart")
 
 
@@ -205,7 +205,8 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         partial_path, full_path: mesh files (or :class:`Mesh` objects).
         out: output folder (must be absent or empty unless ``force``).
         model: ONNX file or checkpoint (default: :func:`mmpartial.export.shipped_model`).
-        refine: "dual", "lbo", "si" (refinement mode) or "off".
+        refine: "dual", "lbo", "si" (refinement mode), "zoomout" (the network's features refined by
+            ZoomOut, :mod:`mmpartial.fmaps`; needs a torch checkpoint) or "off".
         refine_config: YAML of :class:`mmpartial.align.RefineConfig` (default its default file);
             refine_overrides: {setting: value} on top.
         gt: ground-truth file (see :func:`load_gt`) or (n_full,) bool array; adds IoU to the summary.
@@ -223,8 +224,13 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         raise LocalizeError(f"refine must be one of {REFINE_CHOICES}, got {refine!r}")
     if init not in INIT_CHOICES:
         raise LocalizeError(f"init must be one of {INIT_CHOICES}, got {init!r}")
-    if init == "multistart" and refine == "off":
+    if init == "multistart" and refine in ("off", "zoomout"):
         raise LocalizeError("--init multistart is a refinement: it needs --refine dual, lbo or si")
+    if refine == "zoomout":
+        model = model or shipped_model("torch")
+        if model is None or Path(str(model)).suffix.lower() == ".onnx":
+            raise LocalizeError("--refine zoomout needs the network's features: give a torch checkpoint "
+                                "(--model M.ckpt); the ONNX graph exports only the logits")
     out = Path(out)
     _prepare_out(out, force, reusable)
     stages = Stages(5, quiet)
@@ -284,9 +290,27 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
             return multistart(partial_n, full_n, cfg)
         return run_refine(partial_n, full_n, init_mask, cfg)
 
-    ref = stages.run(f"refinement ({refine}{', multi-start' if init == 'multistart' else ''})", do_refine)
-    mask = init_mask if ref is None else ref.mask
-    quality = res.prob_full if ref is None else 1.0 - ref.u_full
+    def do_zoomout():
+        from .fmaps import ZoomOutConfig, ZoomOutRefiner
+
+        # on the meshes as given: the network decimates and normalises them itself
+        try:
+            zr = ZoomOutRefiner(config=ZoomOutConfig().fitted(initializer.settings.k), initializer=initializer)
+        except ValueError as exc:
+            raise LocalizeError(str(exc)) from exc
+        z = zr.run(partial, full)
+        if not z.mask.any():
+            raise LocalizeError("ZoomOut gave an empty region; nothing written")
+        return z
+
+    if refine == "zoomout":
+        ref = None
+        zo = stages.run("refinement (network features + ZoomOut)", do_zoomout)
+        mask, quality = zo.mask, res.prob_full
+    else:
+        ref = stages.run(f"refinement ({refine}{', multi-start' if init == 'multistart' else ''})", do_refine)
+        mask = init_mask if ref is None else ref.mask
+        quality = res.prob_full if ref is None else 1.0 - ref.u_full
     if not mask.any():
         raise LocalizeError(f"empty result: no vertex of {full.path or full.name} was assigned to the region "
                             f"(refine={refine}, threshold={threshold}); nothing written")

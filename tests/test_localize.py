@@ -66,6 +66,23 @@ def test_localize_writes_all_outputs(model, pair, tmp_path, capsys):
     assert rc == 2 and "--force" in capsys.readouterr().err
 
 
+def test_localize_zoomout_needs_a_checkpoint(model, pair, tmp_path, capsys):
+    d, s = pair
+    ckpt = model.with_suffix(".ckpt")
+    out = tmp_path / "zo"
+    rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(ckpt),
+                   "--refine", "zoomout", "--gt", str(d / "gt.npy"), "--cache", "none", "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["refine"] == "zoomout" and 0.0 <= summ["iou"] <= 1.0
+    assert "refinement (network features + ZoomOut)" in summ["stage_seconds"]
+    assert np.load(out / "mask.npy").shape == (s.full.n_vertices,)
+    rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(tmp_path / "zo2"),
+                   "--model", str(model), "--refine", "zoomout", "--quiet"])
+    assert rc == 2 and "torch checkpoint" in capsys.readouterr().err
+    assert not (tmp_path / "zo2").exists()
+
+
 def test_demo_runs_end_to_end(model, tmp_path, capsys):
     out = tmp_path / "demo"
     argv = ["demo", "--out", str(out), "--model", str(model), "--n-vertices", "700", *FAST]
