@@ -34,6 +34,8 @@ def main(argv=None) -> int:
     p.add_argument("--collect", nargs="+", default=None, metavar="DIR",
                    help="gather finished evaluation folders (one setting each) into the report folder --out")
     p.add_argument("--labels", nargs="+", default=None, help="with --collect: a label per folder")
+    p.add_argument("--panels", nargs="+", default=None, metavar="L1,L2,...",
+                   help="with --collect: labels of one PNG panel per argument (comma-separated)")
     args, rest = p.parse_known_args(argv)
     from mmpartial.evaluation import EvalError, collect, load_settings, merge, run
     from mmpartial.export import ExportError
@@ -43,7 +45,8 @@ def main(argv=None) -> int:
         if args.collect:
             if not args.out:
                 p.error("--collect needs --out")
-            rep = collect(args.collect, args.out, args.labels)
+            rep = collect(args.collect, args.out, args.labels,
+                          [g.split(",") for g in args.panels] if args.panels else None)
             print(json.dumps({k: v["mean"] for k, v in rep["settings"].items()}, indent=1))
             return 0
         if args.merge:

@@ -664,11 +664,12 @@ def merge(sources, out) -> dict:
     return summarize(out)
 
 
-def collect(sources, out, labels=None) -> dict:
+def collect(sources, out, labels=None, panels=None) -> dict:
     """Gather evaluation folders (one setting each) into a report folder: ``out/summary.json`` (per
     setting: mean, per fold, mean over folds, per class, shape count, settings, models), one
     sub-folder per setting with its ``per_class.md`` and ``cumulative_iou.png``, and
-    ``out/cumulative_iou.png`` with every setting's final IoU curve (plus the baselines once)."""
+    ``out/cumulative_iou.png`` with every setting's final IoU curve (plus the baselines once);
+    ``panels``: lists of labels drawn in separate panels of that PNG."""
     from .scores import plot_cumulative_iou
 
     out = Path(out)
@@ -689,6 +690,10 @@ def collect(sources, out, labels=None) -> dict:
         if base is None and all("all_ones_iou" in r for r in rows):
             base = {"all-ones": [r["all_ones_iou"] for r in rows],
                     "random region": [r["random_region_iou"] for r in rows]}
-    plot_cumulative_iou(out / "cumulative_iou.png", {**curves, **(base or {})})
+    if panels:
+        unknown = sorted({x for g in panels for x in g} - set(curves))
+        if unknown:
+            raise EvalError(f"--panels names labels that are not collected: {unknown}")
+    plot_cumulative_iou(out / "cumulative_iou.png", {**curves, **(base or {})}, panels=panels)
     _write_json(out / "summary.json", report)
     return report

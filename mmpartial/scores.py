@@ -139,25 +139,36 @@ def cumulative_iou(ious, thresholds=None):
     return t, frac
 
 
-def plot_cumulative_iou(path, curves: dict, title: str | None = None) -> None:
-    """PNG of cumulative IoU curves; ``curves`` maps a label to its (k,) IoUs."""
+def plot_cumulative_iou(path, curves: dict, title: str | None = None, panels: list | None = None) -> None:
+    """PNG of cumulative IoU curves; ``curves`` maps a label to its (k,) IoUs.
+
+    ``panels``: lists of labels, one panel each, side by side; the curves in no panel (e.g. the
+    baselines) are drawn dashed in every panel. None: everything in one panel.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(4.5, 3.5))
-    for label, ious in curves.items():
-        t, frac = cumulative_iou(ious)
-        ax.plot(t, frac, label=f"{label} (mean {np.mean(ious):.3f})")
-    ax.set_xlabel("IoU")
-    ax.set_ylabel("fraction of shapes with IoU >= x")
-    ax.set_xlim(0, 1)
-    ax.set_ylim(0, 1.02)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    groups = panels or [list(curves)]
+    shared = [k for k in curves if not any(k in g for g in groups)]
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.5 * len(groups), 3.5), squeeze=False)
+    for ax, group in zip(axes[0], groups):
+        for label in group:
+            t, frac = cumulative_iou(curves[label])
+            ax.plot(t, frac, label=f"{label} (mean {np.mean(curves[label]):.3f})")
+        for label in shared:
+            t, frac = cumulative_iou(curves[label])
+            ax.plot(t, frac, "--", color="0.5" if "random" in label else "0.2", lw=1,
+                    label=f"{label} (mean {np.mean(curves[label]):.3f})")
+        ax.set_xlabel("IoU")
+        ax.set_ylabel("fraction of shapes with IoU >= x")
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower left")
     if title:
-        ax.set_title(title, fontsize=10)
+        fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

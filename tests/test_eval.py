@@ -107,6 +107,15 @@ def test_shards_and_jobs_merge_to_the_whole(tmp_path, capsys):
     rep = json.loads((report / "summary.json").read_text())
     assert set(rep["settings"]) == {"w", "m"} and rep["settings"]["m"]["n_shapes"] == 6
     assert (report / "cumulative_iou.png").is_file() and (report / "w" / "per_class.md").is_file()
+    # panels: one per argument; a label that was not collected is a clear error
+    assert eval_script.main(["--collect", str(whole), str(merged), "--labels", "w", "m", "--panels", "w", "m",
+                             "--out", str(tmp_path / "report2")]) == 0
+    from PIL import Image
+
+    w1 = Image.open(report / "cumulative_iou.png").size[0]
+    assert Image.open(tmp_path / "report2" / "cumulative_iou.png").size[0] > 1.8 * w1
+    assert eval_script.main(["--collect", str(whole), "--labels", "w", "--panels", "w,x",
+                             "--out", str(tmp_path / "report3")]) == 2
 
 
 def test_onnx_init_and_bad_settings(models, tmp_path, capsys):
