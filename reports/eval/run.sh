@@ -34,8 +34,9 @@ for p in 50 25 10; do                                       # 4 density (paper F
 done
 main=(network-alone learned-dual learned-zoomout multistart-dual multistart-lbo multistart-si)
 $PY eval.py --collect "${main[@]/#/$runs/}" --labels "${main[@]}" --out "reports/eval$tag"
-dens=()
-for s in network-alone learned-dual learned-zoomout; do
+dens=(); panels=()
+for s in network-alone learned-zoomout learned-dual; do
   dens+=("$s" "$s-dec50" "$s-dec25" "$s-dec10")
+  panels+=("$s,$s-dec50,$s-dec25,$s-dec10")
 done
-$PY eval.py --collect "${dens[@]/#/$runs/}" --labels "${dens[@]}" --out "reports/eval$tag/density"
+$PY eval.py --collect "${dens[@]/#/$runs/}" --labels "${dens[@]}" --panels "${panels[@]}" --out "reports/eval$tag/density"
