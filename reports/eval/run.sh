@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The paper's experiments on SHREC'16 CUTS (issue 8), then the reports under reports/eval/.
-#   bash reports/eval/run.sh                 # all 120 shapes, 3 folds (about 2.5 h on this 2-core machine)
+#   bash reports/eval/run.sh                 # all 120 shapes, 3 folds (about 2 h on this 2-core machine)
 #   SUBSET=1 bash reports/eval/run.sh        # at most SUBSET shapes per class and fold (a labelled subset)
 #   SHARDS=2 bash reports/eval/run.sh        # each setting as SHARDS processes (--shard i/n), then merged
 # Needs checkpoints/fold{0,1,2}.ckpt. Results: runs/eval/paper<tag>/<setting>/; reports: reports/eval<tag>/
@@ -33,7 +33,8 @@ for p in 50 25 10; do                                       # 4 density (paper F
   run "learned-zoomout-dec$p" --init learned --refine zoomout --decimate "0.$p"
 done
 main=(network-alone learned-dual learned-zoomout multistart-dual multistart-lbo multistart-si)
-$PY eval.py --collect "${main[@]/#/$runs/}" --labels "${main[@]}" --out "reports/eval$tag"
+$PY eval.py --collect "${main[@]/#/$runs/}" --labels "${main[@]}" --out "reports/eval$tag" \
+    --panels network-alone,learned-dual,learned-zoomout multistart-dual,multistart-lbo,multistart-si
 dens=(); panels=()
 for s in network-alone learned-zoomout learned-dual; do
   dens+=("$s" "$s-dec50" "$s-dec25" "$s-dec10")
