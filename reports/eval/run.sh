@@ -27,14 +27,15 @@ run learned-zoomout    --init learned --refine zoomout       # 5 standard refine
 run multistart-dual    --init multistart --refine dual       # 3 (paper about 0.75; 20 + 20 eigenvalues)
 run multistart-lbo     --init multistart --refine lbo        #   (paper 0.71; 40 LBO)
 run multistart-si      --init multistart --refine si         #   (paper 0.70; 40 SI)
+run multistart-dual-wide --init multistart --refine dual --refine_settings.screen_iter 10 --refine_settings.n_keep 6  # 3' wider search
 for p in 50 25 10; do                                       # 4 density (paper Fig. 8): % of vertices kept
   run "network-alone-dec$p"   --init learned --refine off     --decimate "0.$p"
   run "learned-dual-dec$p"    --init learned --refine dual    --decimate "0.$p"
   run "learned-zoomout-dec$p" --init learned --refine zoomout --decimate "0.$p"
 done
-main=(network-alone learned-dual learned-zoomout multistart-dual multistart-lbo multistart-si)
+main=(network-alone learned-dual learned-zoomout multistart-dual multistart-lbo multistart-si multistart-dual-wide)
 $PY eval.py --collect "${main[@]/#/$runs/}" --labels "${main[@]}" --out "reports/eval$tag" \
-    --panels network-alone,learned-dual,learned-zoomout multistart-dual,multistart-lbo,multistart-si
+    --panels network-alone,learned-dual,learned-zoomout multistart-dual,multistart-lbo,multistart-si,multistart-dual-wide
 dens=(); panels=()
 for s in network-alone learned-zoomout learned-dual; do
   dens+=("$s" "$s-dec50" "$s-dec25" "$s-dec10")
