@@ -424,11 +424,11 @@ def evaluate_sample(sample, cfg: dict, model=None) -> dict:
             r = refine(partial, full, start, rc, gt_mask=sample.gt_full)
         final = r.mask
         rec.update({"refine_cost": r.cost, "refine_iterations": r.n_iter, "refine_eigen_s": r.eigen_seconds})
-        if r.gt_mask_cost is not None:  # diagnostic only: does the cost prefer the true region?
-            rec.update({"mask_cost": r.mask_cost, "gt_mask_cost": r.gt_mask_cost})
+        # gt_mask_cost is a diagnostic only: does the cost prefer the true region?
+        rec.update({"mask_cost": r.mask_cost, "gt_mask_cost": r.gt_mask_cost})
         if r.init_mask_cost is not None:
             # the safeguard's choice, recorded whether or not it is on, so one run gives both rows
-            rec.update({"init_mask_cost": r.init_mask_cost, "mask_cost": r.mask_cost, "kept_init": r.kept_init})
+            rec.update({"init_mask_cost": r.init_mask_cost, "kept_init": r.kept_init})
             guarded = start if not r.mask_cost < r.init_mask_cost else r.mask
             rec["guarded_iou"] = score_sample(guarded, sample, mass)["iou"]
     rec["refine_s"] = time.perf_counter() - t0

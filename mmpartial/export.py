@@ -139,7 +139,8 @@ class PreparedPair:
 
     tensors: {name: tensor} for :func:`input_names`; fine_idx_f / fine_w_f (n_full, 3) coarse
     vertices and weights of each original full vertex (same for the partial: ``_p``); seconds:
-    wall time of decimation + operators.
+    wall time of decimation + operators; coarse_f / coarse_p: the decimated meshes the tensors were
+    made from (original units).
     """
 
     tensors: dict
@@ -148,6 +149,8 @@ class PreparedPair:
     fine_idx_p: np.ndarray
     fine_w_p: np.ndarray
     seconds: float
+    coarse_f: Mesh | None = None
+    coarse_p: Mesh | None = None
 
 
 def prepare_pair(partial: Mesh, full: Mesh, settings, cache=None) -> PreparedPair:
@@ -164,7 +167,7 @@ def prepare_pair(partial: Mesh, full: Mesh, settings, cache=None) -> PreparedPai
     tensors = {**shape_tensors(dec_p.coarse, ops_p, scale, "_p"), **shape_tensors(dec_f.coarse, ops_f, scale, "_f")}
     mf, mp = dec_f.to_coarse, dec_p.to_coarse
     return PreparedPair(tensors, mf.target_F[mf.faces], mf.weights, mp.target_F[mp.faces], mp.weights,
-                        time.perf_counter() - t0)
+                        time.perf_counter() - t0, dec_f.coarse, dec_p.coarse)
 
 
 def _sigmoid(x):

@@ -146,13 +146,10 @@ class ZoomOutRefiner:
     def run(self, partial: Mesh, full: Mesh) -> ZoomOutResult:
         from .data.groundtruth import region_from_image
         from .export import prepare_pair
-        from .models.dataset import cached_decimation
 
         t0 = time.perf_counter()
-        s = self.init.settings
-        pair = prepare_pair(partial, full, s, self.init.cache)
-        dec_f = cached_decimation(full, s.n_full, self.init.cache).coarse
-        dec_p = cached_decimation(partial, s.n_partial, self.init.cache).coarse
+        pair = prepare_pair(partial, full, self.init.settings, self.init.cache)
+        dec_f, dec_p = pair.coarse_f, pair.coarse_p
         fp, ff, _, pf = self.features(pair.tensors)
         t = pair.tensors
         evecs_f, evecs_p = t["evecs_f"].double().numpy(), t["evecs_p"].double().numpy()
