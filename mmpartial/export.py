@@ -67,7 +67,7 @@ def _settings_from(data: dict | None):
 
         data = load_config(REPO / "configs" / "train" / "default.yaml")["data"]
     return DataSettings(n_full=int(data["n_full"]), n_partial=int(data["n_partial"]), k=int(data["k"]),
-                        n_samples=int(data["n_samples"]))
+                        n_samples=int(data["n_samples"]), prescale=bool(data.get("prescale", False)))
 
 
 def load_checkpoint(path):
@@ -155,19 +155,20 @@ class PreparedPair:
 
 def prepare_pair(partial: Mesh, full: Mesh, settings, cache=None) -> PreparedPair:
     """Decimate, compute (cached) operators and normalise a pair as :class:`PairDataset` does."""
-    from .models.dataset import cached_decimation, shape_tensors
+    from .models.dataset import cached_decimation, scaled, shape_tensors, working_scale
     from .models.geometry import mesh_operators
 
     t0 = time.perf_counter()
-    dec_f = cached_decimation(full, settings.n_full, cache)
-    dec_p = cached_decimation(partial, settings.n_partial, cache)
+    c = working_scale(full, settings)
+    dec_f = cached_decimation(scaled(full, c), settings.n_full, cache)
+    dec_p = cached_decimation(scaled(partial, c), settings.n_partial, cache)
     ops_f = mesh_operators(dec_f.coarse, settings.k, settings.n_samples, cache)
     ops_p = mesh_operators(dec_p.coarse, settings.k, settings.n_samples, cache)
     scale = 1.0 / np.sqrt(ops_f["mass"].sum())
     tensors = {**shape_tensors(dec_p.coarse, ops_p, scale, "_p"), **shape_tensors(dec_f.coarse, ops_f, scale, "_f")}
     mf, mp = dec_f.to_coarse, dec_p.to_coarse
     return PreparedPair(tensors, mf.target_F[mf.faces], mf.weights, mp.target_F[mp.faces], mp.weights,
-                        time.perf_counter() - t0, dec_f.coarse, dec_p.coarse)
+                        time.perf_counter() - t0, scaled(dec_f.coarse, 1.0 / c), scaled(dec_p.coarse, 1.0 / c))
 
 
 def _sigmoid(x):

@@ -26,6 +26,7 @@ class Sample:
         corr: (n_partial,) int64, full vertex matched to each partial vertex, -1 = none.
         gt_full_sym: (n_full,) bool region of the left-right symmetric ground truth, if any.
         fold: SHREC'16 3-fold protocol fold (see :mod:`mmpartial.data.folds`), if any.
+        meta: how the sample was made, if known (e.g. the partiality engine's kind and motion).
     """
 
     name: str
@@ -37,6 +38,7 @@ class Sample:
     corr: np.ndarray
     gt_full_sym: np.ndarray | None = None
     fold: int | None = None
+    meta: dict | None = None
 
     def __post_init__(self):
         n_full, n_part = self.full.n_vertices, self.partial.n_vertices

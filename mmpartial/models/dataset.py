@@ -8,7 +8,10 @@ coarse meshes with :mod:`mmpartial.decimate`; the network operators come from
 Normalisation (the same for any unit): both shapes of a pair are scaled by ``c = 1/sqrt(area of the
 coarse full shape)``, so the full shape has unit area and the partial keeps its relative size; xyz is
 centred on each shape's area-weighted centroid. The scale is applied analytically to the cached
-operators (:func:`mmpartial.models.geometry.rescale`).
+operators (:func:`mmpartial.models.geometry.rescale`). With ``DataSettings.prescale`` (the default of
+models trained since the partiality engine) both shapes are first scaled so that the *original* full
+shape has unit area, *before* decimation: quadric decimation is not scale-equivariant, so without it
+the working meshes, and the network's output, depend on the file's units.
 """
 from __future__ import annotations
 
@@ -35,6 +38,26 @@ class DataSettings:
     n_partial: int = 1500
     k: int = 96
     n_samples: int = 384
+    prescale: bool = False
+
+
+def working_scale(full: Mesh, settings: DataSettings) -> float:
+    """The factor applied to both shapes before decimation: ``1/sqrt(area(full))`` with ``prescale``, else 1."""
+    if not settings.prescale:
+        return 1.0
+    from ..operators import face_areas
+
+    area = float(face_areas(full.V, full.F).sum())
+    if not area > 0:
+        raise ValueError(f"{full.path or full.name}: the full shape has zero area")
+    return 1.0 / np.sqrt(area)
+
+
+def scaled(mesh: Mesh, c: float) -> Mesh:
+    """``mesh`` with its vertices multiplied by ``c`` (the same object when ``c == 1``)."""
+    import dataclasses
+
+    return mesh if c == 1.0 else dataclasses.replace(mesh, V=mesh.V * c)
 
 
 def _map_arrays(m: SurfaceMap, prefix: str) -> dict:
@@ -98,11 +121,12 @@ class PairDataset(torch.utils.data.Dataset):
         for i, s in enumerate(it):
             key = id(s.full)
             if key not in full_cache:
-                dec = cached_decimation(s.full, settings.n_full, cache)
+                c = working_scale(s.full, settings)
+                dec = cached_decimation(scaled(s.full, c), settings.n_full, cache)
                 ops = mesh_operators(dec.coarse, settings.k, settings.n_samples, cache)
-                full_cache[key] = (dec, ops)
-            dec_f, ops_f = full_cache[key]
-            dec_p = cached_decimation(s.partial, settings.n_partial, cache)
+                full_cache[key] = (dec, ops, c)
+            dec_f, ops_f, c = full_cache[key]
+            dec_p = cached_decimation(scaled(s.partial, c), settings.n_partial, cache)
             ops_p = mesh_operators(dec_p.coarse, settings.k, settings.n_samples, cache)
             self.items.append(self._item(i, s, dec_p, ops_p, dec_f, ops_f))
 

@@ -83,7 +83,51 @@ def load_samples(data_cfg: dict, progress: bool = True):
         from ..data.synthetic import make_benchmark
 
         return make_benchmark(**data_cfg.get("synthetic", {}))
-    raise ConfigError(f"data.dataset must be 'shrec16' or 'synthetic', got {kind!r}")
+    if kind == "sources":
+        train, _ = load_sources(data_cfg, progress)
+        return train
+    raise ConfigError(f"data.dataset must be 'shrec16', 'synthetic' or 'sources', got {kind!r}")
+
+
+def _path(p) -> Path:
+    p = Path(p)
+    return p if p.is_absolute() else REPO / p
+
+
+def load_sources(data_cfg: dict, progress: bool = True):
+    """(training samples, validation samples) of ``dataset: sources`` (see ``configs/train/engine.yaml``).
+
+    ``data.sources``: ``shrec16`` (SHREC'16 CUTS root), ``tosca`` (archive), ``null`` (SHREC'16 null
+    shapes folder), ``template_vertices``, ``pairs_per_subject`` and ``validation_pairs_per_subject``
+    (engine pairs; validation drawn with ``seed + 1000``, so never the training draws),
+    ``partiality`` (:class:`~mmpartial.data.partiality.PartialitySettings`), ``seed``.
+    ``data.holdout_subjects``: subjects left out of *both* sets (every source of theirs).
+    CUTS samples keep their fold; engine samples have none.
+    """
+    from ..data.partiality import PartialitySettings
+    from ..data.sources import SUBJECTS, engine_pairs, load_subjects
+
+    src = data_cfg.get("sources") or {}
+    hold = set(data_cfg.get("holdout_subjects") or [])
+    unknown = hold - set(SUBJECTS)
+    if unknown:
+        raise ConfigError(f"data.holdout_subjects: unknown subjects {sorted(unknown)}; known: {SUBJECTS}")
+    keep = [s for s in SUBJECTS if s not in hold]
+    train = []
+    if src.get("shrec16"):
+        from ..data.shrec16 import list_cuts, load_shrec16
+
+        root = _path(src["shrec16"])
+        names = [n for n in list_cuts(root) if n.split("_")[1] in keep]
+        train += load_shrec16(root, names, progress=progress)
+    subjects = load_subjects(_path(src["tosca"]) if src.get("tosca") else None,
+                             _path(src["null"]) if src.get("null") else None,
+                             int(src.get("template_vertices", 6000)), operator_cache(data_cfg), keep)
+    settings = PartialitySettings.from_dict(src.get("partiality"))
+    seed = int(src.get("seed", 0))
+    train += engine_pairs(subjects, int(src.get("pairs_per_subject", 0)), seed, settings=settings)
+    val = engine_pairs(subjects, int(src.get("validation_pairs_per_subject", 0)), seed + 1000, settings=settings)
+    return train, val
 
 
 def fold_split(samples, fold):
@@ -101,7 +145,27 @@ def fold_split(samples, fold):
 
 def settings_of(data_cfg: dict) -> DataSettings:
     return DataSettings(n_full=int(data_cfg["n_full"]), n_partial=int(data_cfg["n_partial"]),
-                        k=int(data_cfg["k"]), n_samples=int(data_cfg["n_samples"]))
+                        k=int(data_cfg["k"]), n_samples=int(data_cfg["n_samples"]),
+                        prescale=bool(data_cfg.get("prescale", False)))
+
+
+def split_roles(cfg_data: dict, fold, progress: bool = True):
+    """(train, validation, test) samples for ``fold``.
+
+    ``shrec16`` / ``synthetic``: train = the other folds, validation = test = fold ``fold`` (the
+    historical protocol; its checkpoint choice is optimistic). ``sources``: train = engine pairs +
+    CUTS of the other folds (all folds for ``"all"``); validation = engine validation pairs of the
+    training subjects (never a test shape); test = CUTS fold ``fold`` (for ``"all"``: the validation
+    pairs again, labelled so).
+    """
+    if cfg_data.get("dataset", "shrec16") != "sources":
+        train, test = fold_split(load_samples(cfg_data, progress=progress), fold)
+        return train, test, test
+    train, val = load_sources(cfg_data, progress)
+    if fold == "all":
+        return train, val, val
+    test = [s for s in train if s.fold == fold]
+    return [s for s in train if s.fold is None or s.fold != fold], val, test
 
 
 def operator_cache(data_cfg: dict):
@@ -199,12 +263,14 @@ def run_fold(cfg: dict, fold, resume: str | None = None, progress: bool = True) 
     fold_dir = out_dir / f"fold{fold}"
     commit = git_commit()
     t0 = time.perf_counter()
-    samples = load_samples(cfg["data"], progress=progress)
-    train_s, test_s = fold_split(samples, fold)
+    train_s, val_s, test_s = split_roles(cfg["data"], fold, progress)
     cache = operator_cache(cfg["data"])
     settings = settings_of(cfg["data"])
     train_ds = PairDataset(train_s, settings, cache, progress=progress, desc=f"fold {fold} train operators")
+    val_ds = PairDataset(val_s, settings, cache, progress=progress, desc=f"fold {fold} validation operators") \
+        if val_s is not test_s else None
     test_ds = PairDataset(test_s, settings, cache, progress=progress, desc=f"fold {fold} test operators")
+    val_ds = test_ds if val_ds is None else val_ds
     t_pre = time.perf_counter() - t0
 
     module = OverlapModule(cfg["model"], cfg["loss"], cfg["optim"], cfg["augment"])
@@ -219,12 +285,17 @@ def run_fold(cfg: dict, fold, resume: str | None = None, progress: bool = True) 
         resume = str(last) if last.is_file() else None
     nw = int(cfg["data"].get("num_workers", 0))
     t1 = time.perf_counter()
-    trainer.fit(module, make_loader(train_ds, True, nw, int(cfg.get("seed", 0))), make_loader(test_ds, False, nw),
+    trainer.fit(module, make_loader(train_ds, True, nw, int(cfg.get("seed", 0))), make_loader(val_ds, False, nw),
                 ckpt_path=resume)
     t_fit = time.perf_counter() - t1
     report = {"fold": fold, "resumed_from": resume, "precompute_s": t_pre, "fit_s": t_fit,
-              "iou_is": "training score (fold 0 shapes are in the training set)" if fold == "all"
-              else "test-fold score",
+              "iou_is": ("validation score (engine pairs of the training subjects, never trained on)"
+                         if fold == "all" and val_ds is test_ds and cfg["data"].get("dataset") == "sources"
+                         else "training score (fold 0 shapes are in the training set)" if fold == "all"
+                         else "test-fold score"),
+              "validation": "engine pairs of the training subjects" if val_ds is not test_ds
+              else "the test fold (historical protocol)",
+              "n_validation": len(val_ds), "holdout_subjects": cfg["data"].get("holdout_subjects"),
               "epochs": trainer.current_epoch, "global_step": trainer.global_step,
               "n_train": len(train_ds), "n_test": len(test_ds), "best_checkpoint": ck.best_model_path,
               "best_val_iou": float(ck.best_model_score) if ck.best_model_score is not None else None}
@@ -242,7 +313,8 @@ def run_fold(cfg: dict, fold, resume: str | None = None, progress: bool = True) 
     if export_dir and ck.best_model_path:
         dest = Path(export_dir)
         dest = dest if dest.is_absolute() else REPO / dest
-        name = "all.ckpt" if fold == "all" else f"fold{fold}.ckpt"
+        name = cfg["checkpoint"].get("name") or ("all.ckpt" if fold == "all" else "fold{fold}.ckpt")
+        name = name.format(fold=fold)
         size = export_checkpoint(ck.best_model_path, dest / name,
                                  {"fold": fold, "mean_iou": report["mean_iou"], "commit": report["commit"],
                                   "data": cfg["data"]})

@@ -1,0 +1,143 @@
+"""Training and validation sources beyond SHREC'16 CUTS: every TOSCA pose and the SHREC'16 null
+shapes, turned into partial/full pairs by the partiality engine (:mod:`mmpartial.data.partiality`).
+
+**Subjects.** TOSCA and SHREC'16 hold the same 8 subjects (cat, centaur, david, dog, horse, michael,
+victoria, wolf). The TOSCA poses of one subject share vertex order and triangles (some with another corner order), so a partial of pose A against
+the full pose B has an exact map. The poses are large (up to 52k vertices); each subject is brought
+to a *template* resolution once: its first pose is quadric-decimated to ``template_vertices``, every
+coarse vertex is placed on the first pose's surface (barycentric coordinates in an original
+triangle) and every pose is evaluated at those coordinates, so all poses of a subject share the
+coarse mesh's faces and vertex order (:func:`subject_poses`; cached). The SHREC'16 null shapes are
+one more "pose" per subject at their own resolution, paired only with themselves.
+
+**Pairs** (:func:`engine_pairs`): per subject, ``n_pairs`` draws cycle through the kinds; each draw
+takes a random source pose and a random *other* full pose of the subject (``cross_pose``), or the
+null shape against itself.
+
+**Subjects are never split across roles**: a leave-one-subject-out protocol drops every source of
+the held-out subject (its CUTS partials, its null shape and its TOSCA poses) from training.
+"""
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from ..mesh import Mesh
+from .partiality import KINDS, PartialitySettings, make_partial
+
+log = logging.getLogger(__name__)
+
+SUBJECTS = ("cat", "centaur", "david", "dog", "horse", "michael", "victoria", "wolf")
+TEMPLATE_KIND = "data.subject_template"
+
+
+def _template(first: Mesh, n_vertices: int, cache=None) -> dict:
+    """Coarse faces and, per coarse vertex, (original face, barycentric weights) on ``first``."""
+    from ..decimate import decimate, project
+
+    def compute():
+        if first.n_vertices <= n_vertices:
+            from ..decimate import _any_face_of, _corner_weights
+
+            return {"F": first.F, "faces": _any_face_of(first), "weights": _corner_weights(first)}
+        coarse = decimate(first, n_vertices=n_vertices).coarse
+        m = project(coarse.V, first.V, first.F)
+        return {"F": coarse.F, "faces": m.faces, "weights": m.weights}
+
+    if cache is None:
+        return compute()
+    return cache.get(first.V, first.F, TEMPLATE_KIND, {"n_vertices": int(n_vertices)}, compute,
+                     lambda a: "F" in a and a["weights"].shape[1] == 3)
+
+
+def subject_poses(shapes, n_vertices: int = 6000, cache=None) -> dict[str, list[Mesh]]:
+    """{subject: [pose meshes at template resolution, sharing faces and vertex order]}.
+
+    Args:
+        shapes: :class:`mmpartial.data.tosca.Shape` list (``cls`` = subject).
+        n_vertices: template resolution (a subject with fewer vertices keeps its own mesh).
+    """
+    by = {}
+    for s in sorted(shapes, key=lambda s: s.name):
+        by.setdefault(s.cls, []).append(s)
+    out = {}
+    for subject, poses in by.items():
+        first = poses[0].mesh
+        t = _template(first, n_vertices, cache)
+        F0 = first.F
+        meshes = []
+        for p in poses:
+            if p.mesh.F.shape != F0.shape or not np.array_equal(np.sort(p.mesh.F, 1), np.sort(F0, 1)):
+                raise ValueError(f"{p.name}: its triangles differ from {poses[0].name}'s; poses of a subject "
+                                 "must share vertex order and triangles")
+            W = t["weights"][:, :, None]
+            V = (p.mesh.V[F0[t["faces"]]] * W).sum(axis=1)
+            meshes.append(Mesh.from_arrays(V, t["F"], name=f"{p.name}_t{n_vertices}", quiet=True))
+        out[subject] = meshes
+    return out
+
+
+def load_subjects(tosca=None, null_root=None, n_vertices: int = 6000, cache=None,
+                  subjects=None) -> dict[str, dict[str, list[Mesh]]]:
+    """{subject: {"poses": [...TOSCA poses...], "null": [SHREC'16 null shape]}} for the chosen subjects."""
+    subjects = set(subjects or SUBJECTS)
+    out = {s: {"poses": [], "null": []} for s in sorted(subjects)}
+    if tosca is not None:
+        from .tosca import load_tosca
+
+        shapes = [s for s in load_tosca(tosca) if s.cls in subjects]
+        for subject, meshes in subject_poses(shapes, n_vertices, cache).items():
+            out[subject]["poses"] = meshes
+    if null_root is not None:
+        from ..io import read_mesh
+
+        for subject in sorted(subjects):
+            path = Path(null_root) / f"{subject}.off"
+            if path.is_file():
+                out[subject]["null"] = [read_mesh(path, quiet=True)]
+    return {s: v for s, v in out.items() if v["poses"] or v["null"]}
+
+
+def subject_index(subject: str) -> int:
+    """A stable integer per subject name (its index in :data:`SUBJECTS`, else a hash) for seeding."""
+    if subject in SUBJECTS:
+        return SUBJECTS.index(subject)
+    import hashlib
+
+    return int(hashlib.sha256(subject.encode()).hexdigest()[:8], 16)
+
+
+def engine_pairs(subjects: dict, n_pairs: int, seed: int, kinds=KINDS, settings: PartialitySettings | None = None,
+                 cross_pose: bool = True, null_share: float = 0.2) -> list:
+    """Engine samples, ``n_pairs`` per subject, deterministic for ``seed``.
+
+    Args:
+        subjects: as returned by :func:`load_subjects`.
+        kinds: partiality kinds, cycled through.
+        cross_pose: pair each partial with another pose of its subject (when it has one).
+        null_share: probability that a draw uses the SHREC'16 null shape (against itself).
+
+    Returns:
+        :class:`~mmpartial.data.Sample` list, ``cls`` = subject, named ``<source>_<kind><i>``.
+    """
+    out = []
+    for subject in sorted(subjects):
+        poses, null = subjects[subject]["poses"], subjects[subject]["null"]
+        si = subject_index(subject)  # draws of a subject do not depend on which others are loaded
+        rng = np.random.default_rng([seed, si])
+        for i in range(n_pairs):
+            kind = kinds[i % len(kinds)]
+            use_null = bool(null) and (not poses or rng.random() < null_share)
+            if use_null:
+                source = full = null[0]
+            else:
+                a = int(rng.integers(len(poses)))
+                b = a
+                if cross_pose and len(poses) > 1:
+                    b = int(rng.choice([j for j in range(len(poses)) if j != a]))
+                source, full = poses[a], poses[b]
+            name = f"{source.name}_{kind}{i}_s{seed}"
+            out.append(make_partial(source, kind, [seed, si, i], settings, full=full, name=name, cls=subject))
+    return out
