@@ -19,6 +19,7 @@ the held-out subject (its CUTS partials, its null shape and its TOSCA poses) fro
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 from pathlib import Path
 
@@ -140,4 +141,23 @@ def engine_pairs(subjects: dict, n_pairs: int, seed: int, kinds=KINDS, settings:
                 source, full = poses[a], poses[b]
             name = f"{source.name}_{kind}{i}_s{seed}"
             out.append(make_partial(source, kind, [seed, si, i], settings, full=full, name=name, cls=subject))
+    return out
+
+
+def synthetic_subjects(seed: int, n_classes: int = 6, n_poses: int = 3, n_vertices: int = 3000) -> dict:
+    """Procedural subjects of :mod:`mmpartial.data.synthetic` (none of the 8 real ones), in the form
+    of :func:`load_subjects`: the rest pose and ``n_poses - 1`` skinned poses per class, sharing
+    vertex order. Used as validation that no real subject's data ever touches."""
+    from .synthetic import TEMPLATES, make_class, pose, skin_weights
+
+    out = {}
+    for c, template in enumerate(sorted(TEMPLATES)[:n_classes]):
+        sk, full = make_class(template, template, seed, n_vertices)
+        W = skin_weights(full.V, sk)
+        meshes = [dataclasses.replace(full, name=f"syn{seed}_{template}0")]
+        for p in range(1, n_poses):
+            rng = np.random.default_rng([seed, c, p, 2])
+            meshes.append(Mesh.from_arrays(pose(full.V, sk, W, rng), full.F, name=f"syn{seed}_{template}{p}",
+                                           quiet=True))
+        out[f"syn{seed}_{template}"] = {"poses": meshes, "null": []}
     return out

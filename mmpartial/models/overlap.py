@@ -26,12 +26,23 @@ from .diffusionnet import DiffusionNet
 SHAPE_INPUTS = (
     "xyz", "mass", "evals", "evecs", "grad_rows", "grad_cols", "grad_x", "grad_y", "samples", "knn", "knn_w",
 )
-FEATURES = ("hks", "xyz", "hks+xyz")
+FEATURES = ("hks", "wks", "xyz", "hks+xyz")
 
 
 def hks(evals, evecs, times):
     """(n, T) log heat kernel signature ``log(sum_k exp(-lambda_k t) phi_k^2)`` at ``times`` (T,)."""
     h = (evecs * evecs) @ torch.exp(-evals[:, None] * times[None, :])
+    return torch.log(h + 1e-6)
+
+
+def wks(evals, evecs, energies, sigma: float):
+    """(n, E) log wave kernel signature (Aubry et al. 2011) at log-energies ``energies`` (E,):
+    ``log(sum_k phi_k^2 g_k(e) / sum_k g_k(e))``, ``g_k(e) = exp(-(e - log lambda_k)^2 / (2 sigma^2))``;
+    the zero eigenvalue(s) are left out (below 1e-6)."""
+    valid = (evals > 1e-6).to(evecs.dtype)
+    loge = torch.log(torch.clamp(evals, min=1e-6))
+    g = torch.exp(-((energies[None, :] - loge[:, None]) ** 2) / (2 * sigma ** 2)) * valid[:, None]
+    h = (evecs * evecs) @ g / (g.sum(dim=0, keepdim=True) + 1e-12)
     return torch.log(h + 1e-6)
 
 
@@ -99,8 +110,10 @@ class OverlapNet(nn.Module):
     """Per-vertex overlap logits on both shapes of a pair.
 
     Args:
-        features: "hks", "xyz" or "hks+xyz".
-        n_hks: number of HKS times, log-spaced in [hks_t_min, hks_t_max] (units: normalised area).
+        features: "hks", "wks", "xyz" or "hks+xyz".
+        n_hks: number of HKS times, log-spaced in [hks_t_min, hks_t_max] (units: normalised area),
+            and of WKS energies for "wks" (log-spaced eigenvalues in [1/hks_t_max, 1/hks_t_min], width
+            2 spacings).
         width, n_blocks: DiffusionNet width and depth of the feature extractor.
         head_blocks: DiffusionNet blocks of the overlap head.
         n_attention, heads: cross-attention layers and heads.
@@ -118,7 +131,10 @@ class OverlapNet(nn.Module):
         self.features = features
         times = torch.logspace(math.log10(hks_t_min), math.log10(hks_t_max), n_hks)
         self.register_buffer("hks_times", times)
-        c_in = {"hks": n_hks, "xyz": 3, "hks+xyz": n_hks + 3}[features]
+        energies = torch.linspace(math.log(1.0 / hks_t_max), math.log(1.0 / hks_t_min), n_hks)
+        self.register_buffer("wks_energies", energies, persistent=False)  # old checkpoints load as before
+        self.wks_sigma = 2.0 * float(energies[1] - energies[0]) if n_hks > 1 else 1.0
+        c_in = {"hks": n_hks, "wks": n_hks, "xyz": 3, "hks+xyz": n_hks + 3}[features]
         self.extractor = DiffusionNet(c_in, width, width, n_blocks, dropout, diffusion_t_min, diffusion_t_max)
         self.attention = nn.ModuleList(CrossAttentionLayer(width, heads, match_score) for _ in range(n_attention))
         self.head = DiffusionNet(2 * width, 1, width, head_blocks, dropout, diffusion_t_min, diffusion_t_max)
@@ -127,6 +143,8 @@ class OverlapNet(nn.Module):
         parts = []
         if "hks" in self.features:
             parts.append(hks(evals, evecs, self.hks_times))
+        if "wks" in self.features:
+            parts.append(wks(evals, evecs, self.wks_energies, self.wks_sigma))
         if "xyz" in self.features:
             parts.append(xyz)
         return torch.cat(parts, dim=1) if len(parts) > 1 else parts[0]

@@ -99,7 +99,8 @@ def load_sources(data_cfg: dict, progress: bool = True):
 
     ``data.sources``: ``shrec16`` (SHREC'16 CUTS root), ``tosca`` (archive), ``null`` (SHREC'16 null
     shapes folder), ``template_vertices``, ``pairs_per_subject`` and ``validation_pairs_per_subject``
-    (engine pairs; validation drawn with ``seed + 1000``, so never the training draws),
+    (engine pairs; validation drawn with ``seed + 1000``, so never the training draws; with
+    ``validation: synthetic`` from procedural subjects of ``synthetic_seed`` instead of the real ones),
     ``partiality`` (:class:`~mmpartial.data.partiality.PartialitySettings`), ``seed``.
     ``data.holdout_subjects``: subjects left out of *both* sets (every source of theirs).
     CUTS samples keep their fold; engine samples have none.
@@ -126,7 +127,14 @@ def load_sources(data_cfg: dict, progress: bool = True):
     settings = PartialitySettings.from_dict(src.get("partiality"))
     seed = int(src.get("seed", 0))
     train += engine_pairs(subjects, int(src.get("pairs_per_subject", 0)), seed, settings=settings)
-    val = engine_pairs(subjects, int(src.get("validation_pairs_per_subject", 0)), seed + 1000, settings=settings)
+    n_val = int(src.get("validation_pairs_per_subject", 0))
+    if src.get("validation", "engine") == "synthetic":  # procedural subjects: no real subject is touched
+        from ..data.sources import synthetic_subjects
+
+        val = engine_pairs(synthetic_subjects(int(src.get("synthetic_seed", 1))), n_val, seed + 1000,
+                           settings=settings)
+    else:
+        val = engine_pairs(subjects, n_val, seed + 1000, settings=settings)
     return train, val
 
 
