@@ -12,6 +12,7 @@ SUBCOMMAND_MODULES = [
     "mmpartial.cli",
     "mmpartial.descriptors",
     "mmpartial.data.inspect",
+    "mmpartial.data.make_partials",
     "mmpartial.export",
     "mmpartial.localize",
     "mmpartial.align",

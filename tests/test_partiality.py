@@ -105,3 +105,28 @@ def test_settings_are_checked():
     with pytest.raises(PartialityError, match="unknown partiality kind"):
         make_partial(Mesh.from_arrays(*icosphere(2), name="s", quiet=True), "slice", seed=0)
     assert PartialitySettings.from_dict({"n_vertices": [100, 200]}).n_vertices == (100, 200)
+
+
+def test_make_partials_command_writes_loadable_pairs(tmp_path, blob):
+    from mmpartial.cli import main
+    from mmpartial.data.pairs import load_pairs
+    from mmpartial.io import write_off
+    from mmpartial.operators import lumped_mass
+    from mmpartial.scores import iou
+
+    write_off(tmp_path / "blob.off", blob.V, blob.F)
+    out = tmp_path / "pairs"
+    assert main(["make-partials", str(tmp_path / "blob.off"), "--out", str(out), "--n", "1",
+                 "--n-vertices", "300,600"]) == 0
+    samples = load_pairs(out)
+    assert sorted(s.name.rsplit("_", 1)[1] for s in samples) == ["cut0", "holes0", "mixed0", "scan0"]
+    direct = {k: make_partial(blob, k, [0, KINDS.index(k), 0], PartialitySettings(n_vertices=(300, 600)))
+              for k in KINDS}
+    mass = lumped_mass(blob.V, blob.F)
+    for s in samples:
+        d = direct[s.name.rsplit("_", 1)[1][:-1]]
+        assert s.partial.n_vertices == d.partial.n_vertices
+        # the pair format's region (image of the mapped triangles) agrees with the engine's exact one
+        assert iou(s.gt_full, d.gt_full, mass) > 0.93
+    assert main(["make-partials", str(tmp_path / "blob.off"), "--out", str(out)]) == 2  # not empty
+    assert main(["make-partials", str(tmp_path / "blob.off"), "--out", str(tmp_path / "x"), "--kinds", "slab"]) == 2

@@ -1,0 +1,123 @@
+"""Collect the out-of-distribution evaluations into reports/generalisation/.
+
+    python reports/generalisation/collect.py [--runs runs/eval] [--sets runs/ood] [--out reports/generalisation]
+
+Reads the per-shape records that ``eval.py`` wrote for each setting (``SETTINGS`` below: folder
+patterns under ``--runs``, one folder per test subject) and the engine metadata of each test pair
+(``--sets/<subject>/meta.jsonl``: kind, area fraction), and writes
+
+* ``per_shape.jsonl``: one line per (setting, pair): subject, kind, IoU, precision, recall, the
+  initial IoU, the all-ones and random-region IoU of the same pair, seconds, model;
+* ``summary.json``: per setting the mean IoU over all pairs, per subject, per kind and per
+  subject x kind, with the baselines on the same pairs, and the pair counts;
+* ``cumulative_iou.png``: one curve per setting, baselines dashed.
+
+A setting with no records yet is left out (and listed under ``missing``).
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+# setting -> (folder pattern under --runs with {subject}, what it is)
+SETTINGS = {
+    "loso_network": ("loso/{subject}/learned-off", "leave-one-subject-out model, network alone"),
+    "loso_zoomout": ("loso/{subject}/learned-zoomout", "leave-one-subject-out model + ZoomOut"),
+    "loso_dual": ("loso/{subject}/learned-dual", "leave-one-subject-out model + dual refinement"),
+    "old_all_network": ("ood-old/{subject}/learned-off",
+                        "previous shipped model (all.ckpt, CUTS only; it trained on every subject's CUTS "
+                        "partials, so this is not leave-one-subject-out), network alone"),
+    "shipped_network": ("ood-shipped/{subject}/learned-off",
+                        "new shipped model (engine.ckpt; trained on every subject, other draws and poses), "
+                        "network alone"),
+}
+BASELINES = ("all_ones_iou", "random_region_iou")
+
+
+def _mean(rows, key):
+    vals = [r[key] for r in rows if r.get(key) is not None]
+    return float(np.mean(vals)) if vals else None
+
+
+def _table(rows, keys, by):
+    out = {}
+    for r in rows:
+        out.setdefault(by(r), []).append(r)
+    return {k: {**{key: _mean(v, key) for key in keys}, "n": len(v)} for k, v in sorted(out.items())}
+
+
+def load_meta(sets: Path) -> dict:
+    meta = {}
+    for path in sorted(sets.glob("*/meta.jsonl")):
+        for line in path.read_text().splitlines():
+            m = json.loads(line)
+            meta[m["name"]] = m
+    return meta
+
+
+def load_setting(runs: Path, pattern: str, meta: dict) -> list[dict]:
+    rows = []
+    for folder in sorted(glob.glob(str(runs / pattern.format(subject="*")))):
+        subject = Path(folder).parent.name
+        for f in sorted(Path(folder, "per_shape").glob("*.json")):
+            r = json.loads(f.read_text())
+            m = meta.get(r["name"], {})
+            rows.append({"subject": subject, "name": r["name"], "kind": m.get("kind"),
+                         "gt_area_fraction": r.get("gt_area_fraction"), "iou": r["iou"],
+                         "precision": r.get("precision"), "recall": r.get("recall"),
+                         "init_iou": r.get("init_iou"), "all_ones_iou": r.get("all_ones_iou"),
+                         "random_region_iou": r.get("random_region_iou"), "total_s": r.get("total_s"),
+                         "model": r.get("model")})
+    return rows
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--runs", default=str(REPO / "runs" / "eval"))
+    p.add_argument("--sets", default=str(REPO / "runs" / "ood"))
+    p.add_argument("--out", default=str(REPO / "reports" / "generalisation"))
+    a = p.parse_args(argv)
+    runs, out = Path(a.runs), Path(a.out)
+    meta = load_meta(Path(a.sets))
+    keys = ("iou", "precision", "recall") + BASELINES
+    summary = {"command": "python reports/generalisation/collect.py", "settings": {}, "missing": []}
+    curves, lines = {}, []
+    for setting, (pattern, what) in SETTINGS.items():
+        rows = load_setting(runs, pattern, meta)
+        if not rows:
+            summary["missing"].append(setting)
+            continue
+        for r in rows:
+            lines.append(json.dumps({"setting": setting, **r}))
+        per_subject = _table(rows, keys, lambda r: r["subject"])
+        summary["settings"][setting] = {
+            "what": what, "n_pairs": len(rows), **{k: _mean(rows, k) for k in keys},
+            "per_subject": per_subject, "per_kind": _table(rows, keys, lambda r: r["kind"]),
+            "per_subject_kind": _table(rows, keys, lambda r: f"{r['subject']}/{r['kind']}"),
+            "min_subject_iou": min(v["iou"] for v in per_subject.values()),
+        }
+        curves[setting] = [r["iou"] for r in rows]
+        if "all-ones mask" not in curves:
+            curves["all-ones mask"] = [r["all_ones_iou"] for r in rows]
+            curves["random region"] = [r["random_region_iou"] for r in rows]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "per_shape.jsonl").write_text("\n".join(lines) + "\n")
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    if curves:
+        from mmpartial.scores import plot_cumulative_iou
+
+        plot_cumulative_iou(out / "cumulative_iou.png", curves,
+                            title="engine partials of unseen subjects (leave-one-subject-out)")
+    brief = {k: {m: v[m] for m in ("n_pairs", "iou", "all_ones_iou", "random_region_iou", "min_subject_iou")}
+             for k, v in summary["settings"].items()}
+    print(json.dumps(brief, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
