@@ -19,7 +19,7 @@ gradient. The *sum* over a whole cluster is differentiable and its gradient, the
 is the same formula. Set ``average_clusters=True`` to replace each clustered eigenvalue's gradient by
 the cluster mean (the gradient of the cluster's mean eigenvalue), which is basis independent.
 
-The sparse eigen-solve runs on the CPU (scipy ARPACK, shift-invert, cholespy Cholesky); the
+The sparse eigen-solve runs on the CPU (scipy ARPACK, shift-invert, qdldl LDL^T analysed once); the
 potential tensor may live on any torch device, and the eigenvalues come back on that device.
 """
 from __future__ import annotations
@@ -55,7 +55,7 @@ class HamiltonianEigs(HamiltonianSolver):
         if W.shape != (mass.shape[0], mass.shape[0]):
             raise ValueError(f"W has shape {W.shape} but mass has {mass.shape[0]} entries")
         super().__init__(W, mass, k, pinned=pinned, tol=tol,
-                         factorization="cholespy_v0" if warm_start else "cholespy")
+                         factorization="ldl_v0" if warm_start else "ldl")
         self.warm_start = warm_start
         self.seconds = 0.0
 

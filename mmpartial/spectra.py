@@ -5,16 +5,25 @@ Solves ``(W + diag(mass * v)) phi = lambda diag(mass) phi`` for the k smallest p
 Dirichlet boundary, and unreferenced vertices, whose mass is zero) are removed from the system and
 re-embedded as zeros in the eigenvectors.
 
-Method (the fastest correct one in ``bench/spectral.py``, see docs/foundation.md): ARPACK (scipy
-``eigsh``) in shift-invert mode around a shift ``sigma`` below the spectrum. Every eigenvalue is at
-least ``min(v)`` (W is positive semi-definite), so ``sigma = min(0, min v) - 1 / total mass`` makes
-``H - sigma M`` symmetric positive definite; it is factored once per solve by a sparse Cholesky
-(cholespy/CHOLMOD). scipy's ``splu`` (what ``eigsh`` uses by default) is the fallback and the
-benchmark baseline.
+Method (the fastest correct one in ``bench/hamiltonian_solve.py``, see docs/foundation.md):
+ARPACK (scipy ``eigsh``) on a spectral transformation around a shift ``sigma`` below the spectrum.
+Every eigenvalue is at least ``min(v)`` (W is positive semi-definite), so
+``sigma = min(0, min v) - 1 / total mass`` makes ``H - sigma M`` symmetric positive definite.
+
+* ``factorization="ldl"`` (the default of :class:`HamiltonianSolver`): the symmetric standard-form
+  operator ``M^1/2 (H - sigma M)^-1 M^1/2`` (one solve per ARPACK step, no mass products), with a
+  sparse LDL^T (qdldl) whose fill-reducing ordering and symbolic analysis are computed once per
+  sparsity pattern (:class:`LDLFactor`); each solve only refactors numerically. The
+  missed-eigenpair check counts the eigenvalues below the largest found one exactly, by the
+  inertia (Sylvester) of one more LDL^T of ``H - tau M``.
+* ``"cholespy"`` (the default of :func:`generalized_eigs`): ARPACK's generalized shift-invert mode
+  with a cholespy/CHOLMOD Cholesky of ``H - sigma M``, ordering recomputed every solve.
+* ``"splu"``: the same with scipy's LU (what ``eigsh`` uses by default; the benchmark baseline).
 
 Skipped eigenvalues: ARPACK can return a later eigenvalue instead of a copy of an exactly
 multiple one (a sphere's 2l + 1); with ``check=True`` (default) a deflated restart with the same
-factorization finds and merges such pairs (:func:`_recover_missed`).
+factorization finds and merges such pairs (:func:`_recover_missed`); with ``"ldl"`` the restart runs
+only when the inertia count says that an eigenvalue is missing (or the count is unreliable).
 
 Failure handling: when ARPACK does not converge, the factorization fails (matrix not positive
 definite, e.g. a user-given shift inside the spectrum) or the result is not finite, the solve is
@@ -95,6 +104,116 @@ def _splu_inverse(A: sp.spmatrix):
 FACTORIZATIONS = {"cholespy": _cholespy_inverse, "splu": _splu_inverse}
 
 
+class LDLFactor:
+    """Sparse LDL^T (qdldl) of symmetric matrices with one fixed pattern: ``A``'s plus the diagonal.
+
+    qdldl's fill-reducing ordering (AMD) and symbolic analysis run once per *slot* (the first
+    :meth:`factor` call of that slot); later calls only refactor numerically. Off-diagonal entries
+    are those of ``A``; :meth:`factor` takes the diagonal. For a Hamiltonian ``W + diag(M v)`` only
+    the diagonal of ``H - sigma M`` changes between solves, so ``A = W`` (restricted to free vertices).
+    No pivoting: stable for positive definite matrices; for indefinite ones (the inertia count) the
+    signs of ``D`` are used only when its pivots are well away from zero.
+    """
+
+    def __init__(self, A: sp.spmatrix):
+        A = sp.csc_matrix(A)
+        n = A.shape[0]
+        U = (sp.triu(A, k=1, format="csc") + sp.eye(n, format="csc")).tocsc()
+        U.sum_duplicates()
+        U.sort_indices()
+        self.n = n
+        self.indices, self.indptr = U.indices, U.indptr
+        self.offdiag = U.data.copy()
+        self.diagpos = U.indptr[1:] - 1  # sorted upper CSC: the diagonal closes each column
+        if not np.array_equal(U.indices[self.diagpos], np.arange(n)):
+            raise SpectralError("could not locate the diagonal of the LDL pattern")
+        self._solvers = {}
+
+    def factor(self, diag: np.ndarray, slot: str = "main"):
+        """qdldl Solver of the pattern with diagonal ``diag`` (n,); one Solver (analysis) per slot."""
+        import qdldl
+
+        data = self.offdiag.copy()
+        data[self.diagpos] = diag
+        U = sp.csc_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+        solver = self._solvers.get(slot)
+        if solver is None:
+            solver = self._solvers[slot] = qdldl.Solver(U, upper=True)
+        else:
+            solver.update(U, upper=True)
+        return solver
+
+
+def _pivots(solver) -> np.ndarray:
+    return np.asarray(solver.factors()[1], dtype=np.float64)
+
+
+class _StandardForm(sla.LinearOperator):
+    """``S = M^1/2 (H - sigma M)^-1 M^1/2`` from an LDL^T of ``H - sigma M`` (symmetric, SPD)."""
+
+    def __init__(self, solver, sq):
+        super().__init__(np.float64, (sq.size, sq.size))
+        self.solver, self.sq = solver, sq
+
+    def _matvec(self, y):
+        return self.sq * self.solver.solve(self.sq * np.ravel(y))
+
+
+def _ldl_solve_once(Hff, mff, k, sigma, tol, ncv, maxiter, v0, check, ldl):
+    """Standard-form ARPACK with a (pattern-reusing) LDL^T; inertia-based missed-eigenpair check."""
+    ldl = LDLFactor(Hff) if ldl is None else ldl
+    hdiag = Hff.diagonal()
+    sq = np.sqrt(mff)
+    with blas_threads_limit():
+        solver = ldl.factor(hdiag - sigma * mff)
+        S = _StandardForm(solver, sq)
+        mu, Y = sla.eigsh(S, k=k, which="LA", tol=tol, ncv=ncv, maxiter=maxiter, v0=sq * v0)
+        if not (np.all(np.isfinite(mu)) and np.all(np.isfinite(Y))):
+            raise SpectralError("non-finite eigenpairs")
+        if np.any(mu <= 0):
+            raise SpectralError("H - sigma M is not positive definite (non-positive Ritz values)")
+        evals, evecs = sigma + 1.0 / mu, Y / sq[:, None]
+        order = np.argsort(evals)
+        evals, evecs = evals[order], evecs[:, order]
+        if not check:
+            d = _pivots(solver)
+            if not np.all(d > 0):
+                raise SpectralError("H - sigma M is not positive definite (LDL pivots)")
+            return evals, evecs
+        missed = _inertia_missed(ldl, hdiag, mff, evals, sigma, tol)
+        if missed is False:
+            return evals, evecs
+        if missed and not np.all(_pivots(solver) > 0):
+            raise SpectralError("H - sigma M is not positive definite (LDL pivots)")
+        OPinv = sla.LinearOperator(Hff.shape, matvec=solver.solve, dtype=np.float64)
+        return _recover_missed(mff, evals, evecs, OPinv, sigma, tol, detected=bool(missed))
+
+
+INERTIA_MIN_PIVOT = 1e-10  # relative to the largest |pivot|: smaller ones make the sign count unreliable
+
+
+def _inertia_missed(ldl, hdiag, mff, evals, sigma, tol):
+    """Whether eigenvalues below ``tau = lambda_max - 10 tol scale`` were missed (Sylvester's inertia).
+
+    The number of negative pivots of an LDL^T of ``H - tau M`` is the number of eigenvalues below
+    ``tau``; more than the found ones below ``tau`` means some were skipped (the same threshold as
+    the merge in :func:`_recover_missed`). Returns None when the count is unreliable (failed or
+    near-singular factorization): the caller then searches as without inertia.
+    """
+    scale = max(abs(evals[-1]), abs(sigma))
+    tau = evals[-1] - 10 * tol * scale
+    try:
+        d = _pivots(ldl.factor(hdiag - tau * mff, slot="inertia"))
+    except (RuntimeError, ValueError):
+        return None
+    if not np.all(np.isfinite(d)):
+        return None
+    dmax = float(np.max(np.abs(d)))
+    if dmax == 0 or float(np.min(np.abs(d))) < INERTIA_MIN_PIVOT * dmax:
+        return None
+    return int(np.sum(d < 0)) > int(np.sum(evals < tau))
+
+
 def default_sigma(mass: np.ndarray) -> float:
     """Shift below the spectrum of ``W phi = lambda M phi``: ``-1 / total mass`` (1 / L^2).
 
@@ -113,7 +232,9 @@ def safe_sigma(mass: np.ndarray, potential: np.ndarray | None = None) -> float:
     return vmin + default_sigma(mass)
 
 
-def _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check=False):
+def _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check=False, ldl=None):
+    if factorization == "ldl":
+        return _ldl_solve_once(Hff, mff, k, sigma, tol, ncv, maxiter, v0, check, ldl)
     A = (Hff - sigma * sp.diags(mff)).tocsc()
     with blas_threads_limit():
         OPinv = FACTORIZATIONS[factorization](A)
@@ -131,7 +252,7 @@ def _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check=
 DETECT_TOL = 1e-4  # relative tolerance of the quick search for a skipped eigenvalue
 
 
-def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20):
+def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20, detected=False):
     """Find eigenpairs that ARPACK skipped and merge them in (keeping the k smallest).
 
     A single-vector Krylov method finds copies of an exactly multiple eigenvalue only through
@@ -141,7 +262,8 @@ def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20):
     complement of ``Y`` is searched (same factorization): first loosely (tolerance
     :data:`DETECT_TOL`) for its largest eigenvalue ``mu``; only if ``lambda = sigma + 1 / mu`` lies
     below the largest found eigenvalue, accurately for its ``p`` largest, which are merged in.
-    Repeats until nothing is found.
+    Repeats until nothing is found. ``detected=True`` (an exact inertia count already found a
+    missing eigenvalue) skips the loose search of the first round.
     """
     nf, k = evecs.shape
     p = min(p, nf - k - 1)
@@ -150,7 +272,7 @@ def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20):
     sq = np.sqrt(mff)
     order = np.argsort(evals)
     evals, evecs = evals[order], evecs[:, order]
-    for _ in range(max_rounds):
+    for rnd in range(max_rounds):
         Y = evecs * sq[:, None]
 
         def matvec(y, Y=Y):
@@ -160,14 +282,15 @@ def _recover_missed(mff, evals, evecs, OPinv, sigma, tol, p=6, max_rounds=20):
             return z - Y @ (Y.T @ z)
 
         S = sla.LinearOperator((nf, nf), matvec=matvec, dtype=np.float64)
-        # a cheap, loose search first: most solves have nothing to recover
-        mu = sla.eigsh(S, k=1, which="LA", tol=DETECT_TOL, ncv=min(nf, 8), return_eigenvectors=False,
-                       v0=_default_v0(nf))
-        # the loose estimate errs by about DETECT_TOL * (lambda - sigma): search accurately whenever
-        # it falls below the largest found eigenvalue plus that error band
-        band = 2 * DETECT_TOL * (evals[-1] - sigma)
-        if not np.any(sigma + 1.0 / mu[mu > 0] < evals[-1] + band):
-            return evals, evecs
+        if not (detected and rnd == 0):
+            # a cheap, loose search first: most solves have nothing to recover
+            mu = sla.eigsh(S, k=1, which="LA", tol=DETECT_TOL, ncv=min(nf, 8), return_eigenvectors=False,
+                           v0=_default_v0(nf))
+            # the loose estimate errs by about DETECT_TOL * (lambda - sigma): search accurately
+            # whenever it falls below the largest found eigenvalue plus that error band
+            band = 2 * DETECT_TOL * (evals[-1] - sigma)
+            if not np.any(sigma + 1.0 / mu[mu > 0] < evals[-1] + band):
+                return evals, evecs
         mu, Z = sla.eigsh(S, k=p, which="LA", tol=tol, ncv=min(nf, max(2 * p + 1, 20)), v0=_default_v0(nf))
         ok = mu > 0
         lam = sigma + 1.0 / mu[ok]
@@ -205,18 +328,20 @@ def _default_v0(n: int) -> np.ndarray:
 
 
 def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=None, ncv=None, maxiter=None,
-              check=True):
+              check=True, ldl=None):
     """Eigenpairs of the reduced system (free vertices only); see :func:`generalized_eigs`.
 
     Args:
         Hff: (nf, nf) sparse symmetric operator on free vertices; mff: (nf,) positive mass.
         k: number of pairs; sigma: shift (default :func:`default_sigma`, valid for v >= 0).
-        tol: ARPACK relative tolerance; factorization: ``"cholespy"`` or ``"splu"``.
+        tol: ARPACK relative tolerance; factorization: ``"cholespy"``, ``"splu"`` or ``"ldl"``.
         v0: (nf,) ARPACK start vector (default: a fixed-seed random vector, so that a result does
             not depend on how many solves the process ran before); ncv, maxiter: ARPACK settings
             (defaults: ``max(2k+1, 20)``, ARPACK's own).
         check: recover eigenpairs ARPACK skipped (copies of multiple eigenvalues), see
             :func:`_recover_missed`.
+        ldl: with ``factorization="ldl"``, an :class:`LDLFactor` whose pattern is that of ``Hff``
+            (its analysis is reused); default: a new one.
 
     Returns:
         evals (k,) ascending, evecs (nf, k) mass-orthonormal.
@@ -235,7 +360,7 @@ def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=No
     if v0 is None:
         v0 = _default_v0(nf)
     try:
-        evals, evecs = _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check)
+        evals, evecs = _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check, ldl)
     except (sla.ArpackNoConvergence, sla.ArpackError, RuntimeError, ValueError) as first:
         base = default_sigma(mff)
         sigma_r = min(sigma, 0.0) + 10.0 * base
@@ -313,21 +438,29 @@ def generalized_eigs(
     return evals, evecs
 
 
-SOLVER_STRATEGIES = ("cholespy", "splu", "cholespy_v0", "lobpcg")
+SOLVER_STRATEGIES = ("ldl_v0", "ldl", "cholespy", "splu", "cholespy_v0", "lobpcg")
 
 
 class HamiltonianSolver:
     """Precomputed solver for many Hamiltonians ``W + diag(mass * v)`` on one mesh.
 
     The free-vertex restriction of ``W`` and of the mass is done once; each :meth:`solve` adds the
-    potential and solves. Strategies (measured in ``bench/spectral.py``):
+    potential and solves. Strategies (per-solve time relative to scipy's own shift-invert ``eigsh``
+    with splu, measured in the same run; ``bench/results/hamiltonian_solve.json`` for ``ldl*``,
+    ``bench/results/spectral.json`` for the others):
 
-    * ``"cholespy"``: shift-invert ARPACK, cholespy Cholesky of ``H - sigma M`` refactored per
-      solve (0.77x the time of scipy's own shift-invert ``eigsh``, geometric mean over 11
-      SHREC'16 shapes, bench/results/spectral.json; both without ``check``).
+    * ``"ldl_v0"`` (default): standard-form shift-invert ARPACK (``M^1/2 (H - sigma M)^-1 M^1/2``,
+      no mass products) with a qdldl LDL^T whose ordering and symbolic analysis are done once in
+      the constructor (only the diagonal changes between solves: numeric refactorisation only),
+      ARPACK started from the sum of the previous solve's eigenvectors, and the missed-eigenpair
+      check by an exact inertia count (one more numeric LDL^T); see docs/foundation.md for the
+      numbers (about 0.3-0.5x the baseline's time, check included).
+    * ``"ldl"``: the same with the fixed-seed start vector every solve.
+    * ``"cholespy"``: generalized shift-invert ARPACK, cholespy Cholesky of ``H - sigma M``
+      (ordering and all) per solve (0.77x, both without ``check``, bench/results/spectral.json).
     * ``"splu"``: the same with scipy's LU (0.98x).
-    * ``"cholespy_v0"`` (default, fastest: 0.70x without ``check``, 0.80x with it): as
-      ``"cholespy"``, ARPACK started from the sum of the previous solve's eigenvectors.
+    * ``"cholespy_v0"`` (0.70x without ``check``, 0.80x with it): as ``"cholespy"``, ARPACK
+      started from the sum of the previous solve's eigenvectors.
     * ``"lobpcg"``: scipy LOBPCG warm-started from the previous eigenvectors, preconditioned by the
       Cholesky factor of the current ``H - sigma M``; accepted only when every relative residual is
       below ``10 tol``, else the solve falls back to ``"cholespy"`` (1.56x: slower).
@@ -343,7 +476,7 @@ class HamiltonianSolver:
             the spectrum has no exact multiplicities (see docs/foundation.md).
     """
 
-    def __init__(self, W, mass, k: int, pinned=None, tol: float = 1e-6, factorization: str = "cholespy_v0",
+    def __init__(self, W, mass, k: int, pinned=None, tol: float = 1e-6, factorization: str = "ldl_v0",
                  check: bool = True):
         self.check = bool(check)
         if factorization not in SOLVER_STRATEGIES:
@@ -361,6 +494,8 @@ class HamiltonianSolver:
         self.sigma = default_sigma(self.mff)
         self.n_solves = 0
         self._prev = None
+        # ordering + symbolic analysis once (qdldl AMD); each solve refactors numerically only
+        self._ldl = LDLFactor(self.Wff) if factorization.startswith("ldl") else None
 
     def solve(self, v: np.ndarray):
         """Eigenpairs for potential ``v`` (n,): evals (k,), evecs (n, k), mass-orthonormal."""
@@ -376,10 +511,12 @@ class HamiltonianSolver:
         if strat == "lobpcg" and self._prev is not None:
             evals, evecs_f = self._lobpcg(Hff, sigma)
         else:
-            fac = "splu" if strat == "splu" else "cholespy"
-            v0 = self._prev[1].sum(axis=1) if strat == "cholespy_v0" and self._prev is not None else None
-            evals, evecs_f = eigs_free(Hff, self.mff, self.k, sigma, self.tol, fac, v0=v0, check=self.check)
-        if strat in ("lobpcg", "cholespy_v0"):
+            fac = {"splu": "splu", "ldl": "ldl", "ldl_v0": "ldl"}.get(strat, "cholespy")
+            warm = strat in ("cholespy_v0", "ldl_v0") and self._prev is not None
+            v0 = self._prev[1].sum(axis=1) if warm else None
+            evals, evecs_f = eigs_free(Hff, self.mff, self.k, sigma, self.tol, fac, v0=v0, check=self.check,
+                                       ldl=self._ldl)
+        if strat in ("lobpcg", "cholespy_v0", "ldl_v0"):
             self._prev = (evals, evecs_f)
         self.n_solves += 1
         evecs = np.zeros((self.n, self.k))
