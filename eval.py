@@ -63,7 +63,7 @@ def main(argv=None) -> int:
                 over += ["--progress", "false"]
             cfg = load_settings(args.config, over)
             summary = run(cfg, force=args.force, log=lambda m: print(m, file=sys.stderr))
-    except (EvalError, ExportError, MeshError, FileNotFoundError) as exc:
+    except (EvalError, ExportError, MeshError, OSError) as exc:
         print(f"eval.py: error: {exc}", file=sys.stderr)
         return 2
     if summary is None:

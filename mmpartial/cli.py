@@ -23,10 +23,27 @@ def _spectrum(args) -> int:
     from .cache import operator_bundle
     from .io import read_mesh
 
+    from .mesh import MeshError
+    from .spectra import SpectralError
+
+    if args.k < 1:
+        raise MeshError(f"--k must be at least 1, got {args.k}")
     mesh = read_mesh(args.mesh)
     bundle = operator_bundle(mesh, alpha=args.alpha, eps=args.eps, cache=args.cache)
-    ev, _ = bundle.spectrum(args.k, "lbo", args.bc)
-    ev_si, _ = bundle.spectrum(args.k, "si", args.bc)
+    # the eigen-solver needs more free vertices (positive mass, not pinned by the boundary condition)
+    # than eigenpairs; say so here, naming the file, rather than fail inside the solver
+    for metric in ("lbo", "si"):
+        free = int(((bundle.metric_mass(metric) > 0) & ~bundle.pinned(args.bc)).sum())
+        if free <= args.k:
+            hint = (f"; {int(bundle.boundary.sum())} of its {mesh.n_vertices} vertices are on the boundary, pinned "
+                    "by --bc dirichlet (try --bc neumann)" if args.bc == "dirichlet" and bundle.boundary.any() else "")
+            raise MeshError(f"{mesh.path}: {free} free vertices, too few for {args.k} eigenvalues (ask for fewer "
+                            f"with --k){hint}")
+    try:
+        ev, _ = bundle.spectrum(args.k, "lbo", args.bc)
+        ev_si, _ = bundle.spectrum(args.k, "si", args.bc)
+    except SpectralError as exc:
+        raise SpectralError(f"{mesh.path}: {exc}") from exc
     if args.json:
         print(json.dumps({"mesh": str(args.mesh), "n_vertices": mesh.n_vertices, "bc": args.bc,
                           "alpha": args.alpha, "lbo": ev.tolist(), "si": ev_si.tolist()}))

@@ -217,9 +217,14 @@ def load_samples(cfg: dict):
 
             samples = make_benchmark(**(cfg["synthetic"] or {}))
         else:
-            from .data.pairs import load_pairs
+            from .data.pairs import PairFormatError, load_pairs
 
-            samples = load_pairs(_repo_path(cfg["root"]))
+            if not cfg["root"]:
+                raise EvalError("dataset pairs needs root: the folder holding shapes/ and maps/ (--root PATH)")
+            try:
+                samples = load_pairs(_repo_path(cfg["root"]))
+            except PairFormatError as exc:  # a bad map or folder: one clear line, as for a bad mesh file
+                raise EvalError(str(exc)) from exc
         by_name = {s.name: s for s in samples}
         names = _subset(sorted(by_name), cfg, lambda n: by_name[n].cls, lambda n: by_name[n].fold)
         samples = [by_name[n] for n in names]

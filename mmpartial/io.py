@@ -46,6 +46,8 @@ def _triangulate(polygons, path) -> tuple[np.ndarray, int]:
     """Fan-triangulate polygons; returns (m, 3) int64 faces and how many polygons had > 3 corners."""
     try:
         F = np.asarray(polygons, dtype=np.int64)
+    except OverflowError:
+        raise MeshReadError(f"{path}: a face index does not fit in 64 bits") from None
     except (ValueError, TypeError):  # ragged: mixed polygon sizes
         F = None
     if F is not None and F.ndim == 2 and F.shape[1] == 3:
@@ -60,7 +62,10 @@ def _triangulate(polygons, path) -> tuple[np.ndarray, int]:
             n_poly += 1
         for a in range(1, len(poly) - 1):
             tris.append((poly[0], poly[a], poly[a + 1]))
-    return np.asarray(tris, dtype=np.int64).reshape(-1, 3), n_poly
+    try:
+        return np.asarray(tris, dtype=np.int64).reshape(-1, 3), n_poly
+    except OverflowError:
+        raise MeshReadError(f"{path}: a face index does not fit in 64 bits") from None
 
 
 def weld_corners(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -109,7 +114,7 @@ def _parse_off_fast(body, nv, nf):
     try:
         V = np.array(vlines, dtype=np.float64).reshape(nv, 3)
         F = np.array([t[1:] for t in flines], dtype=np.int64).reshape(nf, 3)
-    except ValueError:
+    except (ValueError, OverflowError):
         return None
     return V, F
 
@@ -178,10 +183,89 @@ def _parse_obj(text: str, path) -> tuple[np.ndarray, list]:
     return np.asarray(V, dtype=np.float64).reshape(-1, 3), polygons
 
 
+PLY_SIZES = {"char": 1, "int8": 1, "uchar": 1, "uint8": 1, "short": 2, "int16": 2, "ushort": 2, "uint16": 2,
+             "int": 4, "int32": 4, "uint": 4, "uint32": 4, "float": 4, "float32": 4, "double": 8, "float64": 8}
+MAX_HEADER_BYTES = 1 << 16
+
+
+def _check_ply_counts(path: Path) -> None:
+    """Refuse a PLY whose header promises more rows than the file can hold, before plyfile allocates
+    them (a header ``element face 999999999`` over a few bytes made plyfile run for a minute).
+
+    Lower bounds: ASCII, one line per row; binary, the fixed-size properties plus each list's count
+    per row. Headers this check cannot follow are left to plyfile, which reports them.
+    """
+    size = os.path.getsize(path)
+    with open(path, "rb") as fh:
+        head = fh.read(MAX_HEADER_BYTES)
+    end = head.find(b"end_header")
+    if end < 0:
+        return
+    nl = head.find(b"\n", end)
+    body_start = nl + 1 if nl >= 0 else len(head)
+    fmt, elements = None, []  # [name, count, min bytes per row]
+    for line in head[:end].decode("ascii", errors="replace").splitlines():
+        tok = line.split()
+        if not tok:
+            continue
+        if tok[0] == "format" and len(tok) > 1:
+            fmt = tok[1]
+        elif tok[0] == "element" and len(tok) >= 3:
+            try:
+                elements.append([tok[1], int(tok[2]), 0])
+            except ValueError:
+                return
+        elif tok[0] == "property" and elements and len(tok) >= 3:
+            kind = tok[2] if tok[1] == "list" else tok[1]
+            if kind not in PLY_SIZES:
+                return
+            elements[-1][2] += PLY_SIZES[kind]
+    if fmt is None or not elements:
+        return
+    if any(count < 0 for _, count, _ in elements):
+        bad = next(e for e in elements if e[1] < 0)
+        raise MeshReadError(f"{path}: cannot parse PLY file (element {bad[0]!r} has a negative count {bad[1]})")
+    body = size - body_start
+    if fmt == "ascii":
+        with open(path, "rb") as fh:
+            fh.seek(body_start)
+            lines = sum(chunk.count(b"\n") for chunk in iter(lambda: fh.read(1 << 20), b"")) + 1
+        need, unit = sum(count for _, count, _ in elements), "lines"
+        have = lines
+    else:
+        need, unit = sum(count * row for _, count, row in elements), "bytes"
+        have = body
+    if need > have:
+        promised = ", ".join(f"{count} {name}" for name, count, _ in elements)
+        raise MeshReadError(f"{path}: cannot parse PLY file (truncated or corrupt header: it promises {promised}, "
+                            f"which need at least {need} {unit} of data; the file has {have})")
+
+
+def _check_stl(path: Path) -> None:
+    """Binary STL: 80-byte header, uint32 triangle count, 50 bytes per triangle; anything else must be
+    ASCII (starting with ``solid``). Refuses before trimesh allocates from a corrupt count."""
+    size = os.path.getsize(path)
+    with open(path, "rb") as fh:
+        head = fh.read(84)
+    ascii_like = head.lstrip()[:5].lower() == b"solid"
+    if size >= 84:
+        count = int.from_bytes(head[80:84], "little")
+        if 84 + 50 * count == size:
+            return
+        if not ascii_like:
+            raise MeshReadError(
+                f"{path}: cannot parse STL (not ASCII, which starts with 'solid', and not binary: its header "
+                f"promises {count} triangles, {84 + 50 * count} bytes, the file has {size} bytes)")
+    elif not ascii_like:
+        raise MeshReadError(f"{path}: cannot parse STL ({size} bytes: too short for a binary STL, "
+                            "and not ASCII, which starts with 'solid')")
+
+
 def _read_ply(path: Path):
     """PLY (ASCII or binary) through plyfile: vertices in file order, polygons as stored."""
     import plyfile
 
+    _check_ply_counts(path)
     try:
         ply = plyfile.PlyData.read(str(path))
         vert = ply["vertex"]
@@ -204,6 +288,7 @@ def _read_raw(path: Path):
     if suffix == ".stl":
         import trimesh
 
+        _check_stl(path)
         try:
             tm = trimesh.load_mesh(str(path), file_type="stl", process=False)
             corners = np.asarray(tm.vertices)[np.asarray(tm.faces)]

@@ -19,9 +19,21 @@ Stages (each reported on stderr with its time):
    ``quality`` scalar in [0, 1]: 1 - saturated potential after refinement, the network probability
    with ``--refine off``), ``mask.npy`` ((n_full,) bool), ``summary.json`` and ``view.png``.
 
-Outputs are written into a hidden temporary folder beside ``DIR`` and renamed to ``DIR`` only when
-everything is written, so a failed run leaves no ``DIR`` that looks complete. An empty final mask
-is an error (exit 2, nothing written).
+Outputs are written into a hidden temporary folder beside ``DIR`` and moved to ``DIR`` only when
+everything is written, so a failed run leaves no ``DIR`` that looks complete and never loses an
+earlier run's outputs before the new ones are complete. An empty final mask is an error (exit 2,
+nothing written).
+
+The output folder (:func:`resolve_out`, :func:`_prepare_out`): ``DIR`` is resolved first; the current
+folder, its ancestors, the filesystem root and the home folder (and its ancestors) are refused. An
+absent or empty ``DIR`` is created; one that holds only an earlier run's outputs (its
+``summary.json`` names the command, and it holds nothing else) is replaced whole with ``--force``
+(``demo`` replaces an earlier demo folder without it); any other non-empty ``DIR`` is refused
+without ``--force``, and with ``--force`` the outputs are moved into it, replacing only files of the
+output names (:data:`OUTPUT_FILES`, ``inputs/`` for the demo): mmpartial never deletes a file it did
+not write. ``--partial-scale FACTOR`` multiplies the partial's coordinates by FACTOR right after
+reading (other units; the file is not rewritten; recorded in ``summary.json``). Errors while
+writing (permissions, a full disk, ...) are one-line :class:`LocalizeError` messages naming the path.
 """
 from __future__ import annotations
 
@@ -42,8 +54,18 @@ REFINE_CHOICES = ("dual", "lbo", "si", "zoomout", "off")
 INIT_CHOICES = ("network", "multistart")
 
 
+OUTPUT_FILES = ("mask.ply", "mask.npy", "summary.json", "view.png")
+DEMO_INPUTS = ("partial.off", "full.off", "gt.npy")  # demo only, in ``inputs/``
+
+
 class LocalizeError(ValueError):
     """Input or result that localize cannot use; the message says which file and what."""
+
+
+def _os_error(exc: OSError, what: str, path=None) -> LocalizeError:
+    """One line for an OSError: the path it concerns, what was being done, and the fault."""
+    where = exc.filename if getattr(exc, "filename", None) else path
+    return LocalizeError(f"{where}: cannot {what} ({exc.strerror or exc})")
 
 
 def mesh_area(mesh: Mesh) -> float:
@@ -65,10 +87,14 @@ def check_pair(partial: Mesh, full: Mesh, max_area_ratio: float = 1.1) -> float:
     """``area(partial) / area(full)``; LocalizeError when above ``max_area_ratio``."""
     ratio = mesh_area(partial) / mesh_area(full)
     if ratio > max_area_ratio:
+        # a power of ten that would bring the partial's area below the full shape's
+        suggest = 10.0 ** -max(1, int(np.ceil(np.log10(ratio) / 2)))
         raise LocalizeError(
             f"{partial.path or partial.name}: the partial shape's area is {ratio:.3g} times the full shape's "
             f"({full.path or full.name}); a part cannot be larger than the whole (limit {max_area_ratio}; "
-            "are the two files swapped, or in different units?)")
+            "are the two files swapped, or in different units?); if the partial is in other units, pass "
+            f"--partial-scale FACTOR, e.g. --partial-scale {suggest:g} for this ratio "
+            "(--partial-scale 0.001 for a partial in millimetres against a full shape in metres)")
     return float(ratio)
 
 
@@ -162,22 +188,141 @@ def render_view(path, partial: Mesh, full: Mesh, mask, gt=None, up: str = "z", t
     plt.close(fig)
 
 
-def _prepare_out(out: Path, force: bool, reusable=None) -> None:
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        if force or (reusable is not None and reusable(out)):
-            return
-        raise LocalizeError(f"{out}: already exists and is not empty (use --force to replace it)")
+def resolve_out(out) -> Path:
+    """The output folder as an absolute path (symlinks resolved); LocalizeError for the current folder,
+    an ancestor of it, the filesystem root, the home folder or an ancestor of it."""
+    try:
+        res = Path(out).expanduser().resolve()
+        cwd = Path.cwd().resolve()
+        home = Path.home().resolve()
+    except (OSError, RuntimeError) as exc:
+        raise LocalizeError(f"{out}: cannot resolve the output folder ({getattr(exc, 'strerror', None) or exc})") \
+            from exc
+    if res == res.parent:
+        what = "the filesystem root"
+    elif res == cwd:
+        what = "the current folder"
+    elif res in cwd.parents:
+        what = "an ancestor of the current folder"
+    elif res == home:
+        what = "your home folder"
+    elif res in home.parents:
+        what = "an ancestor of your home folder"
+    else:
+        return res
+    raise LocalizeError(f"--out {out}: is {what} ({res}); the outputs need a folder of their own, "
+                        "e.g. --out localize-result")
 
 
-def _commit(tmp: Path, out: Path) -> None:
-    """Rename the finished ``tmp`` folder to ``out`` (replacing an old ``out``)."""
-    old = None
-    if out.exists():
+def _owned_by_mmpartial(out: Path, commands=("localize", "demo")) -> bool:
+    """True when ``out`` holds only what an earlier run of one of ``commands`` wrote: its summary.json
+    names the command, and there is nothing but :data:`OUTPUT_FILES` (and the demo's ``inputs/``)."""
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+        cmd = summary.get("command") if isinstance(summary, dict) else None
+        if cmd not in commands:
+            return False
+        for p in out.iterdir():
+            if p.is_symlink():
+                return False
+            if p.name == "inputs" and cmd == "demo" and p.is_dir():
+                if any(q.name not in DEMO_INPUTS or q.is_symlink() or not q.is_file() for q in p.iterdir()):
+                    return False
+            elif p.name not in OUTPUT_FILES or not p.is_file():
+                return False
+        return True
+    except (OSError, ValueError):
+        return False
+
+
+def _is_demo_dir(out: Path) -> bool:
+    return _owned_by_mmpartial(out, ("demo",))
+
+
+def _prepare_out(out: Path, force: bool, reusable=None) -> str:
+    """How the outputs will go to ``out``: "new" (absent or an empty folder), "replace" (a folder of an
+    earlier run's outputs only, replaced whole: with ``force``, or when ``reusable(out)``) or "merge"
+    (``force`` on a folder with other files: outputs moved in, files of the output names replaced,
+    the others kept). LocalizeError when ``out`` may not be written."""
+    try:
+        if not out.exists():
+            if out.is_symlink():
+                raise LocalizeError(f"{out}: is a broken symbolic link; remove it or choose another --out")
+            return "new"
+        if not out.is_dir():
+            raise LocalizeError(f"{out}: exists and is not a folder; mmpartial does not delete files it did not "
+                                "write: remove it or choose another --out")
+        entries = sorted(p.name for p in out.iterdir())
+        if not entries:
+            return "new"
+        if reusable is not None and reusable(out):
+            return "replace"
+        owned = _owned_by_mmpartial(out)
+    except OSError as exc:
+        raise _os_error(exc, "use it as the output folder", out) from exc
+    if force:
+        return "replace" if owned else "merge"
+    foreign = [] if owned else [n for n in entries if n not in OUTPUT_FILES]
+    detail = f" and holds files mmpartial did not write ({', '.join(foreign[:3])}{', ...' if len(foreign) > 3 else ''})" \
+        if foreign else ""
+    raise LocalizeError(f"{out}: already exists and is not empty{detail}; choose another --out, or pass --force "
+                        f"to write into it (only mmpartial's own output files {', '.join(OUTPUT_FILES)} are replaced; "
+                        "other files are kept)")
+
+
+def _remove_outputs(folder: Path) -> None:
+    """Delete an earlier run's outputs (the known names only) and the folder if that empties it; a
+    folder still holding other files (added during the run) is left, with a warning."""
+    for name in OUTPUT_FILES:
+        (folder / name).unlink(missing_ok=True)
+    inputs = folder / "inputs"
+    if inputs.is_dir() and not inputs.is_symlink():
+        for name in DEMO_INPUTS:
+            (inputs / name).unlink(missing_ok=True)
+    try:
+        if inputs.is_dir() and not inputs.is_symlink():
+            inputs.rmdir()
+        folder.rmdir()
+    except OSError:
+        print(f"mmpartial: warning: kept {folder}: it holds files mmpartial did not write", file=sys.stderr)
+
+
+def _commit(tmp: Path, out: Path, force: bool = False, reusable=None) -> None:
+    """Move the finished ``tmp`` folder to ``out`` as :func:`_prepare_out` decides (checked again now:
+    the folder may have changed during the run). Old outputs go only once the new ones are complete."""
+    mode = _prepare_out(out, force, reusable)
+    if mode == "new":
+        os.replace(tmp, out)  # rename(2) also replaces an empty folder
+        return
+    if mode == "replace":
         old = out.with_name(f".{out.name}.old-{os.getpid()}")
         os.replace(out, old)
-    os.replace(tmp, out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True) if old.is_dir() else old.unlink()
+        try:
+            os.replace(tmp, out)
+        except OSError:
+            os.replace(old, out)  # put the old outputs back
+            raise
+        _remove_outputs(old)
+        return
+    # merge: check every destination first, so that a conflict moves nothing
+    moves = []
+    for src in sorted(tmp.iterdir(), key=lambda p: p.name == "summary.json"):  # summary.json last
+        dst = out / src.name
+        if src.is_dir():
+            if dst.exists() and not dst.is_dir():
+                raise LocalizeError(f"{dst}: exists and is not a folder; cannot write the outputs' {src.name}/ there")
+            for f in sorted(src.iterdir()):
+                if (dst / f.name).is_dir():
+                    raise LocalizeError(f"{dst / f.name}: is a folder; cannot write the output file there")
+                moves.append((f, dst / f.name))
+        else:
+            if dst.is_dir():
+                raise LocalizeError(f"{dst}: is a folder; cannot write the output file {src.name} there")
+            moves.append((src, dst))
+    for src, dst in moves:
+        dst.parent.mkdir(exist_ok=True)
+        os.replace(src, dst)
+    shutil.rmtree(tmp, ignore_errors=True)
 
 
 def write_json(path, obj) -> None:
@@ -198,7 +343,8 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
              refine_overrides: dict | None = None, gt=None, cache="default", threshold: float = 0.5,
              force: bool = False, quiet: bool = False, up: str = "z", max_area_ratio: float = 1.1,
              initializer=None, command: str = "localize", reusable=None, threads: int | None = None,
-             init: str = "network") -> dict:
+             init: str = "network", partial_scale: float = 1.0, extra_files: dict | None = None,
+             extra_summary: dict | None = None) -> dict:
     """Run the pipeline of the module docstring; returns the summary (also in ``out/summary.json``).
 
     Args:
@@ -214,6 +360,10 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         initializer: an :class:`mmpartial.export.Initializer` to use instead of ``model``.
         init: "network" (the overlap network's mask, refined) or "multistart" (no network: the
             axiomatic multi-start refinement of :func:`mmpartial.align.multistart`).
+        partial_scale: multiply the partial's coordinates by this factor right after reading (a
+            partial in other units than the full shape; e.g. 0.001 for millimetres against metres).
+        extra_files: {relative name: source file} copied into the output folder with the outputs.
+        extra_summary: entries added to ``summary.json``.
     """
     from .export import make_initializer, shipped_model
     from .io import read_mesh, write_ply
@@ -231,7 +381,13 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         if model is None or Path(str(model)).suffix.lower() == ".onnx":
             raise LocalizeError("--refine zoomout needs the network's features: give a torch checkpoint "
                                 "(--model M.ckpt); the ONNX graph exports only the logits")
-    out = Path(out)
+    try:
+        partial_scale = float(partial_scale)
+    except (TypeError, ValueError):
+        raise LocalizeError(f"--partial-scale must be a number, got {partial_scale!r}") from None
+    if not (np.isfinite(partial_scale) and partial_scale > 0):
+        raise LocalizeError(f"--partial-scale must be a positive finite number, got {partial_scale!r}")
+    out = resolve_out(out)
     _prepare_out(out, force, reusable)
     stages = Stages(5, quiet)
     caught = []
@@ -241,6 +397,8 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
             warnings.simplefilter("always")
             meshes = [p if isinstance(p, Mesh) else read_mesh(p) for p in (partial_path, full_path)]
         caught.extend(str(x.message) for x in w)
+        if partial_scale != 1.0:  # before everything else; the file itself is not rewritten
+            meshes[0] = dataclasses.replace(meshes[0], V=meshes[0].V * partial_scale)
         return meshes
 
     partial, full = stages.run("read and validate meshes", read_both)
@@ -321,6 +479,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         "full": {"path": str(full.path or full.name), "n_vertices": full.n_vertices, "n_faces": full.n_faces,
                  "area": mesh_area(full)},
         "normalisation": "both shapes scaled by c = 1/sqrt(area(full)) (full shape of unit area)", "scale": scale,
+        "partial_scale": partial_scale,
         "partial_area_fraction": area_ratio,
         "init": init,
         "init_area_fraction": None if init_mask is None else float(mass[init_mask].sum() / mass.sum()),
@@ -333,6 +492,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         "init_network_seconds": None if res is None else res.network_seconds,
         "warnings": caught,
     }
+    summary.update(extra_summary or {})
     if gt_mask is not None:
         summary["gt_area_fraction"] = float(mass[gt_mask].sum() / mass.sum())
         summary["init_scores"] = None if res is None else _scores(res.mask, gt_mask, mass)
@@ -340,7 +500,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
 
     def write():
         tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
-        if tmp.exists():
+        if tmp.exists():  # our own leftover (same process id)
             shutil.rmtree(tmp)
         tmp.mkdir(parents=True)
         try:
@@ -351,36 +511,41 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
             if gt_mask is not None:
                 title += f"  (IoU {summary['iou']:.3f})"
             render_view(tmp / "view.png", partial, full, mask, gt_mask, up=up, title=title)
+            files = list(OUTPUT_FILES)
+            for name, src in (extra_files or {}).items():
+                (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(src, tmp / name)
+                files.append(str(name))
             summary["stage_seconds"] = dict(stages.seconds)
-            summary["files"] = ["mask.ply", "mask.npy", "summary.json", "view.png"]
+            summary["files"] = files
             (tmp / "summary.json").write_text(json.dumps(summary, indent=1))
-            _commit(tmp, out)
+            _commit(tmp, out, force, reusable)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
 
-    stages.run("write outputs", write)
-    summary["stage_seconds"] = dict(stages.seconds)
-    summary["total_seconds"] = float(sum(stages.seconds.values()))
-    write_json(out / "summary.json", summary)
+    try:
+        stages.run("write outputs", write)
+        summary["stage_seconds"] = dict(stages.seconds)
+        summary["total_seconds"] = float(sum(stages.seconds.values()))
+        write_json(out / "summary.json", summary)
+    except OSError as exc:
+        raise _os_error(exc, "write the outputs", out) from exc
     return summary
 
 
 # ----------------------------------------------------------------------------- demo
 
-def _is_demo_dir(out: Path) -> bool:
-    try:
-        return json.loads((out / "summary.json").read_text()).get("command") == "demo"
-    except (OSError, ValueError):
-        return False
-
-
 def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000, refine: str = "dual",
          refine_overrides: dict | None = None, quiet: bool = False, cache="default", initializer=None,
-         init: str = "network") -> dict:
+         init: str = "network", force: bool = False) -> dict:
     """Make a synthetic pair (:mod:`mmpartial.data.synthetic`), localize it, and score it beside the
     all-ones and random-region baselines. Returns the summary (with ``baselines``). Without a model
-    (none given and none shipped) it says so and runs the multi-start refinement instead."""
+    (none given and none shipped) it says so and runs the multi-start refinement instead.
+
+    ``out`` may be absent, empty, or a folder holding only an earlier demo's outputs (replaced); any
+    other folder is refused unless ``force`` (as for :func:`localize`: outputs moved in, other files
+    kept)."""
     import tempfile
 
     from .data.synthetic import make_benchmark
@@ -389,8 +554,8 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
 
     from .export import shipped_model
 
-    out = Path(out)
-    _prepare_out(out, False, _is_demo_dir)
+    out = resolve_out(out)
+    _prepare_out(out, force, _is_demo_dir)
     if init == "network" and model is None and initializer is None and shipped_model("onnx") is None \
             and shipped_model("torch") is None:
         print("mmpartial demo: no shipped model found (checkpoints/all.onnx or fold0.onnx): running the axiomatic "
@@ -404,18 +569,14 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
         write_off(pp, s.partial.V, s.partial.F)
         write_off(fp, s.full.V, s.full.F)
         np.save(gp, s.gt_full)
+        b = trivial_baselines(s)
+        extra = {"sample": s.name,
+                 "baselines": {"all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"],
+                               "random_region_draws": b["n_draws"]}}
         summary = localize(pp, fp, out, model=model, refine=refine, refine_overrides=refine_overrides, gt=gp,
                            cache=cache, quiet=quiet, command="demo", reusable=_is_demo_dir, initializer=initializer,
-                           init=init)
-        inputs = out / "inputs"
-        inputs.mkdir(exist_ok=True)
-        for p in (pp, fp, gp):
-            shutil.copy2(p, inputs / p.name)
-    b = trivial_baselines(s)
-    summary["sample"] = s.name
-    summary["baselines"] = {"all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"],
-                            "random_region_draws": b["n_draws"]}
-    write_json(out / "summary.json", summary)
+                           init=init, force=force, extra_files={f"inputs/{p.name}": p for p in (pp, fp, gp)},
+                           extra_summary=extra)
     return summary
 
 
@@ -438,7 +599,13 @@ def _errors():
     from .export import ExportError
     from .mesh import MeshError
 
-    return (LocalizeError, MeshError, ExportError, FileNotFoundError)
+    return (LocalizeError, MeshError, ExportError, OSError)
+
+
+def _message(exc) -> str:
+    if isinstance(exc, OSError) and exc.strerror:
+        return f"{exc.filename + ': ' if exc.filename else ''}{exc.strerror}"
+    return str(exc)
 
 
 def _localize_cmd(args) -> int:
@@ -447,9 +614,9 @@ def _localize_cmd(args) -> int:
                      refine_config=args.refine_config, refine_overrides=parse_settings(args.set), gt=args.gt,
                      cache=None if args.cache == "none" else args.cache, threshold=args.threshold,
                      force=args.force, quiet=args.quiet, up=args.up, max_area_ratio=args.max_area_ratio,
-                     threads=args.threads, init=args.init)
+                     threads=args.threads, init=args.init, partial_scale=args.partial_scale)
     except _errors() as exc:
-        print(f"mmpartial localize: error: {exc}", file=sys.stderr)
+        print(f"mmpartial localize: error: {_message(exc)}", file=sys.stderr)
         return 2
     line = f"region: {100 * s['area_fraction']:.1f} % of the full shape's area"
     if "iou" in s:
@@ -462,9 +629,9 @@ def _demo_cmd(args) -> int:
     try:
         s = demo(args.out, model=args.model, seed=args.seed, n_vertices=args.n_vertices, refine=args.refine,
                  refine_overrides=parse_settings(args.set), quiet=args.quiet,
-                 cache=None if args.cache == "none" else args.cache, init=args.init)
+                 cache=None if args.cache == "none" else args.cache, init=args.init, force=args.force)
     except _errors() as exc:
-        print(f"mmpartial demo: error: {exc}", file=sys.stderr)
+        print(f"mmpartial demo: error: {_message(exc)}", file=sys.stderr)
         return 2
     b = s["baselines"]
     print(f"demo pair {s['sample']}: IoU {s['iou']:.3f}{_alone(s)}; baselines on this pair: "
@@ -490,6 +657,10 @@ def _common(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
+FORCE_HELP = ("write into an existing non-empty output folder: an earlier run's outputs are replaced; in a folder "
+              "with other files only the output files are replaced, the other files are kept")
+
+
 def register(sub) -> None:
     p = sub.add_parser("localize", help="find the region of FULL that PARTIAL covers (mask.ply, view.png, ...)")
     p.add_argument("partial", help="partial shape (OFF/PLY/OBJ/STL)")
@@ -499,15 +670,20 @@ def register(sub) -> None:
     p.add_argument("--refine-config", default=None, help="refinement YAML (default configs/refine/default.yaml)")
     p.add_argument("--gt", default=None, help="ground truth (.npy/.txt 0/1 per full vertex, .map, .baryc_gt)")
     p.add_argument("--threshold", type=float, default=0.5, help="network probability threshold (default 0.5)")
-    p.add_argument("--force", action="store_true", help="replace an existing output folder")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--up", choices=["z", "y"], default="z", help="up axis for the picture")
     p.add_argument("--max-area-ratio", type=float, default=1.1,
                    help="refuse a partial whose area exceeds this multiple of the full shape's (default 1.1)")
     p.add_argument("--threads", type=int, default=None, help="onnxruntime intra-op threads")
+    p.add_argument("--partial-scale", type=float, default=1.0, metavar="FACTOR",
+                   help="multiply the partial's coordinates by FACTOR before everything else (a partial in other "
+                        "units, e.g. 0.001 for millimetres against metres; the file is not changed)")
     p.set_defaults(func=_localize_cmd)
     d = sub.add_parser("demo", help="localize a synthetic pair with the shipped model; print IoU, write a PNG")
-    d.add_argument("--out", default="mmpartial-demo", help="output folder (default ./mmpartial-demo)")
+    d.add_argument("--out", default="mmpartial-demo",
+                   help="output folder (default ./mmpartial-demo); absent, empty or an earlier demo's, or use --force")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--n-vertices", type=int, default=2000, help="about how many vertices the full shape has")
+    d.add_argument("--force", action="store_true", help=FORCE_HELP)
     _common(d)
     d.set_defaults(func=_demo_cmd)

@@ -16,6 +16,8 @@ non-triangle faces            warning    polygons are fan-triangulated (files: :
 face with a repeated vertex   warning    face removed (it has no area); vertices untouched
 duplicated face               warning    kept (face indices stay those of the file); counts twice
 zero-area face (collinear)    warning    kept; its cotangent weights are zeroed by the operators
+zero total area               error      every face is degenerate (no surface); also face areas that
+                                         overflow float64 (coordinates too large)
 unreferenced vertices         warning    kept (indices preserved); excluded from spectra (pinned)
 non-manifold edges            warning    kept; an edge with one face is boundary, >2 faces is not
 several connected components  warning    kept; Neumann spectra then have several zero eigenvalues
@@ -175,7 +177,8 @@ def validate_mesh(V, F, source: str | None = None, quiet: bool = False):
         ones; None when nothing was removed), and a :class:`ValidationReport`.
 
     Raises:
-        MeshError: on NaN/inf coordinates, out-of-range or negative indices, wrong shapes, empty mesh.
+        MeshError: on NaN/inf coordinates, out-of-range or negative indices, wrong shapes, empty mesh,
+            zero total area (no non-degenerate face) or face areas that overflow float64.
     """
     where = _where(source)
     V = np.asarray(V)
@@ -234,7 +237,16 @@ def validate_mesh(V, F, source: str | None = None, quiet: bool = False):
         report.kept_faces = np.delete(np.arange(F.shape[0]), repeated)
         F = F[report.kept_faces]
 
-    areas = face_areas(V, F)
+    with np.errstate(over="ignore", invalid="ignore"):
+        areas = face_areas(V, F)
+        total = float(areas.sum())
+    if not np.isfinite(total):
+        raise MeshError(f"{where}face areas overflow float64 (coordinates up to {np.abs(V).max():.3g}); "
+                        "rescale the mesh")
+    if not total > 0:
+        which = "the only face is" if F.shape[0] == 1 else f"all {F.shape[0]} faces are"
+        raise MeshError(f"{where}zero total area: {which} degenerate (collinear or coincident corners), "
+                        "there is no surface to compute on")
     tiny = np.flatnonzero(areas <= ZERO_AREA_RTOL * max(areas.mean(), np.finfo(float).tiny))
     if tiny.size:
         report.zero_area_faces = report.original_face(tiny)

@@ -68,6 +68,8 @@ def test_spectrum_table(sphere_file):
     (None, "no such file"),
     ("OFF\n3 1 0\n0 0 0\n1 0 0\n", "cannot parse OFF"),
     ("OFF\n3 1 0\n0 0 nan\n1 0 0\n0 1 0\n3 0 1 2\n", "NaN/inf"),
+    ("OFF\n3 1 0\n0 0 0\n1 0 0\n2 0 0\n3 0 1 2\n", "zero total area"),  # issue 15: was ZeroDivisionError
+    ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "too few for 20 eigenvalues"),  # all on the boundary
 ])
 def test_bad_file_gives_clear_error(tmp_path, content, message):
     path = tmp_path / "bad.off"

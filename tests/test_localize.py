@@ -173,3 +173,149 @@ def test_demo_without_a_model_falls_back_to_multistart(tmp_path, monkeypatch, ca
     cap = capsys.readouterr()
     assert "no shipped model" in cap.err and "IoU" in cap.out
     assert json.loads((out / "summary.json").read_text())["init"] == "multistart"
+
+
+# ----------------------------------------------------------------------------- output folder safety (issue 15)
+
+DEMO = ["--n-vertices", "700", *FAST]
+
+
+def test_demo_never_deletes_files_it_did_not_write(model, tmp_path, capsys):
+    out = tmp_path / "demo"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    argv = ["demo", "--out", str(out), "--model", str(model), *DEMO]
+    assert cli_main(argv) == 2
+    err = capsys.readouterr().err
+    assert "notes.txt" in err and "--force" in err and "Traceback" not in err
+    assert (out / "notes.txt").read_text() == "mine" and sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+    # --force (now accepted by demo): outputs written beside the user's file, which is kept
+    assert cli_main(argv + ["--force"]) == 0, capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "mine"
+    assert {"mask.ply", "mask.npy", "summary.json", "view.png", "inputs"} <= {p.name for p in out.iterdir()}
+    assert leftovers(tmp_path) == []
+    # that folder is no longer only a demo's: without --force it is refused again
+    assert cli_main(argv) == 2 and "notes.txt" in capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "mine"
+
+
+def test_demo_replaces_only_a_folder_of_its_own_outputs(model, tmp_path, capsys):
+    out = tmp_path / "demo"
+    argv = ["demo", "--out", str(out), "--model", str(model), *DEMO]
+    assert cli_main(argv) == 0
+    first = json.loads((out / "summary.json").read_text())
+    assert first["command"] == "demo" and "inputs/full.off" in first["files"] and "baselines" in first
+    assert cli_main(argv) == 0  # documented: a folder holding only a demo's outputs is replaced
+    assert leftovers(tmp_path) == []
+    (out / "inputs" / "my.off").write_text("OFF\n")  # a user's file, even inside inputs/, stops that
+    assert cli_main(argv) == 2 and "--force" in capsys.readouterr().err
+    assert (out / "inputs" / "my.off").is_file()
+    # a localize folder is not the demo's either
+    loc = tmp_path / "loc"
+    assert cli_main(["localize", str(out / "inputs" / "partial.off"), str(out / "inputs" / "full.off"),
+                     "--out", str(loc), "--model", str(model), *FAST]) == 0
+    assert cli_main(["demo", "--out", str(loc), "--model", str(model), *DEMO]) == 2
+    assert json.loads((loc / "summary.json").read_text())["command"] == "localize"
+
+
+def test_localize_force_replaces_its_outputs_and_keeps_other_files(model, pair, tmp_path, capsys):
+    d, _ = pair
+    out = tmp_path / "out"
+    argv = ["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(model), *FAST]
+    assert cli_main(argv) == 0
+    (out / "mask.npy").write_bytes(b"stale")
+    assert cli_main(argv + ["--force"]) == 0  # a folder of its own outputs: replaced whole
+    assert np.load(out / "mask.npy").dtype == bool and leftovers(tmp_path) == []
+    (out / "notes.txt").write_text("mine")
+    (out / "mask.npy").write_bytes(b"stale")
+    assert cli_main(argv) == 2 and "notes.txt" in capsys.readouterr().err
+    assert cli_main(argv + ["--force"]) == 0
+    assert (out / "notes.txt").read_text() == "mine" and np.load(out / "mask.npy").dtype == bool
+    assert leftovers(tmp_path) == []
+
+
+@pytest.mark.parametrize("where", [".", "..", "sub/..", "/", "~"])
+def test_out_may_not_be_the_current_folder_an_ancestor_root_or_home(model, pair, tmp_path, monkeypatch, capsys,
+                                                                    where):
+    d, _ = pair
+    sub = tmp_path / "a" / "b"
+    (sub / "sub").mkdir(parents=True)
+    (tmp_path / "a" / "keep.txt").write_text("x")
+    (tmp_path / "home").mkdir()
+    monkeypatch.chdir(sub)
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", where, "--model", str(model),
+                   "--force", *FAST])
+    err = capsys.readouterr().err
+    assert rc == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert any(w in err for w in ("current folder", "filesystem root", "home folder")), err
+    assert (tmp_path / "a" / "keep.txt").is_file() and leftovers(tmp_path / "a") == [] and leftovers(tmp_path) == []
+    assert not any((tmp_path / "home").iterdir())
+
+
+def test_write_errors_are_one_line_and_keep_the_old_outputs(model, pair, tmp_path, monkeypatch, capsys):
+    import errno
+
+    import mmpartial.localize as loc
+
+    d, _ = pair
+    # the output's parent is a file: an OSError while creating the folder
+    (tmp_path / "afile").write_text("x")
+    rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(tmp_path / "afile" / "o"),
+                   "--model", str(model), *FAST])
+    err = capsys.readouterr().err
+    assert rc == 2 and "afile" in err and "cannot" in err and "Traceback" not in err, err
+    # the output is a file: refused, the file is kept
+    rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(tmp_path / "afile"),
+                   "--model", str(model), "--force", *FAST])
+    assert rc == 2 and "not a folder" in capsys.readouterr().err and (tmp_path / "afile").read_text() == "x"
+    # a disk that fills up while writing: the earlier outputs survive untouched
+    out = tmp_path / "out"
+    argv = ["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(model), *FAST]
+    assert cli_main(argv) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def full_disk(path, *a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(loc, "render_view", full_disk)
+    rc = cli_main(argv + ["--force"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "No space left on device" in err and "view.png" in err and "Traceback" not in err, err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert leftovers(tmp_path) == []
+
+
+def test_partial_scale(model, pair, tmp_path, capsys):
+    d, s = pair
+    mm = tmp_path / "partial_mm.off"
+    write_off(mm, s.partial.V * 250.0 * 1000.0, s.partial.F)  # the pair's partial in "millimetres"
+    data = mm.read_bytes()
+    rc = cli_main(["localize", str(mm), str(d / "full.off"), "--out", str(tmp_path / "o1"), "--model", str(model),
+                   *FAST])
+    err = capsys.readouterr().err
+    assert rc == 2 and "different units" in err and "--partial-scale 0.001" in err, err
+    # an exact factor (2 * 0.5) gives the very same problem as the original partial
+    twice = tmp_path / "partial_x2.off"
+    write_off(twice, s.partial.V * 250.0 * 2.0, s.partial.F)
+    common = ["--model", str(model), "--gt", str(d / "gt.npy"), *FAST]
+    assert cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(tmp_path / "ref"),
+                     *common]) == 0
+    assert cli_main(["localize", str(twice), str(d / "full.off"), "--out", str(tmp_path / "o2"),
+                     "--partial-scale", "0.5", *common]) == 0
+    ref, got = (json.loads((tmp_path / n / "summary.json").read_text()) for n in ("ref", "o2"))
+    assert got["partial_scale"] == 0.5 and ref["partial_scale"] == 1.0
+    assert got["partial"]["area"] == pytest.approx(ref["partial"]["area"], rel=1e-12)
+    assert np.array_equal(np.load(tmp_path / "o2" / "mask.npy"), np.load(tmp_path / "ref" / "mask.npy"))
+    ply = read_mesh(tmp_path / "o2" / "mask.ply")
+    assert np.allclose(ply.V, s.full.V * 250.0)  # outputs on the full shape: its own units
+    # the millimetre partial with 0.001 runs, and its file is not rewritten
+    assert cli_main(["localize", str(mm), str(d / "full.off"), "--out", str(tmp_path / "o3"),
+                     "--partial-scale", "0.001", *common]) == 0
+    assert mm.read_bytes() == data
+    assert json.loads((tmp_path / "o3" / "summary.json").read_text())["partial_scale"] == 0.001
+    for bad in ("0", "-1", "nan"):
+        assert cli_main(["localize", str(mm), str(d / "full.off"), "--out", str(tmp_path / "o4"),
+                         "--partial-scale", bad, *common]) == 2
+        assert "--partial-scale" in capsys.readouterr().err
+    assert not (tmp_path / "o4").exists()

@@ -236,6 +236,17 @@ def test_all_faces_degenerate():
         validate_mesh(np.eye(3), [[0, 0, 1], [1, 2, 2]])
 
 
+def test_zero_total_area_and_overflow_are_refused():
+    with pytest.raises(MeshError, match="zero total area: the only face is degenerate"):
+        validate_mesh([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]], source="line.off")
+    with pytest.raises(MeshError, match="zero total area: all 2 faces"):
+        validate_mesh(np.zeros((4, 3)), [[0, 1, 2], [1, 2, 3]])
+    with pytest.raises(MeshError, match="overflow"):
+        validate_mesh(np.eye(3) * 1e200, [[0, 1, 2]])
+    V, F, _ = validate_mesh([[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 1, 0]], [[0, 1, 2], [0, 1, 3]], quiet=True)
+    assert F.shape == (2, 3)  # one good face is enough: the zero-area one is kept (documented)
+
+
 def test_unreferenced_vertices_are_kept_and_pinned():
     V, F = grid(4, 4)
     V = np.vstack([V[:5], [[7.0, 7.0, 7.0]], V[5:]])  # insert an unreferenced vertex at index 5
