@@ -89,12 +89,14 @@ def check_pair(partial: Mesh, full: Mesh, max_area_ratio: float = 1.1) -> float:
     if ratio > max_area_ratio:
         # a power of ten that would bring the partial's area below the full shape's
         suggest = 10.0 ** -max(1, int(np.ceil(np.log10(ratio) / 2)))
+        example = ("--partial-scale 0.001 (a partial in millimetres against a full shape in metres)"
+                   if suggest == 1e-3 else
+                   f"--partial-scale {suggest:g} for this ratio (0.001 for millimetres against metres)")
         raise LocalizeError(
             f"{partial.path or partial.name}: the partial shape's area is {ratio:.3g} times the full shape's "
             f"({full.path or full.name}); a part cannot be larger than the whole (limit {max_area_ratio}; "
             "are the two files swapped, or in different units?); if the partial is in other units, pass "
-            f"--partial-scale FACTOR, e.g. --partial-scale {suggest:g} for this ratio "
-            "(--partial-scale 0.001 for a partial in millimetres against a full shape in metres)")
+            f"--partial-scale FACTOR, e.g. {example}")
     return float(ratio)
 
 
@@ -291,20 +293,25 @@ def _commit(tmp: Path, out: Path, force: bool = False, reusable=None) -> None:
     """Move the finished ``tmp`` folder to ``out`` as :func:`_prepare_out` decides (checked again now:
     the folder may have changed during the run). Old outputs go only once the new ones are complete."""
     mode = _prepare_out(out, force, reusable)
-    if mode == "new":
-        os.replace(tmp, out)  # rename(2) also replaces an empty folder
+    if mode == "new" and not out.exists():
+        os.replace(tmp, out)
         return
     if mode == "replace":
         old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
         try:
-            os.replace(tmp, out)
-        except OSError:
-            os.replace(old, out)  # put the old outputs back
-            raise
-        _remove_outputs(old)
-        return
-    # merge: check every destination first, so that a conflict moves nothing
+            os.replace(out, old)
+        except OSError:  # e.g. a mount point (EBUSY): move the files in instead, as below
+            old = None
+        if old is not None:
+            try:
+                os.replace(tmp, out)
+            except OSError:
+                os.replace(old, out)  # put the old outputs back
+                raise
+            _remove_outputs(old)
+            return
+    # an existing folder (empty, or --force): move the files in; check every destination first, so
+    # that a conflict moves nothing
     moves = []
     for src in sorted(tmp.iterdir(), key=lambda p: p.name == "summary.json"):  # summary.json last
         dst = out / src.name
