@@ -232,6 +232,11 @@ def test_localize_force_replaces_its_outputs_and_keeps_other_files(model, pair, 
     assert cli_main(argv + ["--force"]) == 0
     assert (out / "notes.txt").read_text() == "mine" and np.load(out / "mask.npy").dtype == bool
     assert leftovers(tmp_path) == []
+    empty = tmp_path / "empty"  # an existing empty folder (a mount point, say) is filled, not renamed onto
+    empty.mkdir()
+    assert cli_main(argv[:4] + [str(empty)] + argv[5:]) == 0
+    assert sorted(p.name for p in empty.iterdir()) == sorted(["mask.ply", "mask.npy", "summary.json", "view.png"])
+    assert leftovers(tmp_path) == []
 
 
 @pytest.mark.parametrize("where", [".", "..", "sub/..", "/", "~"])
