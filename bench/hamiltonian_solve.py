@@ -16,7 +16,7 @@ Per strategy: seconds per solve (mean over the warm solves 2..T of the best roun
 solve, the constructor (symbolic analysis), the ratio to the baseline, and the largest relative
 eigenvalue difference to the baseline and to a tol = 1e-12 reference.
 
-Command (as committed): ``nice -n 5 python bench/hamiltonian_solve.py``
+Command (as committed, about 2.5 min): ``nice -n 5 python bench/hamiltonian_solve.py --shapes david dog cat --n-solves 12 --rounds 3``
 """
 from __future__ import annotations
 
@@ -111,10 +111,10 @@ def run_case(bundle, metric, n_solves, rounds, k=20, tol=1e-6):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=str(REPO / "bench" / "results" / "hamiltonian_solve.json"))
-    ap.add_argument("--shapes", nargs="*", default=["david", "dog"])
+    ap.add_argument("--shapes", nargs="*", default=["david", "dog", "cat"])
     ap.add_argument("--coarse", type=int, default=1500, help="decimation target (vertices)")
-    ap.add_argument("--n-solves", type=int, default=10)
-    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--n-solves", type=int, default=12)
+    ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args(argv)
     t_start = time.perf_counter()
     result = {

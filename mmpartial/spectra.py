@@ -453,8 +453,9 @@ class HamiltonianSolver:
       no mass products) with a qdldl LDL^T whose ordering and symbolic analysis are done once in
       the constructor (only the diagonal changes between solves: numeric refactorisation only),
       ARPACK started from the sum of the previous solve's eigenvectors, and the missed-eigenpair
-      check by an exact inertia count (one more numeric LDL^T); see docs/foundation.md for the
-      numbers (about 0.3-0.5x the baseline's time, check included).
+      check by an exact inertia count (one more numeric LDL^T): 2.5x faster than the baseline at
+      1.5k vertices, 2.1x at 10k (geometric means over 3 SHREC'16 shapes and both metrics, check
+      included; docs/foundation.md).
     * ``"ldl"``: the same with the fixed-seed start vector every solve.
     * ``"cholespy"``: generalized shift-invert ARPACK, cholespy Cholesky of ``H - sigma M``
       (ordering and all) per solve (0.77x, both without ``check``, bench/results/spectral.json).

@@ -110,19 +110,24 @@ def test_exact_multiplicities_recovered_by_inertia():
     print(f"without the check, ARPACK skipped eigenvalues at k = {wrong}")
 
 
-def test_inertia_count(bumpy_disk):
-    b = bumpy_disk
+def test_inertia_count():
+    """The LDL^T pivot signs count the eigenvalues below tau exactly (dense reference)."""
+    b = operator_bundle(Mesh.from_arrays(*disk(12)))
     free = ~b.boundary
     Wff = b.W.tocsr()[free][:, free]
     mff = b.mass[free]
-    dense = la.eigh(Wff.toarray(), np.diag(mff), eigvals_only=True)[:10]
+    dense = la.eigh(Wff.toarray(), np.diag(mff), eigvals_only=True)
     ldl = LDLFactor(Wff)
     hdiag = Wff.diagonal()
     sigma = safe_sigma(mff)
-    assert spectra._inertia_missed(ldl, hdiag, mff, dense, sigma, 1e-8) is False
+    assert spectra._inertia_missed(ldl, hdiag, mff, dense[:10], sigma, 1e-8) is False
     # drop the 4th eigenvalue and append the 11th: the count says one is missing
-    skipped = np.r_[dense[:3], dense[4:10], la.eigh(Wff.toarray(), np.diag(mff), eigvals_only=True)[10]]
+    skipped = np.r_[dense[:3], dense[4:11]]
     assert spectra._inertia_missed(ldl, hdiag, mff, skipped, sigma, 1e-8) is True
+    for i in (6, 29):  # (dense[30] == dense[31]: a double eigenvalue, not a gap)
+        tau = 0.5 * (dense[i] + dense[i + 1])
+        d = spectra._pivots(ldl.factor(hdiag - tau * mff, slot="count"))
+        assert int(np.sum(d < 0)) == int(np.sum(dense < tau))
 
 
 def test_ldl_analysis_is_reused(bumpy_disk, monkeypatch):
