@@ -25,14 +25,17 @@ def main(argv=None) -> int:
     parser.add_argument("--resume", default=None,
                         help="checkpoint to resume from, or 'auto' for the fold's last.ckpt if present")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.add_argument("--stamp", default=None, metavar="CKPT",
+                        help="write the training-set hashes of this config and --fold into CKPT, then stop")
     args, overrides = parser.parse_known_args(argv)
-    from mmpartial.models.training import ConfigError, load_config, run_fold, summarize
+    from mmpartial.models.training import ConfigError, load_config, run_fold, split_roles, stamp_checkpoint, summarize
 
     try:
         cfg = load_config(args.config, overrides)
     except ConfigError as exc:
         print(f"train.py: {exc}", file=sys.stderr)
         return 2
+    cfg["recipe"] = " ".join(["python train.py", "--config", args.config, "--fold", str(args.fold)] + list(overrides))
     if args.summarize:
         summary = summarize(cfg, out_path=args.summary_out)
         print(json.dumps({"mean_over_folds": summary["mean_over_folds"],
@@ -40,6 +43,11 @@ def main(argv=None) -> int:
         return 0
     if args.fold is None:
         parser.error("--fold is required (or --summarize)")
+    if args.stamp:
+        train, _, _ = split_roles(cfg["data"], args.fold, progress=not args.no_progress)
+        stamp_checkpoint(args.stamp, train, recipe=cfg.get("recipe"))
+        print(f"{args.stamp}: stamped with the training set of {args.config} fold {args.fold} ({len(train)} pairs)")
+        return 0
     report = run_fold(cfg, args.fold, resume=args.resume, progress=not args.no_progress)
     brief = {k: report.get(k) for k in ("fold", "mean_iou", "mean_iou_last_epoch", "per_class_iou", "fit_s",
                                         "precompute_s", "epochs", "global_step", "exported_checkpoint")}

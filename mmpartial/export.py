@@ -99,7 +99,8 @@ def load_checkpoint(path):
         raise ExportError(f"{path}: weights do not fit the model configuration: {exc}") from exc
     extra = ck.get("mmpartial") or {}
     info = {"checkpoint": str(path), "checkpoint_sha256": sha256(path), "model": model_kwargs,
-            "fold": extra.get("fold"), "commit": extra.get("commit")}
+            "fold": extra.get("fold"), "commit": extra.get("commit"), "training_set": extra.get("training_set"),
+            "recipe": extra.get("recipe")}
     return net.eval(), _settings_from(extra.get("data")), info
 
 
@@ -404,7 +405,8 @@ def export_onnx(checkpoint, out, opset: int = ONNX_OPSET, check: bool = True, ne
         raise ExportError(f"the exported graph has sparse operators {sorted(set(sparse))}; unsupported")
     meta = {"data": dataclasses.asdict(settings), "opset": int(opset), "scatter": scatter, "inputs": names,
             "outputs": list(OUTPUT_NAMES), "torch": torch.__version__, "onnx_version": onnx.__version__,
-            **{k: v for k, v in info.items() if k in ("checkpoint", "checkpoint_sha256", "model", "fold", "commit")}}
+            **{k: v for k, v in info.items()
+               if k in ("checkpoint", "checkpoint_sha256", "model", "fold", "commit", "training_set", "recipe")}}
     if "model" not in meta:
         meta["model"] = getattr(net, "init_kwargs", None)
     entry = model.metadata_props.add()

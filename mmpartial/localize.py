@@ -38,6 +38,7 @@ writing (permissions, a full disk, ...) are one-line :class:`LocalizeError` mess
 from __future__ import annotations
 
 import dataclasses
+import logging
 import json
 import os
 import shutil
@@ -50,6 +51,7 @@ import numpy as np
 
 from .mesh import Mesh
 
+log = logging.getLogger(__name__)
 REFINE_CHOICES = ("dual", "lbo", "si", "zoomout", "off")
 INIT_CHOICES = ("network", "multistart")
 
@@ -397,13 +399,14 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
     out = resolve_out(out)
     _prepare_out(out, force, reusable)
     stages = Stages(5, quiet)
-    caught = []
+    caught, originals = [], {}
 
     def read_both():
         with warnings.catch_warnings(record=True) as w:
             warnings.simplefilter("always")
             meshes = [p if isinstance(p, Mesh) else read_mesh(p) for p in (partial_path, full_path)]
         caught.extend(str(x.message) for x in w)
+        originals["partial"] = meshes[0]  # as read: what a model's training-set hash would match
         if partial_scale != 1.0:  # before everything else; the file itself is not rewritten
             meshes[0] = dataclasses.replace(meshes[0], V=meshes[0].V * partial_scale)
         return meshes
@@ -430,6 +433,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
 
             c = OperatorCache(None if cache == "default" else cache) if cache else None
             initializer = make_initializer(m, cache=c, threshold=threshold, threads=threads)
+        caught.extend(training_set_notes(getattr(initializer, "info", None) or {}, originals["partial"], full))
         # the network normalises the pair itself after decimating it, as in training (decimation is
         # not scale-equivariant, so pre-scaled meshes would decimate differently from training's)
         return initializer.predict(partial, full)
@@ -491,8 +495,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         "init": init,
         "init_area_fraction": None if init_mask is None else float(mass[init_mask].sum() / mass.sum()),
         "area_fraction": float(mass[mask].sum() / mass.sum()),
-        "model": {k: v for k, v in (getattr(initializer, "info", None) or {}).items() if k not in ("inputs", "outputs")}
-        or None, "threshold": threshold, "refine": refine,
+        "model": _model_summary(getattr(initializer, "info", None)), "threshold": threshold, "refine": refine,
         "refine_config": None if ref is None else ref.config,
         "refine_cost": None if ref is None else ref.cost, "refine_iterations": None if ref is None else ref.n_iter,
         "init_operator_seconds": None if res is None else res.operator_seconds,
@@ -504,6 +507,10 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         summary["gt_area_fraction"] = float(mass[gt_mask].sum() / mass.sum())
         summary["init_scores"] = None if res is None else _scores(res.mask, gt_mask, mass)
         summary.update(_scores(mask, gt_mask, mass))
+        from .scores import trivial_baselines
+
+        b = trivial_baselines(gt_mask, mass=mass, F=full.F, V=full.V)
+        summary["baselines"] = {"all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"]}
 
     def write():
         tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
@@ -627,7 +634,12 @@ def _localize_cmd(args) -> int:
         return 2
     line = f"region: {100 * s['area_fraction']:.1f} % of the full shape's area"
     if "iou" in s:
-        line += f"; IoU {s['iou']:.3f}" + _alone(s)
+        b = s["baselines"]
+        line += (f"; IoU {s['iou']:.3f}" + _alone(s) + f"; baselines on this pair: all-ones "
+                 f"{b['all_ones_iou']:.3f}, random region {b['random_region_iou']:.3f}")
+    for w in s.get("warnings") or ():
+        if "trained on this partial" in w:
+            print(f"mmpartial localize: warning: {w}", file=sys.stderr)
     print(f"{line}; wrote {args.out}/mask.ply, mask.npy, summary.json, view.png")
     return 0
 
@@ -645,6 +657,36 @@ def _demo_cmd(args) -> int:
           f"all-ones {b['all_ones_iou']:.3f}, random region {b['random_region_iou']:.3f}; "
           f"{s['total_seconds']:.0f} s; picture: {args.out}/view.png")
     return 0
+
+
+def training_set_notes(info: dict, partial: Mesh, full: Mesh) -> list[str]:
+    """Warnings when the model's training set (16-digit mesh hashes in its metadata) holds the input.
+
+    The partial shape in it means every score on this pair is a training score; the full shape in it
+    is normal for templates and is only noted."""
+    hashes = set(info.get("training_set") or ())
+    if not hashes:
+        return []
+    from .cache import mesh_hash
+
+    notes = []
+    if mesh_hash(partial.V, partial.F)[:16] in hashes:
+        msg = (f"the model ({info.get('onnx') or info.get('checkpoint')}) was trained on this partial shape "
+               f"({partial.path or partial.name}): its scores on it are training scores, not a test")
+        log.info(msg)  # the command prints it; library callers find it in summary["warnings"]
+        notes.append(msg)
+    if mesh_hash(full.V, full.F)[:16] in hashes:
+        notes.append(f"note: the model saw this full shape ({full.path or full.name}) in training")
+    return notes
+
+
+def _model_summary(info) -> dict | None:
+    if not info:
+        return None
+    out = {k: v for k, v in info.items() if k not in ("inputs", "outputs", "training_set")}
+    if info.get("training_set"):
+        out["training_set_size"] = len(info["training_set"])
+    return out
 
 
 def _alone(s) -> str:

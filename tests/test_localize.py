@@ -324,3 +324,37 @@ def test_partial_scale(model, pair, tmp_path, capsys):
                          "--partial-scale", bad, *common]) == 2
         assert "--partial-scale" in capsys.readouterr().err
     assert not (tmp_path / "o4").exists()
+
+
+def test_a_model_trained_on_the_input_says_so_and_baselines_are_printed(pair, tmp_path, capsys):
+    from mmpartial.cache import mesh_hash
+
+    d, s = pair
+    part = read_mesh(d / "partial.off")
+    ckpt = write_checkpoint(tmp_path / "trained_on_it.ckpt", untrained_net(seed=0, **SMALL),
+                            DataSettings(n_full=500, n_partial=300, k=24, n_samples=48),
+                            extra={"training_set": [mesh_hash(part.V, part.F)[:16]]})
+    onnx_path = tmp_path / "trained_on_it.onnx"
+    export_onnx(ckpt, onnx_path, check=False)
+    for m in (ckpt, onnx_path):  # the hashes travel into the ONNX metadata too
+        out = tmp_path / f"out_{m.suffix[1:]}"
+        rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(m),
+                       "--gt", str(d / "gt.npy"), "--refine", "off", "--threshold", "0", "--cache", "none",
+                       "--quiet"])
+        cap = capsys.readouterr()
+        assert rc == 0, cap.err
+        assert "trained on this partial shape" in cap.err
+        assert "all-ones" in cap.out and "random region" in cap.out
+        summ = json.loads((out / "summary.json").read_text())
+        assert any("training scores" in w for w in summ["warnings"])
+        assert summ["model"]["training_set_size"] == 1 and "training_set" not in summ["model"]
+        assert 0 < summ["baselines"]["all_ones_iou"] <= 1
+    # a model that never saw it says nothing
+    out = tmp_path / "clean"
+    onnx_clean = tmp_path / "clean.onnx"
+    export_onnx(write_checkpoint(tmp_path / "clean.ckpt", untrained_net(seed=0, **SMALL),
+                                 DataSettings(n_full=500, n_partial=300, k=24, n_samples=48),
+                                 extra={"training_set": ["0" * 16]}), onnx_clean, check=False)
+    assert cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model",
+                     str(onnx_clean), "--refine", "off", "--threshold", "0", "--cache", "none", "--quiet"]) == 0
+    assert "trained on this partial" not in capsys.readouterr().err

@@ -22,7 +22,8 @@ from ..config import parse_overrides
 from .dataset import DataSettings, PairDataset
 
 REPO = Path(__file__).resolve().parents[2]
-SECTIONS = ("seed", "threads", "data", "model", "loss", "optim", "augment", "trainer", "checkpoint", "output")
+SECTIONS = ("seed", "threads", "data", "model", "loss", "optim", "augment", "trainer", "checkpoint", "output",
+            "recipe")  # recipe: the train.py command line, set by train.py, stored in exported checkpoints
 
 
 class ConfigError(ValueError):
@@ -238,6 +239,33 @@ def export_checkpoint(ckpt_path, out_path, extra: dict) -> int:
     return out_path.stat().st_size
 
 
+def training_set(samples) -> list[str]:
+    """Sorted short hashes (16 hex digits of :func:`mmpartial.cache.mesh_hash`) of every partial and
+    full mesh a model trained on: stored in its checkpoint and ONNX metadata, so that inference can
+    warn when it is given a training shape."""
+    from ..cache import mesh_hash
+
+    hashes = set()
+    for s in samples:
+        hashes.add(mesh_hash(s.partial.V, s.partial.F)[:16])
+        hashes.add(mesh_hash(s.full.V, s.full.F)[:16])
+    return sorted(hashes)
+
+
+def stamp_checkpoint(path, samples, recipe: str | None = None) -> None:
+    """Add (or replace) the training-set hashes of ``samples`` in an exported checkpoint, atomically."""
+    import os
+
+    path = Path(path)
+    ck = torch.load(path, map_location="cpu", weights_only=False)
+    ck.setdefault("mmpartial", {})["training_set"] = training_set(samples)
+    if recipe:
+        ck["mmpartial"]["recipe"] = recipe
+    tmp = path.with_name(path.name + ".part")
+    torch.save(ck, tmp)
+    os.replace(tmp, path)
+
+
 def machine() -> dict:
     import os
 
@@ -325,7 +353,8 @@ def run_fold(cfg: dict, fold, resume: str | None = None, progress: bool = True) 
         name = name.format(fold=fold)
         size = export_checkpoint(ck.best_model_path, dest / name,
                                  {"fold": fold, "mean_iou": report["mean_iou"], "commit": report["commit"],
-                                  "data": cfg["data"]})
+                                  "data": cfg["data"], "training_set": training_set(train_s),
+                                  "recipe": cfg.get("recipe")})
         report["exported_checkpoint"] = str(dest / name)
         report["exported_checkpoint_bytes"] = size
     fold_dir.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,32 @@
+"""README's generated tables equal what their committed JSON gives (reports/tables.py)."""
+import importlib.util
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _tables():
+    spec = importlib.util.spec_from_file_location("tables", REPO / "reports" / "tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_readme_tables_match_their_json():
+    mod = _tables()
+    text = (REPO / "README.md").read_text()
+    _, changed = mod.render(text)
+    assert not changed, f"README tables out of date: {changed}; run python reports/tables.py"
+
+
+def test_a_changed_number_is_caught():
+    mod = _tables()
+    text = (REPO / "README.md").read_text()
+    blocks = list(mod._BLOCK.finditer(text))
+    assert blocks, "README has no generated table"
+    m = blocks[0]
+    body = m.group("body")
+    digit = next(i for i, ch in enumerate(body) if ch.isdigit())
+    tampered = body[:digit] + str((int(body[digit]) + 1) % 10) + body[digit + 1:]
+    _, changed = mod.render(text[:m.start("body")] + tampered + text[m.end("body"):])
+    assert m.group("name") in changed
