@@ -15,7 +15,9 @@ Every eigenvalue is at least ``min(v)`` (W is positive semi-definite), so
   sparse LDL^T (qdldl) whose fill-reducing ordering and symbolic analysis are computed once per
   sparsity pattern (:class:`LDLFactor`); each solve only refactors numerically. The
   missed-eigenpair check counts the eigenvalues below the largest found one exactly, by the
-  inertia (Sylvester) of one more LDL^T of ``H - tau M``.
+  inertia (Sylvester) of one more LDL^T of ``H - tau M``. With a guess of the spectrum (the
+  previous solve's), the shift may be placed inside the wanted range (fewer ARPACK steps); that
+  result is used only when the inertia count certifies it as the k smallest.
 * ``"cholespy"`` (the default of :func:`generalized_eigs`): ARPACK's generalized shift-invert mode
   with a cholespy/CHOLMOD Cholesky of ``H - sigma M``, ordering recomputed every solve.
 * ``"splu"``: the same with scipy's LU (what ``eigsh`` uses by default; the benchmark baseline).
@@ -124,6 +126,7 @@ class LDLFactor:
         self.n = n
         self.indices, self.indptr = U.indices, U.indptr
         self.offdiag = U.data.copy()
+        self.center_hits = self.center_misses = 0  # centred fast path (HamiltonianSolver "ldl_v0")
         self.diagpos = U.indptr[1:] - 1  # sorted upper CSC: the diagonal closes each column
         if not np.array_equal(U.indices[self.diagpos], np.arange(n)):
             raise SpectralError("could not locate the diagonal of the LDL pattern")
@@ -159,12 +162,22 @@ class _StandardForm(sla.LinearOperator):
         return self.sq * self.solver.solve(self.sq * np.ravel(y))
 
 
-def _ldl_solve_once(Hff, mff, k, sigma, tol, ncv, maxiter, v0, check, ldl):
-    """Standard-form ARPACK with a (pattern-reusing) LDL^T; inertia-based missed-eigenpair check."""
+def _ldl_solve_once(Hff, mff, k, sigma, tol, ncv, maxiter, v0, check, ldl, center=None):
+    """Standard-form ARPACK with a (pattern-reusing) LDL^T; inertia-based missed-eigenpair check.
+
+    With ``center`` (and ``check``) the centred fast path :func:`_ldl_center_solve` is tried first;
+    whenever it cannot certify its result the solve proceeds below the spectrum as without it.
+    """
     ldl = LDLFactor(Hff) if ldl is None else ldl
     hdiag = Hff.diagonal()
     sq = np.sqrt(mff)
     with blas_threads_limit():
+        if center is not None and check:
+            out = _ldl_center_solve(Hff, hdiag, mff, sq, k, sigma, center, tol, ncv, maxiter, v0, ldl)
+            if out is not None:
+                ldl.center_hits += 1
+                return out
+            ldl.center_misses += 1
         solver = ldl.factor(hdiag - sigma * mff)
         S = _StandardForm(solver, sq)
         mu, Y = sla.eigsh(S, k=k, which="LA", tol=tol, ncv=ncv, maxiter=maxiter, v0=sq * v0)
@@ -187,6 +200,47 @@ def _ldl_solve_once(Hff, mff, k, sigma, tol, ncv, maxiter, v0, check, ldl):
             raise SpectralError("H - sigma M is not positive definite (LDL pivots)")
         OPinv = sla.LinearOperator(Hff.shape, matvec=solver.solve, dtype=np.float64)
         return _recover_missed(mff, evals, evecs, OPinv, sigma, tol, detected=bool(missed))
+
+
+CENTER_BACKWARD_ERROR = 1e-10  # largest accepted normwise backward error of the indefinite LDL^T solve
+
+
+def _ldl_center_solve(Hff, hdiag, mff, sq, k, sigma, center, tol, ncv, maxiter, v0, ldl):
+    """Shift-invert around ``center`` inside the wanted range, certified by inertia; None if not.
+
+    ``S = M^1/2 (H - center M)^-1 M^1/2`` is indefinite; ARPACK's ``which="LM"`` returns the k
+    eigenvalues nearest ``center``. They are the k smallest when ``center`` lies below the middle of
+    ``lambda_1`` and ``lambda_{k+1}`` (the caller puts it at 0.4 of the way from the previous
+    solve's ``lambda_1`` to its ``lambda_k``), which needs about 42 instead of 54 ARPACK steps.
+    Accepted only if (1) the unpivoted LDL^T of the indefinite ``H - center M`` solves a fixed
+    random system with normwise backward error below :data:`CENTER_BACKWARD_ERROR`, (2) ARPACK
+    converges to finite pairs, and (3) the inertia count of :func:`_inertia_missed` proves that no
+    eigenvalue below the largest found one (minus the merge threshold) is missing, i.e. that the
+    result is the k smallest. Otherwise None: the caller solves below the spectrum.
+    """
+    A_diag = hdiag - center * mff
+    solver = ldl.factor(A_diag, slot="main")
+    b = _default_v0(mff.size)
+    x = solver.solve(b)
+    r = Hff @ x - (center * mff) * x - b
+    anorm = float(np.max(abs(Hff) @ np.ones(mff.size))) + abs(center) * float(np.max(mff))  # >= |A|_inf
+    if not (np.all(np.isfinite(x))
+            and np.linalg.norm(r, np.inf) <= CENTER_BACKWARD_ERROR * (anorm * np.linalg.norm(x, np.inf)
+                                                                      + np.linalg.norm(b, np.inf))):
+        return None
+    try:
+        mu, Y = sla.eigsh(_StandardForm(solver, sq), k=k, which="LM", tol=tol, ncv=ncv, maxiter=maxiter,
+                          v0=sq * v0)
+    except (sla.ArpackNoConvergence, sla.ArpackError, RuntimeError, ValueError):
+        return None
+    if not (np.all(np.isfinite(mu)) and np.all(np.isfinite(Y))) or np.any(mu == 0):
+        return None
+    evals, evecs = center + 1.0 / mu, Y / sq[:, None]
+    order = np.argsort(evals)
+    evals, evecs = evals[order], evecs[:, order]
+    if _inertia_missed(ldl, hdiag, mff, evals, sigma, tol) is not False:
+        return None
+    return evals, evecs
 
 
 INERTIA_MIN_PIVOT = 1e-10  # relative to the largest |pivot|: smaller ones make the sign count unreliable
@@ -232,9 +286,9 @@ def safe_sigma(mass: np.ndarray, potential: np.ndarray | None = None) -> float:
     return vmin + default_sigma(mass)
 
 
-def _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check=False, ldl=None):
+def _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check=False, ldl=None, center=None):
     if factorization == "ldl":
-        return _ldl_solve_once(Hff, mff, k, sigma, tol, ncv, maxiter, v0, check, ldl)
+        return _ldl_solve_once(Hff, mff, k, sigma, tol, ncv, maxiter, v0, check, ldl, center)
     A = (Hff - sigma * sp.diags(mff)).tocsc()
     with blas_threads_limit():
         OPinv = FACTORIZATIONS[factorization](A)
@@ -328,7 +382,7 @@ def _default_v0(n: int) -> np.ndarray:
 
 
 def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=None, ncv=None, maxiter=None,
-              check=True, ldl=None):
+              check=True, ldl=None, center=None):
     """Eigenpairs of the reduced system (free vertices only); see :func:`generalized_eigs`.
 
     Args:
@@ -342,6 +396,9 @@ def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=No
             :func:`_recover_missed`.
         ldl: with ``factorization="ldl"``, an :class:`LDLFactor` whose pattern is that of ``Hff``
             (its analysis is reused); default: a new one.
+        center: with ``factorization="ldl"`` and ``check``, first try a shift inside the wanted
+            range (:func:`_ldl_center_solve`; a guess from a previous, similar solve), accepted only
+            when the inertia count certifies the result; else the solve proceeds as without it.
 
     Returns:
         evals (k,) ascending, evecs (nf, k) mass-orthonormal.
@@ -360,7 +417,7 @@ def eigs_free(Hff, mff, k, sigma=None, tol=1e-8, factorization="cholespy", v0=No
     if v0 is None:
         v0 = _default_v0(nf)
     try:
-        evals, evecs = _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check, ldl)
+        evals, evecs = _solve_once(Hff, mff, k, sigma, tol, factorization, ncv, maxiter, v0, check, ldl, center)
     except (sla.ArpackNoConvergence, sla.ArpackError, RuntimeError, ValueError) as first:
         base = default_sigma(mff)
         sigma_r = min(sigma, 0.0) + 10.0 * base
@@ -438,6 +495,11 @@ def generalized_eigs(
     return evals, evecs
 
 
+# "ldl_v0": shift at this fraction of the way from the previous lambda_1 to lambda_k (below the
+# middle, so that lambda_1 stays nearer than lambda_{k+1}: 0.5 failed the certificate on 2 of 11
+# solves of a moving step at 10k vertices, 0.4 on none)
+CENTER_FRACTION = 0.4
+
 SOLVER_STRATEGIES = ("ldl_v0", "ldl", "cholespy", "splu", "cholespy_v0", "lobpcg")
 
 
@@ -453,9 +515,13 @@ class HamiltonianSolver:
       no mass products) with a qdldl LDL^T whose ordering and symbolic analysis are done once in
       the constructor (only the diagonal changes between solves: numeric refactorisation only),
       ARPACK started from the sum of the previous solve's eigenvectors, and the missed-eigenpair
-      check by an exact inertia count (one more numeric LDL^T): 2.5x faster than the baseline at
-      1.5k vertices, 2.1x at 10k (geometric means over 3 SHREC'16 shapes and both metrics, check
-      included; docs/foundation.md).
+      check by an exact inertia count (one more numeric LDL^T). From the second solve on (with
+      ``check``) the shift is first put inside the wanted range, 0.4 of the way from the previous
+      lambda_1 to lambda_k (about 42 instead of 54 ARPACK steps), and that result is kept only when
+      the inertia count certifies it (:func:`_ldl_center_solve`). 2.9x faster than the baseline
+      at 1.5k vertices, 2.4x at 10k (geometric means over 3 SHREC'16 shapes and both metrics,
+      check included; docs/foundation.md).
+    * ``"ldl_v0"`` with ``check=False``: no inertia count, hence no centred shift (2.6x / 2.3x).
     * ``"ldl"``: the same with the fixed-seed start vector every solve.
     * ``"cholespy"``: generalized shift-invert ARPACK, cholespy Cholesky of ``H - sigma M``
       (ordering and all) per solve (0.77x, both without ``check``, bench/results/spectral.json).
@@ -515,8 +581,12 @@ class HamiltonianSolver:
             fac = {"splu": "splu", "ldl": "ldl", "ldl_v0": "ldl"}.get(strat, "cholespy")
             warm = strat in ("cholespy_v0", "ldl_v0") and self._prev is not None
             v0 = self._prev[1].sum(axis=1) if warm else None
+            center = None
+            if warm and strat == "ldl_v0":
+                lam = self._prev[0]
+                center = float(lam[0] + CENTER_FRACTION * (lam[-1] - lam[0]))
             evals, evecs_f = eigs_free(Hff, self.mff, self.k, sigma, self.tol, fac, v0=v0, check=self.check,
-                                       ldl=self._ldl)
+                                       ldl=self._ldl, center=center)
         if strat in ("lobpcg", "cholespy_v0", "ldl_v0"):
             self._prev = (evals, evecs_f)
         self.n_solves += 1

@@ -161,3 +161,26 @@ def test_ldl_shift_inside_spectrum_retries(bumpy_disk):
         with pytest.warns(SpectralWarning, match="positive definite"):
             ev, _ = eigs_free(Wff, mff, 6, sigma=10.0, factorization="ldl", check=check)
         np.testing.assert_allclose(ev, ref, rtol=1e-8)
+
+
+def test_centred_fast_path_is_used_and_certified(bumpy_disk):
+    """ldl_v0 shifts into the wanted range after the first solve; its results equal the
+    below-the-spectrum solve, and a centre that returns the wrong eigenvalues is rejected."""
+    b = bumpy_disk
+    vs = moving_steps(b, b.mass, n=4)
+    fast = HamiltonianSolver(b.W, b.mass, 20, pinned=b.boundary, factorization="ldl_v0")
+    safe = HamiltonianSolver(b.W, b.mass, 20, pinned=b.boundary, factorization="ldl")
+    for v in vs:
+        np.testing.assert_allclose(fast.solve(v)[0], safe.solve(v)[0], rtol=1e-8)
+    assert fast._ldl.center_hits >= 2 and safe._ldl.center_hits == 0
+    free = ~b.boundary
+    Wff = b.W.tocsr()[free][:, free]
+    mff = b.mass[free]
+    Hff = Wff + sp.diags(mff * vs[0][free])
+    ref = scipy_reference(b, b.mass, vs[0], 20)
+    ldl = LDLFactor(Wff)
+    # a centre at the 20th eigenvalue: the 20 nearest are not the 20 smallest
+    ev, _ = eigs_free(Hff, mff, 20, sigma=safe_sigma(mff, vs[0][free]), tol=1e-6, factorization="ldl",
+                      ldl=ldl, center=float(ref[-1]))
+    np.testing.assert_allclose(ev, ref, rtol=1e-8)
+    assert ldl.center_misses == 1 and ldl.center_hits == 0
