@@ -202,19 +202,67 @@ def _ldl_solve_once(Hff, mff, k, sigma, tol, ncv, maxiter, v0, check, ldl, cente
         return _recover_missed(mff, evals, evecs, OPinv, sigma, tol, detected=bool(missed))
 
 
+_EPS23 = np.finfo(np.float64).eps ** (2.0 / 3.0)
+
+
+def _lanczos_extreme(op, n, k, tol, v0, m_max=None, check_every=3, first_check=12):
+    """The k eigenpairs of largest ``|mu|`` of a symmetric operator; None if not converged.
+
+    Lanczos without restarts, fully reorthogonalised (classical Gram-Schmidt twice: two passes of
+    matrix-vector products over the basis, cheaper than ARPACK's per-step work), tested every
+    ``check_every`` steps from step ``k + first_check`` on (k = 20 needed about 40) with ARPACK's criterion (Ritz estimate ``|beta_m s_mi| <= tol
+    max(|mu_i|, eps^(2/3))``). ``m_max`` (default ``3k + 20``) steps at most; a breakdown
+    (invariant subspace) also returns None: the caller then uses ARPACK.
+    """
+    from scipy.linalg import lapack
+
+    m_max = min(n, 3 * k + 20 if m_max is None else m_max)
+    nv = float(np.linalg.norm(v0))
+    if not np.isfinite(nv) or nv == 0 or m_max <= k:
+        return None
+    Q = np.empty((m_max + 1, n))
+    alpha, beta = np.empty(m_max), np.empty(m_max)
+    Q[0] = v0 / nv
+    for j in range(m_max):
+        w = op(Q[j])
+        Qj = Q[: j + 1]
+        h = Qj @ w
+        w -= h @ Qj
+        h2 = Qj @ w
+        w -= h2 @ Qj
+        alpha[j] = h[j] + h2[j]
+        b = float(np.linalg.norm(w))
+        beta[j] = b
+        m = j + 1
+        if not np.isfinite(b):
+            return None
+        if (m >= k + first_check and (m - k - first_check) % check_every == 0) or m == m_max:
+            theta, s, info = lapack.dstev(alpha[:m], beta[: m - 1], compute_v=1)
+            if info != 0:
+                return None
+            idx = np.argsort(np.abs(theta))[m - k:]
+            if np.all(np.abs(b * s[m - 1, idx]) <= tol * np.maximum(np.abs(theta[idx]), _EPS23)):
+                return theta[idx], (s[:, idx].T @ Q[:m]).T
+        if b <= 1e3 * np.finfo(np.float64).eps * float(np.max(np.abs(alpha[:m]))):
+            return None
+        Q[m] = w / b
+    return None
+
+
 CENTER_BACKWARD_ERROR = 1e-10  # largest accepted normwise backward error of the indefinite LDL^T solve
 
 
 def _ldl_center_solve(Hff, hdiag, mff, sq, k, sigma, center, tol, ncv, maxiter, v0, ldl):
     """Shift-invert around ``center`` inside the wanted range, certified by inertia; None if not.
 
-    ``S = M^1/2 (H - center M)^-1 M^1/2`` is indefinite; ARPACK's ``which="LM"`` returns the k
-    eigenvalues nearest ``center``. They are the k smallest when ``center`` lies below the middle of
-    ``lambda_1`` and ``lambda_{k+1}`` (the caller puts it at 0.4 of the way from the previous
-    solve's ``lambda_1`` to its ``lambda_k``), which needs about 42 instead of 54 ARPACK steps.
+    ``S = M^1/2 (H - center M)^-1 M^1/2`` is indefinite; its k eigenvalues of largest ``|mu|``
+    (:func:`_lanczos_extreme`, ARPACK's criterion; ARPACK's ``which="LM"`` gave the same) are the
+    k eigenvalues nearest ``center``. They are the k smallest when ``center`` lies below the middle
+    of ``lambda_1`` and ``lambda_{k+1}`` (the caller puts it at 0.4 of the way from the previous
+    solve's ``lambda_1`` to its ``lambda_k``), which needs about 40 instead of 54 steps.
     Accepted only if (1) the unpivoted LDL^T of the indefinite ``H - center M`` solves a fixed
-    random system with normwise backward error below :data:`CENTER_BACKWARD_ERROR`, (2) ARPACK
-    converges to finite pairs, and (3) the inertia count of :func:`_inertia_missed` proves that no
+    random system with normwise backward error below :data:`CENTER_BACKWARD_ERROR`, (2) the
+    Lanczos iteration converges to finite pairs, and (3) the inertia count of :func:`_inertia_missed` proves that no
     eigenvalue below the largest found one (minus the merge threshold) is missing, i.e. that the
     result is the k smallest. Otherwise None: the caller solves below the spectrum.
     """
@@ -228,11 +276,10 @@ def _ldl_center_solve(Hff, hdiag, mff, sq, k, sigma, center, tol, ncv, maxiter, 
             and np.linalg.norm(r, np.inf) <= CENTER_BACKWARD_ERROR * (anorm * np.linalg.norm(x, np.inf)
                                                                       + np.linalg.norm(b, np.inf))):
         return None
-    try:
-        mu, Y = sla.eigsh(_StandardForm(solver, sq), k=k, which="LM", tol=tol, ncv=ncv, maxiter=maxiter,
-                          v0=sq * v0)
-    except (sla.ArpackNoConvergence, sla.ArpackError, RuntimeError, ValueError):
+    out = _lanczos_extreme(_StandardForm(solver, sq)._matvec, mff.size, k, tol, sq * v0)
+    if out is None:
         return None
+    mu, Y = out
     if not (np.all(np.isfinite(mu)) and np.all(np.isfinite(Y))) or np.any(mu == 0):
         return None
     evals, evecs = center + 1.0 / mu, Y / sq[:, None]

@@ -184,3 +184,20 @@ def test_centred_fast_path_is_used_and_certified(bumpy_disk):
                       ldl=ldl, center=float(ref[-1]))
     np.testing.assert_allclose(ev, ref, rtol=1e-8)
     assert ldl.center_misses == 1 and ldl.center_hits == 0
+
+
+def test_lanczos_extreme_matches_dense():
+    """The centred path's Lanczos: the k eigenvalues of largest |mu| of a symmetric indefinite
+    matrix (both ends of the spectrum), against a dense solver; None when it cannot converge."""
+    rng = np.random.default_rng(5)
+    n, k = 300, 12
+    Qm, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    mu = np.concatenate([-1.0 / np.linspace(1, 3, 5), 1.0 / np.linspace(1, 4, 7), rng.uniform(-0.1, 0.1, n - 12)])
+    A = (Qm * mu) @ Qm.T
+    out = spectra._lanczos_extreme(lambda y: A @ y, n, k, 1e-10, np.ones(n))
+    assert out is not None
+    theta, Y = out
+    want = mu[np.argsort(np.abs(mu))[-k:]]
+    np.testing.assert_allclose(np.sort(theta), np.sort(want), rtol=1e-10)
+    np.testing.assert_allclose(np.linalg.norm(A @ Y - Y * theta, axis=0), 0, atol=1e-8)
+    assert spectra._lanczos_extreme(lambda y: A @ y, n, k, 1e-10, np.ones(n), m_max=k + 1) is None
