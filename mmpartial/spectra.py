@@ -16,8 +16,9 @@ Every eigenvalue is at least ``min(v)`` (W is positive semi-definite), so
   sparsity pattern (:class:`LDLFactor`); each solve only refactors numerically. The
   missed-eigenpair check counts the eigenvalues below the largest found one exactly, by the
   inertia (Sylvester) of one more LDL^T of ``H - tau M``. With a guess of the spectrum (the
-  previous solve's), the shift may be placed inside the wanted range (fewer ARPACK steps); that
-  result is used only when the inertia count certifies it as the k smallest.
+  previous solve's), the shift may be placed inside the wanted range and the k eigenvalues
+  nearest to it found by a Lanczos iteration written here (fewer steps than ARPACK below the
+  spectrum); that result is used only when the inertia count certifies it as the k smallest.
 * ``"cholespy"`` (the default of :func:`generalized_eigs`): ARPACK's generalized shift-invert mode
   with a cholespy/CHOLMOD Cholesky of ``H - sigma M``, ordering recomputed every solve.
 * ``"splu"``: the same with scipy's LU (what ``eigsh`` uses by default; the benchmark baseline).
@@ -127,6 +128,8 @@ class LDLFactor:
         self.indices, self.indptr = U.indices, U.indptr
         self.offdiag = U.data.copy()
         self.center_hits = self.center_misses = 0  # centred fast path (HamiltonianSolver "ldl_v0")
+        off = A - sp.diags(A.diagonal())
+        self.offdiag_abs_rowsum = np.asarray(abs(off).sum(axis=1)).ravel()  # for |A|_inf bounds
         self.diagpos = U.indptr[1:] - 1  # sorted upper CSC: the diagonal closes each column
         if not np.array_equal(U.indices[self.diagpos], np.arange(n)):
             raise SpectralError("could not locate the diagonal of the LDL pattern")
@@ -271,7 +274,7 @@ def _ldl_center_solve(Hff, hdiag, mff, sq, k, sigma, center, tol, ncv, maxiter, 
     b = _default_v0(mff.size)
     x = solver.solve(b)
     r = Hff @ x - (center * mff) * x - b
-    anorm = float(np.max(abs(Hff) @ np.ones(mff.size))) + abs(center) * float(np.max(mff))  # >= |A|_inf
+    anorm = float(np.max(ldl.offdiag_abs_rowsum + np.abs(A_diag)))  # |H - center M|_inf
     if not (np.all(np.isfinite(x))
             and np.linalg.norm(r, np.inf) <= CENTER_BACKWARD_ERROR * (anorm * np.linalg.norm(x, np.inf)
                                                                       + np.linalg.norm(b, np.inf))):
@@ -564,11 +567,12 @@ class HamiltonianSolver:
       ARPACK started from the sum of the previous solve's eigenvectors, and the missed-eigenpair
       check by an exact inertia count (one more numeric LDL^T). From the second solve on (with
       ``check``) the shift is first put inside the wanted range, 0.4 of the way from the previous
-      lambda_1 to lambda_k (about 42 instead of 54 ARPACK steps), and that result is kept only when
-      the inertia count certifies it (:func:`_ldl_center_solve`). 2.9x faster than the baseline
-      at 1.5k vertices, 2.4x at 10k (geometric means over 3 SHREC'16 shapes and both metrics,
-      check included; docs/foundation.md).
-    * ``"ldl_v0"`` with ``check=False``: no inertia count, hence no centred shift (2.6x / 2.3x).
+      lambda_1 to lambda_k, solved by a fully reorthogonalised Lanczos iteration (about 40
+      instead of 54 steps), and that result is kept only when the inertia count certifies it
+      (:func:`_ldl_center_solve`). 3.0x faster than the baseline at 1.5k vertices, 2.8x at 10k
+      (geometric means over 3 SHREC'16 shapes and both metrics, check included;
+      docs/foundation.md).
+    * ``"ldl_v0"`` with ``check=False``: no inertia count, hence no centred shift (2.6x / 2.25x).
     * ``"ldl"``: the same with the fixed-seed start vector every solve.
     * ``"cholespy"``: generalized shift-invert ARPACK, cholespy Cholesky of ``H - sigma M``
       (ordering and all) per solve (0.77x, both without ``check``, bench/results/spectral.json).
