@@ -50,6 +50,7 @@ REPO = Path(__file__).resolve().parents[1]
 INITS = ("learned", "onnx", "multistart", "gt-corrupt", "none")
 REFINES = ("dual", "lbo", "si", "zoomout", "off")
 DATASETS = ("shrec16", "pairs", "synthetic")
+BACKENDS = ("loky", "dask")
 DEFAULTS = {
     "name": "default", "dataset": "shrec16", "root": "../shared/data/shrec16", "synthetic": {},
     "decimate": None, "classes": None, "names": None, "limit_per_class": None,
@@ -60,6 +61,7 @@ DEFAULTS = {
     "refine_config": None, "refine_settings": {}, "zoomout": {},
     "baselines": {"n_draws": 10, "seed": 0},
     "cache": None, "threads": 1, "jobs": 1, "shard": None, "progress": True,
+    "backend": "loky", "scheduler": None,
     "out": "runs/eval/{name}/{init}-{refine}{dec}",
 }
 
@@ -147,6 +149,10 @@ def check_settings(cfg: dict) -> dict:
         raise EvalError(f"gt_corrupt.kind must be dilate, erode or blob, got {kind!r}")
     cfg["shard"] = parse_shard(cfg["shard"])
     cfg["jobs"] = int(cfg["jobs"])
+    if cfg["backend"] not in BACKENDS:
+        raise EvalError(f"backend must be one of {BACKENDS}, got {cfg['backend']!r}")
+    if cfg["scheduler"] is not None and cfg["backend"] != "dask":
+        raise EvalError("scheduler is an address for backend dask (e.g. tcp://head:8786 or local:4)")
     return cfg
 
 
@@ -530,25 +536,47 @@ def run(cfg: dict, force: bool = False, log=print) -> dict:
     return summarize(out)
 
 
+def _dask_client(scheduler, jobs: int):
+    """A dask.distributed Client: ``local:N`` (or None) starts a LocalCluster of N (``jobs``) single-
+    threaded worker processes on this machine; anything else is a scheduler address (``tcp://...``)."""
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler is None or str(scheduler).startswith("local"):
+        n = int(str(scheduler).split(":", 1)[1]) if scheduler and ":" in str(scheduler) else max(1, jobs)
+        return Client(LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None))
+    return Client(str(scheduler))
+
+
 def _run_jobs(todo, cfg, models, key, shas) -> None:
+    """Evaluate ``todo`` (sample, record path) serially, with joblib processes on this machine
+    (``jobs > 1``), or on a Dask cluster through joblib's Dask backend (``backend: dask``; the
+    workers write the records, so ``out`` must be on storage they share, e.g. NFS on a cluster)."""
     from tqdm import tqdm
 
     if not todo:
         return
     bar = tqdm(total=len(todo), desc="shapes", disable=not cfg["progress"], dynamic_ncols=True)
-    if cfg["jobs"] > 1:
+
+    def done(rec):
+        bar.set_postfix_str(f"{rec['name']} IoU {rec['iou']:.3f}")
+        bar.update()
+
+    calls = [(s, cfg, models.get(s.fold), key, p, shas.get(s.fold)) for s, p in todo]
+    if cfg["backend"] == "dask":
+        import joblib
+
+        with _dask_client(cfg["scheduler"], cfg["jobs"]) as client, joblib.parallel_config(backend="dask"):
+            for rec in joblib.Parallel(n_jobs=-1)(joblib.delayed(_job)(*c) for c in calls):
+                done(rec)
+            client.close()
+    elif cfg["jobs"] > 1:
         from joblib import Parallel, delayed
 
-        gen = Parallel(n_jobs=cfg["jobs"], return_as="generator_unordered")(
-            delayed(_job)(s, cfg, models.get(s.fold), key, p, shas.get(s.fold)) for s, p in todo)
-        for rec in gen:
-            bar.set_postfix_str(f"{rec['name']} IoU {rec['iou']:.3f}")
-            bar.update()
+        for rec in Parallel(n_jobs=cfg["jobs"], return_as="generator_unordered")(delayed(_job)(*c) for c in calls):
+            done(rec)
     else:
-        for s, p in todo:
-            rec = _job(s, cfg, models.get(s.fold), key, p, shas.get(s.fold))
-            bar.set_postfix_str(f"{rec['name']} IoU {rec['iou']:.3f}")
-            bar.update()
+        for c in calls:
+            done(_job(*c))
     bar.close()
 
 

@@ -151,3 +151,21 @@ def test_folds_can_be_added_to_a_folder(models, tmp_path, capsys):
     assert run(out, "--fold", "all", "--init", "learned", "--refine", "off",
                "--checkpoint", str(other / "fold{fold}.ckpt")) == 0
     assert "4 already done, 2 to do" in capsys.readouterr().err
+
+
+def test_dask_cluster_gives_the_same_records(models, tmp_path):
+    """backend dask on a local 2-worker cluster (processes): per-shape records equal the serial run's."""
+    pytest.importorskip("dask.distributed")
+    serial, dask = tmp_path / "serial", tmp_path / "dask"
+    common = ["--init", "learned", "--checkpoint", str(models / "fold{fold}.ckpt"), "--refine", "off",
+              "--fold", "all"]
+    assert run(serial, *common) == 0
+    assert run(dask, *common, "--backend", "dask", "--scheduler", "local:2") == 0
+    skip = {"init_s", "refine_s", "total_s", "init_operator_s", "init_network_s"}
+    a = {p.name: json.loads(p.read_text()) for p in (serial / "per_shape").glob("*.json")}
+    b = {p.name: json.loads(p.read_text()) for p in (dask / "per_shape").glob("*.json")}
+    assert a.keys() == b.keys() and len(a) == 6
+    for name in a:
+        assert {k: v for k, v in a[name].items() if k not in skip} == {k: v for k, v in b[name].items()
+                                                                      if k not in skip}, name
+    assert run(tmp_path / "x", *common, "--backend", "ray") == 2  # unknown backend: a clear error
