@@ -439,19 +439,19 @@ def parity(net, onnx_path, pairs) -> dict:
 
 # ----------------------------------------------------------------------------- shipped models
 
+SHIPPED_DIR = Path(__file__).resolve().parent / "models" / "shipped"
+
+
 def shipped_model(kind: str = "onnx", name: str | None = None) -> Path | None:
-    """The shipped model to use by default: ``$MMPARTIAL_MODEL``, else ``checkpoints/<name>.<kind>``
-    with name ``all`` (trained on all CUTS shapes) or, failing that, ``fold0``; None if none exists."""
+    """The model to use by default: ``$MMPARTIAL_MODEL``, else the package's own
+    ``mmpartial/models/shipped/<name>.<onnx|ckpt>`` (name ``default``: see ``SHIPPED.md`` there for
+    what it is and how it was trained); None if neither exists. Installed with the package (package
+    data), so a non-editable ``pip install .`` has it too."""
     env = os.environ.get("MMPARTIAL_MODEL")
     if env:
         return Path(env)
-    ext = {"onnx": ".onnx", "torch": ".ckpt"}[kind]
-    for folder in (REPO / "checkpoints", Path.cwd() / "checkpoints"):
-        for stem in ([name] if name else ["all", "fold0"]):
-            p = folder / f"{stem}{ext}"
-            if p.is_file():
-                return p
-    return None
+    p = SHIPPED_DIR / f"{name or 'default'}{dict(onnx='.onnx', torch='.ckpt')[kind]}"
+    return p if p.is_file() else None
 
 
 def make_initializer(model, cache=None, threshold: float = 0.5, threads: int | None = None) -> Initializer:

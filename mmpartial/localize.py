@@ -427,7 +427,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         if initializer is None:
             m = model or shipped_model("onnx") or shipped_model("torch")
             if m is None:
-                raise LocalizeError("no shipped model found (checkpoints/all.onnx or checkpoints/fold0.onnx); "
+                raise LocalizeError("no shipped model found (mmpartial/models/shipped/default.onnx, or $MMPARTIAL_MODEL); "
                                     "pass --model M.onnx|M.ckpt, or use --init multistart (no network)")
             from .cache import OperatorCache
 
@@ -510,7 +510,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         from .scores import trivial_baselines
 
         b = trivial_baselines(gt_mask, mass=mass, F=full.F, V=full.V)
-        summary["baselines"] = {"all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"]}
+        summary.setdefault("baselines", {"all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"]})
 
     def write():
         tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
@@ -572,7 +572,7 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
     _prepare_out(out, force, _is_demo_dir)
     if init == "network" and model is None and initializer is None and shipped_model("onnx") is None \
             and shipped_model("torch") is None:
-        print("mmpartial demo: no shipped model found (checkpoints/all.onnx or fold0.onnx): running the axiomatic "
+        print("mmpartial demo: no shipped model found (mmpartial/models/shipped/default.onnx): running the axiomatic "
               "multi-start refinement instead (no network); pass --model to use one", file=sys.stderr)
         init = "multistart"
     if not quiet:

@@ -53,7 +53,80 @@ def generalisation_subjects() -> str:
     return "\n".join(rows)
 
 
-TABLES = {"generalisation": generalisation, "generalisation_subjects": generalisation_subjects}
+def demo() -> str:
+    rows = ["| `mmpartial demo` | IoU | network alone | all-ones | random region | wall time |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for init in ("network", "multistart"):
+        path = REPO / "reports" / "demo" / f"{init}.json"
+        if not path.is_file():
+            continue
+        d = json.loads(path.read_text())
+        alone = (d.get("init_scores") or {}).get("iou")
+        b = d["baselines"]
+        rows.append(f"| `--init {init}` | **{_f(d['iou'])}** | {_f(alone)} | {_f(b['all_ones_iou'])} | "
+                    f"{_f(b['random_region_iou'])} | {d['total_seconds']:.0f} s |")
+    return "\n".join(rows)
+
+
+def solver() -> str:
+    d = _load("bench/results/hamiltonian_solve.json")["summary"]
+    rows = ["| repeated Hamiltonian solve, k = 20, both metrics (`bench/hamiltonian_solve.py`) | speed-up vs baseline "
+            "(geometric mean, worst case) | max relative eigenvalue difference |", "| --- | --- | --- |"]
+    for key, label in (("coarse", "about 1.5k vertices"), ("full", "10k vertices")):
+        for strat in ("ldl_v0+check (default)", "cholespy_v0+check (previous default)"):
+            v = d[f"{key}/{strat}"]
+            rows.append(f"| {label}, {strat} | {v['geomean_speedup_vs_baseline']:.2f}× "
+                        f"({v['min_speedup_vs_baseline']:.2f}×) | {v['max_rel_diff_to_baseline']:.1e} |")
+    return "\n".join(rows)
+
+
+CUTS_ROWS = (  # setting in reports/eval/summary.json, label, paper's number
+    ("network-alone", "network mask alone (shipped checkpoints)", "(DPFM lower)"),
+    ("learned-dual", "network + dual-spectra refinement", "0.705"),
+    ("learned-zoomout", "network features + ZoomOut (standard refinement)", ""),
+    ("multistart-dual", "41-start axiomatic, dual (20 + 20)", "≈ 0.75"),
+    ("multistart-lbo", "41-start axiomatic, LBO only (40)", "0.71"),
+    ("multistart-si", "41-start axiomatic, SI only (40)", "0.70"),
+    ("multistart-dual-wide", "41-start dual, wider search (10 screening iterations, keep 6)", "≈ 0.75"),
+)
+
+
+def cuts() -> str:
+    s = _load("reports/eval/summary.json")["settings"]
+    first = s["network-alone"]
+    best = max(v["mean"]["iou"] for v in s.values())
+    folds = ("0", "1", "2")
+    rows = ["| setting | mean IoU | fold 0 | fold 1 | fold 2 | paper |", "| --- | --- | --- | --- | --- | --- |"]
+    for key, label in (("all_ones_iou", "all-ones mask (baseline)"),
+                       ("random_region_iou", "random region of the right area (baseline)")):
+        rows.append(f"| {label} | {_f(first['mean'][key])} | "
+                    + " | ".join(_f(first["per_fold"][f][key]) for f in folds) + " | |")
+    for name, label, paper in CUTS_ROWS:
+        v = s[name]
+        mean = _f(v["mean"]["iou"])
+        mean = f"**{mean}**" if v["mean"]["iou"] == best else mean
+        rows.append(f"| {label} | {mean} | " + " | ".join(_f(v["per_fold"][f]["iou"]) for f in folds)
+                    + f" | {paper} |")
+    return "\n".join(rows)
+
+
+def density() -> str:
+    s = _load("reports/eval/density/summary.json")["settings"]
+    rows = ["| vertices kept | 100 % | 50 % | 25 % | 10 % |", "| --- | --- | --- | --- | --- |"]
+    for name, label in (("network-alone", "network alone"), ("learned-zoomout", "network features + ZoomOut"),
+                        ("learned-dual", "network + dual refinement")):
+        vals = [s[name + suffix]["mean"]["iou"] for suffix in ("", "-dec50", "-dec25", "-dec10")]
+        rows.append(f"| {label} | " + " | ".join(_f(v) for v in vals) + " |")
+    a = [v["mean"]["all_ones_iou"] for v in s.values()]
+    r = [v["mean"]["random_region_iou"] for v in s.values()]
+    same = max(a) - min(a) < 5e-4 and max(r) - min(r) < 5e-4
+    rows.append("")
+    rows.append(f"(all-ones {_f(a[0])}, random region {_f(r[0])}" + (" at every density.)" if same else
+                " at full density; they vary with density: see the JSON.)"))
+    return "\n".join(rows)
+
+
+TABLES = {"cuts": cuts, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

@@ -120,11 +120,16 @@ def test_export_cli(exported, tmp_path, capsys):
     assert "no such checkpoint" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("fold", ["0", "1", "2", "all"])
+@pytest.mark.parametrize("fold", ["0", "1", "2", "all", "default"])
 def test_shipped_onnx_matches_its_checkpoint(fold):
     ckpt, onnx_path = REPO / "checkpoints" / f"fold{fold}.ckpt", REPO / "checkpoints" / f"fold{fold}.onnx"
     if fold == "all":
         ckpt, onnx_path = REPO / "checkpoints" / "all.ckpt", REPO / "checkpoints" / "all.onnx"
+    if fold == "default":  # the package's own default model
+        from mmpartial.export import shipped_model
+
+        ckpt, onnx_path = shipped_model("torch"), shipped_model("onnx")
+        assert ckpt is not None and onnx_path is not None, "the package ships no default model"
     if not (ckpt.is_file() and onnx_path.is_file()):
         pytest.skip(f"{ckpt.name} / {onnx_path.name} not shipped")
     ti, oi = TorchInitializer(ckpt), OnnxInitializer(onnx_path, providers=["CPUExecutionProvider"])
@@ -146,3 +151,19 @@ def test_onnx_initializer_is_deterministic_with_threads(exported):
     for _ in range(3):
         again = oi.logits(pair.tensors)
         assert all(np.array_equal(a, b) for a, b in zip(first, again))
+
+
+@pytest.mark.slow
+def test_a_built_wheel_carries_the_default_model(tmp_path):
+    """A non-editable install gets the model: it is package data of the wheel."""
+    import subprocess
+    import sys
+    import zipfile
+
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
+                    str(tmp_path), str(REPO)], check=True, capture_output=True)
+    wheel = next(tmp_path.glob("mmpartial-*.whl"))
+    names = zipfile.ZipFile(wheel).namelist()
+    for f in ("mmpartial/models/shipped/default.onnx", "mmpartial/models/shipped/default.ckpt",
+              "mmpartial/models/shipped/SHIPPED.md"):
+        assert f in names, f"{f} missing from {wheel.name}"

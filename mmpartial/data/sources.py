@@ -86,9 +86,10 @@ def load_subjects(tosca=None, null_root=None, n_vertices: int = 6000, cache=None
     subjects = set(subjects or SUBJECTS)
     out = {s: {"poses": [], "null": []} for s in sorted(subjects)}
     if tosca is not None:
-        from .tosca import load_tosca
+        from .tosca import class_from_name, list_shapes, load_tosca
 
-        shapes = [s for s in load_tosca(tosca) if s.cls in subjects]
+        names = [p.stem for p in list_shapes(tosca) if class_from_name(p.stem) in subjects]
+        shapes = load_tosca(tosca, names=names)
         for subject, meshes in subject_poses(shapes, n_vertices, cache).items():
             out[subject]["poses"] = meshes
     if null_root is not None:

@@ -76,6 +76,20 @@ def load_setting(runs: Path, pattern: str, meta: dict) -> list[dict]:
     return rows
 
 
+def validation_curves(runs_root: Path) -> dict:
+    """Validation IoU per epoch of every training under ``runs/`` that the protocol used: the design
+    study (procedural validation subjects), the shipped recipe and the leave-one-subject-out models
+    (engine validation pairs of their training subjects), from Lightning's metrics.csv."""
+    import csv
+
+    out = {}
+    for metrics in sorted(runs_root.glob("**/foldall/version_0/metrics.csv")):
+        rows = [r for r in csv.DictReader(metrics.open()) if r.get("val_iou")]
+        name = str(metrics.relative_to(runs_root).parent.parent.parent)
+        out[name] = [{"epoch": int(r["epoch"]), "val_iou": float(r["val_iou"])} for r in rows]
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--runs", default=str(REPO / "runs" / "eval"))
@@ -108,6 +122,11 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "per_shape.jsonl").write_text("\n".join(lines) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    curves_v = validation_curves(runs.parent)
+    (out / "validation_curves.json").write_text(json.dumps(
+        {"note": "val_iou per epoch; design/*: procedural validation subjects (validation: synthetic); "
+                 "train-engine and loso/*: engine validation pairs of the training subjects (seed 1000)",
+         "curves": curves_v}, indent=1))
     if curves:
         from mmpartial.scores import plot_cumulative_iou
 

@@ -15,7 +15,7 @@ for s in "$@"; do
       --data.holdout_subjects "[$s]" --data.sources.pairs_per_subject $PAIRS --trainer.max_epochs $EPOCHS \
       --checkpoint.export_dir runs/loso/ckpt --checkpoint.name loso_$s.ckpt --output.dir runs/loso/train/$s
   fi
-  for refine in off zoomout; do
+  for refine in off zoomout dual; do
     $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine $refine \
       --checkpoint $ck --name loso_$s --out "runs/eval/loso/$s/learned-$refine" --progress false
   done

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Every command behind reports/generalisation/ and README's out-of-distribution tables, in order.
+# Resumable: trainings with a checkpoint and evaluations with records are skipped.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+PY=${PY:-.venv/bin/python}
+SUBJECTS="cat centaur david dog horse michael victoria wolf"
+# 1. the shipped recipe (about 40 min on this machine at load 3-5)
+[ -f checkpoints/engine.ckpt ] || $PY train.py --config configs/train/engine.yaml --fold all --no-progress \
+  --data.sources.pairs_per_subject 48 --trainer.max_epochs 12
+# 2. training-side validation of the candidates, then the default model
+$PY reports/generalisation/validate.py old_all=checkpoints/all.ckpt engine_v1=checkpoints/engine.ckpt
+$PY reports/generalisation/ship.py engine_v1
+# 3. leave-one-subject-out: test sets (seed 7), 8 trainings, network alone / ZoomOut
+bash reports/generalisation/loso.sh $SUBJECTS
+for s in $SUBJECTS; do
+  # the default pipeline's refinement on the held-out model's masks
+  $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine dual \
+    --checkpoint runs/loso/ckpt/loso_$s.ckpt --name loso_$s --out runs/eval/loso/$s/learned-dual --progress false
+  # references on the same pairs: the previous shipped model and the new one (not leave-one-out)
+  $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine off \
+    --checkpoint checkpoints/all.ckpt --name old_$s --out runs/eval/ood-old/$s/learned-off --progress false
+  $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine off \
+    --checkpoint mmpartial/models/shipped/default.ckpt --name shipped_$s --out runs/eval/ood-shipped/$s/learned-off \
+    --progress false
+done
+# 4. the synthetic benchmark with the default model (network alone and + ZoomOut)
+for refine in off zoomout; do
+  # make_benchmark(seed=0) with its defaults: 3 classes x 2 poses x 2 partials, 2000 vertices
+  $PY eval.py --config configs/eval/synthetic.yaml --init learned --refine $refine \
+    --synthetic "{seed: 0, n_classes: 3, poses_per_class: 2, partials_per_pose: 2, n_vertices: 2000}" \
+    --baselines.n_draws 10 --checkpoint mmpartial/models/shipped/default.ckpt \
+    --out runs/eval/synthetic-default/learned-$refine --progress false
+done
+mkdir -p reports/generalisation/synthetic
+$PY eval.py --collect runs/eval/synthetic-default/learned-off runs/eval/synthetic-default/learned-zoomout \
+  --labels network zoomout --out reports/generalisation/synthetic
+# 5. tables
+$PY reports/generalisation/collect.py
+bash reports/demo/run.sh
+$PY reports/tables.py
