@@ -126,7 +126,38 @@ def density() -> str:
     return "\n".join(rows)
 
 
-TABLES = {"cuts": cuts, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects}
+def refinement() -> str:
+    d = _load("reports/refinement/summary.json")["corrupted_ground_truth"]
+    rows = ["| initial mask | initial mean IoU | refined mean IoU | gain ± s.e. | shapes improved |",
+            "| --- | --- | --- | --- | --- |"]
+    for key, label in (("erode3", "eroded by 3 rings"), ("dilate3", "dilated by 3 rings"),
+                       ("blob20", "20 % of the area moved to a wrong blob")):
+        v = d[key]
+        gain, sem = v["gain_tuned_rule"], v["gain_sem_tuned_rule"]
+        refined = _f(v["refined_mean_iou_tuned_rule"])
+        noise = abs(gain) < 2 * sem
+        refined = refined if noise else f"**{refined}**"
+        n = v["n_shapes"]
+        rows.append(f"| {label} | {_f(v['initial_mean_iou'])} | {refined} | {gain:+.3f} ± {sem:.3f}"
+                    + (" (within noise)" if noise else "") + f" | {round(v['improved_fraction_tuned_rule'] * n)} / {n} |")
+    return "\n".join(rows)
+
+
+def tosca() -> str:
+    d = _load("reports/tosca/summary.json")["per_descriptor"]
+    rows = ["| descriptor (k = 20, alpha = 0.33) | 1-NN accuracy | mAP | separation ratio |",
+            "| --- | --- | --- | --- |"]
+    best_nn, best_map = max(v["nn_accuracy"] for v in d.values()), max(v["map"] for v in d.values())
+    for key, label in (("lbo", "LBO only"), ("si", "SI-LBO only"), ("both", "both (dual spectrum)"),
+                       ("sfm", "self functional map")):
+        v = d[key]
+        nn = f"**{_f(v['nn_accuracy'])}**" if v["nn_accuracy"] == best_nn else _f(v["nn_accuracy"])
+        mp = f"**{_f(v['map'])}**" if v["map"] == best_map else _f(v["map"])
+        rows.append(f"| {label} | {nn} | {mp} | {_f(v['separation'])} |")
+    return "\n".join(rows)
+
+
+TABLES = {"cuts": cuts, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

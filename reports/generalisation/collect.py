@@ -86,6 +86,8 @@ def validation_curves(runs_root: Path) -> dict:
     for metrics in sorted(runs_root.glob("**/foldall/version_0/metrics.csv")):
         rows = [r for r in csv.DictReader(metrics.open()) if r.get("val_iou")]
         name = str(metrics.relative_to(runs_root).parent.parent.parent)
+        if not name.startswith(("design/", "loso/train/", "train-engine")):
+            continue
         out[name] = [{"epoch": int(r["epoch"]), "val_iou": float(r["val_iou"])} for r in rows]
     return out
 
