@@ -27,16 +27,39 @@ def _load(rel: str) -> dict:
     return json.loads((REPO / rel).read_text())
 
 
+GEN_LABELS = {  # setting of reports/generalisation/summary.json -> README label
+    "loso_network": "leave-one-subject-out model, network alone",
+    "loso_zoomout": "leave-one-subject-out model + ZoomOut",
+    "loso_dual": "leave-one-subject-out model + dual refinement (the default pipeline)",
+    "old_all_network": "previous default (`all.ckpt`, CUTS of all subjects), network alone",
+    "shipped_network": "new default (all subjects' other draws and poses: not held out), network alone",
+}
+
+
 def generalisation() -> str:
     s = _load("reports/generalisation/summary.json")["settings"]
-    rows = ["| setting | pairs | mean IoU | " + " | ".join(KINDS) + " | worst subject | all-ones | random region |",
-            "| --- | --- | --- | " + " | ".join("---" for _ in KINDS) + " | --- | --- | --- |"]
+    first = next(iter(s.values()))
+    rows = ["| setting (same 128 pairs) | mean IoU | " + " | ".join(KINDS) + " | worst subject |",
+            "| --- | --- | " + " | ".join("---" for _ in KINDS) + " | --- |"]
+    for key, label in (("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)")):
+        rows.append(f"| {label} | {_f(first[key])} | "
+                    + " | ".join(_f(first["per_kind"].get(k, {}).get(key)) for k in KINDS) + " | |")
     for name, v in s.items():
         kinds = [_f(v["per_kind"].get(k, {}).get("iou")) for k in KINDS]
-        base = [_f(v["per_kind"].get(k, {}).get("all_ones_iou")) for k in KINDS]
-        rows.append(f"| {name} | {v['n_pairs']} | **{_f(v['iou'])}** | " + " | ".join(kinds)
-                    + f" | {_f(v['min_subject_iou'])} | {_f(v['all_ones_iou'])} | {_f(v['random_region_iou'])} |")
-        rows.append(f"| ↳ all-ones per kind | | | " + " | ".join(base) + " | | | |")
+        rows.append(f"| {GEN_LABELS.get(name, name)} | {_f(v['iou'])} | " + " | ".join(kinds)
+                    + f" | {_f(v['min_subject_iou'])} |")
+    return "\n".join(rows)
+
+
+def synthetic() -> str:
+    s = _load("reports/generalisation/synthetic/summary.json")["settings"]
+    first = next(iter(s.values()))["mean"]
+    rows = ["| `make_benchmark(seed=0)`, 12 pairs, default model | mean IoU |", "| --- | --- |",
+            f"| all-ones mask (baseline) | {_f(first['all_ones_iou'])} |",
+            f"| random region (baseline) | {_f(first['random_region_iou'])} |"]
+    for name, label in (("network", "network alone"), ("zoomout", "network features + ZoomOut")):
+        if name in s:
+            rows.append(f"| {label} | {_f(s[name]['mean']['iou'])} |")
     return "\n".join(rows)
 
 
@@ -157,7 +180,7 @@ def tosca() -> str:
     return "\n".join(rows)
 
 
-TABLES = {"cuts": cuts, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects}
+TABLES = {"synthetic": synthetic, "cuts": cuts, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

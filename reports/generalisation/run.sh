@@ -37,5 +37,6 @@ $PY eval.py --collect runs/eval/synthetic-default/learned-off runs/eval/syntheti
   --labels network zoomout --out reports/generalisation/synthetic
 # 5. tables
 $PY reports/generalisation/collect.py
+$PY reports/generalisation/pictures.py
 bash reports/demo/run.sh
 $PY reports/tables.py
