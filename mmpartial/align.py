@@ -64,6 +64,8 @@ class RefineConfig:
         computing its targets (so both spectra carry the same discretisation error); "full" keeps it.
     eig_tol: ARPACK tolerance.
     optimizer: one of OPTIMIZERS; max_iter / max_seconds: caps; gtol: gradient tolerance.
+    stall_window, stall_rtol: the stopping rule: stop once the best cost has fallen by less than
+        ``stall_rtol`` (relative) over the last ``stall_window`` iterations (None: only the caps).
     adam_lr: Adam's step on x.
     x_in / x_out: initial x inside / outside the initial mask; start_x_in: inside value of the
         multi-start potentials (lower, so that screening starts from a meaningful cost).
@@ -98,6 +100,8 @@ class RefineConfig:
     max_iter: int = 150
     max_seconds: float = 60.0
     gtol: float = 1e-7
+    stall_window: int | None = None
+    stall_rtol: float = 1e-3
     adam_lr: float = 0.1
     x_in: float = -2.0
     x_out: float = 1.0
@@ -130,6 +134,9 @@ class RefineConfig:
             raise ValueError(f"select must be 'shot' or 'cost', got {self.select!r}")
         if self.k < 1 or self.c <= 0:
             raise ValueError(f"need k >= 1 and c > 0, got k={self.k}, c={self.c}")
+        if self.stall_window is not None and (int(self.stall_window) < 1 or not self.stall_rtol >= 0):
+            raise ValueError(f"need stall_window >= 1 (or None) and stall_rtol >= 0, got {self.stall_window}, "
+                             f"{self.stall_rtol}")
         self.widths = tuple(self.widths)
 
     @classmethod
@@ -303,11 +310,20 @@ class OptResult:
     history: list = field(default_factory=list)
 
 
+def _stalled(history, window, rtol) -> bool:
+    """True when the best cost fell by less than ``rtol`` (relative) over the last ``window`` iterations."""
+    if window is None or len(history) <= window:
+        return False
+    return history[-window - 1] - history[-1] <= rtol * abs(history[-1])
+
+
 def optimize(module: DualSpectralAlignment, x0: np.ndarray, method: str = "lbfgs", max_iter: int = 150,
-             max_seconds: float = 60.0, gtol: float = 1e-7, adam_lr: float = 0.1, free=None) -> OptResult:
+             max_seconds: float = 60.0, gtol: float = 1e-7, adam_lr: float = 0.1, free=None,
+             stall_window: int | None = None, stall_rtol: float = 1e-3) -> OptResult:
     """Minimise the module's cost from ``x0``; returns the best x seen (within the caps).
 
     ``free`` (n,) bool: only these entries of x move (the gradient is zero elsewhere); None: all.
+    ``stall_window`` / ``stall_rtol``: stop early when the best cost stalls (see :func:`_stalled`).
     """
     import scipy.optimize as so
 
@@ -330,6 +346,7 @@ def optimize(module: DualSpectralAlignment, x0: np.ndarray, method: str = "lbfgs
 
     n_iter = 0
     if method == "adam":
+        best_so_far = []
         x = torch.nn.Parameter(torch.tensor(x0, dtype=module.x.dtype, device=module.x.device))
         opt = torch.optim.Adam([x], lr=adam_lr)
         try:
@@ -339,7 +356,8 @@ def optimize(module: DualSpectralAlignment, x0: np.ndarray, method: str = "lbfgs
                 x.grad = torch.tensor(g, dtype=x.dtype, device=x.device)
                 opt.step()
                 history.append(f)
-                if np.linalg.norm(g) < gtol:
+                best_so_far.append(best["cost"])
+                if np.linalg.norm(g) < gtol or _stalled(best_so_far, stall_window, stall_rtol):
                     break
         except _Budget:
             pass
@@ -365,6 +383,8 @@ def optimize(module: DualSpectralAlignment, x0: np.ndarray, method: str = "lbfgs
 
         def cb(*args):
             history.append(best["cost"])
+            if _stalled(history, stall_window, stall_rtol):
+                raise StopIteration
 
         kw = {}
         if method == "lbfgs":
@@ -374,7 +394,7 @@ def optimize(module: DualSpectralAlignment, x0: np.ndarray, method: str = "lbfgs
             kw = dict(method=method, hessp=hessp, options={"maxiter": max_iter, "gtol": gtol})
         try:
             res = so.minimize(fun, np.asarray(x0, dtype=np.float64), jac=True, callback=cb, **kw)
-            n_iter = int(res.nit)
+            n_iter = int(getattr(res, "nit", len(history)))
         except _Budget:
             n_iter = len(history)
     return OptResult(x=best["x"], cost=float(best["cost"]), n_iter=n_iter, n_eval=n_eval[0],
@@ -482,7 +502,7 @@ class Refiner:
     def optimise(self, x0: np.ndarray, max_iter: int | None = None, free=None) -> OptResult:
         c = self.cfg
         return optimize(self.module, x0, c.optimizer, max_iter or c.max_iter, c.max_seconds, c.gtol, c.adam_lr,
-                        free)
+                        free, c.stall_window, c.stall_rtol)
 
     def band(self, work_mask: np.ndarray) -> np.ndarray | None:
         """(n_work,) bool: working vertices within ``band * sqrt(partial area)`` (edge-path length) of

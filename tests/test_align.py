@@ -233,3 +233,21 @@ def test_multistart_parallel_matches_serial(pair):
     parallel = multistart(partial, full, RefineConfig(**kw, n_jobs=2))
     assert [d["start"] for d in serial.starts] == [d["start"] for d in parallel.starts]
     np.testing.assert_allclose([d["cost"] for d in serial.starts], [d["cost"] for d in parallel.starts], rtol=1e-4)
+
+
+def test_stall_rule_stops_once_the_cost_stops_falling(pair):
+    from mmpartial.align import _stalled
+
+    assert not _stalled([3.0, 2.0, 1.0], 5, 1e-3)  # not enough iterations yet
+    assert _stalled([1.0, 1.0, 1.0, 1.0], 3, 1e-3) and not _stalled([4.0, 3.0, 2.0, 1.0], 3, 1e-3)
+    full, partial, region = pair
+    cfg = RefineConfig(k=6, n_work=None, max_iter=60)
+    r = Refiner(partial, full, cfg)
+    x0 = x_from_mask(shrink(full.F, region, 2), cfg.x_in, cfg.x_out)
+    capped = optimize(r.module, x0, "lbfgs", max_iter=60, max_seconds=60)
+    stopped = optimize(r.module, x0, "lbfgs", max_iter=60, max_seconds=60, stall_window=3, stall_rtol=0.05)
+    assert stopped.n_iter < capped.n_iter
+    h = stopped.history
+    assert h[-4] - h[-1] <= 0.05 * abs(h[-1])  # it stopped because the rule held
+    with pytest.raises(ValueError, match="stall_window"):
+        RefineConfig(stall_window=0)
