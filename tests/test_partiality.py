@@ -137,21 +137,20 @@ def test_make_partials_command_writes_loadable_pairs(tmp_path, blob):
 def test_tosca_poses_share_a_template_and_give_cross_pose_pairs(tosca_archive, tmp_path):
     from mmpartial.cache import OperatorCache
     from mmpartial.data.sources import engine_pairs, load_subjects
-    from mmpartial.operators import lumped_mass
 
     subj = load_subjects(tosca_archive, None, 1500, OperatorCache(tmp_path / "cache"), ["wolf", "centaur"])
     assert sorted(subj) == ["centaur", "wolf"] and len(subj["wolf"]["poses"]) == 3
     for poses in (subj["wolf"]["poses"], subj["centaur"]["poses"]):
         assert all(np.array_equal(p.F, poses[0].F) for p in poses)  # one template per subject
         areas = [face_areas(p.V, p.F).sum() for p in poses]
-        assert max(areas) / min(areas) < 1.1  # near-isometric poses
+        assert max(areas) / min(areas) < 1.15  # near-isometric: TOSCA's centaur poses differ by up to 11 %
     pairs = engine_pairs(subj, 4, seed=3, null_share=0.0)
     assert len(pairs) == 8 and all(s.full is not s.partial for s in pairs)
     for s in pairs:
         assert s.meta["source"] != s.meta["full"]  # a partial of one pose against another pose
-        mass = lumped_mass(s.full.V, s.full.F)
-        # the region on the other pose holds the partial's area up to the pose's small area change
-        ratio = face_areas(s.partial.V, s.partial.F).sum() / mass[s.gt_full].sum()
+        # the region's faces on the other pose hold the partial's area, up to the pose's area change
+        inside = s.gt_full[s.full.F].all(axis=1)
+        ratio = face_areas(s.partial.V, s.partial.F).sum() / face_areas(s.full.V, s.full.F)[inside].sum()
         assert 0.75 < ratio < 1.25, (s.name, ratio)
         assert s.gt_full[s.corr].all()
     again = engine_pairs(subj, 4, seed=3, null_share=0.0)
