@@ -100,7 +100,7 @@ class RefineConfig:
     max_iter: int = 150
     max_seconds: float = 60.0
     gtol: float = 1e-7
-    stall_window: int | None = None
+    stall_window: int | None = 10
     stall_rtol: float = 1e-3
     adam_lr: float = 0.1
     x_in: float = -2.0

@@ -180,7 +180,21 @@ def tosca() -> str:
     return "\n".join(rows)
 
 
-TABLES = {"synthetic": synthetic, "cuts": cuts, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects}
+def stopping() -> str:
+    d = _load("reports/refinement/stopping.json")
+    a, b = d["settings"]["iter150"], d["settings"]["stall10"]
+    rows = [f"| network + dual refinement, all {d['n_shapes']} CUTS shapes | mean IoU | median iterations | "
+            "median refinement time |", "| --- | --- | --- | --- |"]
+    for v, label in ((a, "caps only (150 iterations)"), (b, "stall rule (default): < 0.1 % over 10 iterations")):
+        rows.append(f"| {label} | {_f(v['mean_iou'])} | {v['median_iterations']:.0f} | {v['median_refine_s']:.1f} s |")
+    diff = d["stall_minus_iter150"]
+    rows.append("")
+    rows.append(f"Per shape the rule changes the IoU by {diff['worst_shape']:+.3f} to {diff['best_shape']:+.3f}; the "
+                f"network alone scores {_f(a['mean_init_iou'])} on the same shapes.")
+    return "\n".join(rows)
+
+
+TABLES = {"stopping": stopping, "synthetic": synthetic, "cuts": cuts, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

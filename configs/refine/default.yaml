@@ -10,6 +10,8 @@ optimizer: lbfgs      # lbfgs | trust-krylov | trust-ncg | adam
 max_iter: 150
 max_seconds: 60.0
 gtol: 1.0e-7
+stall_window: 10      # stop when the best cost falls < stall_rtol over 10 iterations: all 120 CUTS shapes, no loss (reports/refinement/stopping.json)
+stall_rtol: 1.0e-3
 adam_lr: 0.1
 x_in: -2.0            # initial x inside an initial mask
 x_out: 1.0            # initial x outside
