@@ -57,7 +57,8 @@ def synthetic() -> str:
     rows = ["| `make_benchmark(seed=0)`, 12 pairs, default model | mean IoU |", "| --- | --- |",
             f"| all-ones mask (baseline) | {_f(first['all_ones_iou'])} |",
             f"| random region (baseline) | {_f(first['random_region_iou'])} |"]
-    for name, label in (("network", "network alone"), ("zoomout", "network features + ZoomOut")):
+    for name, label in (("network", "network alone"), ("zoomout", "network features + ZoomOut"),
+                        ("dual", "network + dual refinement (the default pipeline)")):
         if name in s:
             rows.append(f"| {label} | {_f(s[name]['mean']['iou'])} |")
     return "\n".join(rows)

@@ -33,10 +33,26 @@ for refine in off zoomout; do
     --out runs/eval/synthetic-default/learned-$refine --progress false
 done
 mkdir -p reports/generalisation/synthetic
+# the default pipeline (dual refinement with configs/refine/default.yaml, not synthetic.yaml's quick settings)
+$PY eval.py --config configs/eval/synthetic.yaml --init learned --refine dual \
+  --synthetic "{seed: 0, n_classes: 3, poses_per_class: 2, partials_per_pose: 2, n_vertices: 2000}" \
+  --baselines.n_draws 10 --checkpoint mmpartial/models/shipped/default.ckpt --refine_settings "{}" \
+  --out runs/eval/synthetic-default/learned-dual --progress false
 $PY eval.py --collect runs/eval/synthetic-default/learned-off runs/eval/synthetic-default/learned-zoomout \
-  --labels network zoomout --out reports/generalisation/synthetic
+  runs/eval/synthetic-default/learned-dual --labels network zoomout dual --out reports/generalisation/synthetic
 # 5. tables
 $PY reports/generalisation/collect.py
 $PY reports/generalisation/pictures.py
 bash reports/demo/run.sh
 $PY reports/tables.py
+# per-shape records of the synthetic benchmark beside its summary
+$PY - <<'PY'
+import glob, json
+rows = []
+for setting, name in (("off", "network"), ("zoomout", "zoomout"), ("dual", "dual")):
+    for f in sorted(glob.glob(f"runs/eval/synthetic-default/learned-{setting}/per_shape/*.json")):
+        r = json.load(open(f))
+        rows.append(json.dumps({"setting": name, **{k: r.get(k) for k in ("name", "cls", "iou", "init_iou", "precision",
+                     "recall", "all_ones_iou", "random_region_iou", "total_s", "model")}}))
+open("reports/generalisation/synthetic/per_shape.jsonl", "w").write("\n".join(rows) + "\n")
+PY
