@@ -42,7 +42,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from ..mesh import Mesh, face_areas
-from ..operators import lumped_mass, vertex_normals
+from ..operators import face_edge_lengths, lumped_mass, vertex_normals
 from . import Sample
 
 log = logging.getLogger(__name__)
@@ -225,7 +225,7 @@ def scan_faces(V, F, rng, settings: PartialitySettings, areas, direction=None) -
     y = np.cross(z, x)
     distance = settings.scan_distance * radius
     eye = centroid - distance * z
-    edge = float(np.linalg.norm(V[F] - V[np.roll(F, 1, axis=1)], axis=2).mean())
+    edge = float(face_edge_lengths(V, F).mean())
     P = np.einsum("sk,mkd->msd", _SCAN_BARY, V[F]) - eye          # (m, 7, 3) from the eye
     depth = P @ z
     pix = 0.7 * edge / distance                                      # pixel size in image units
@@ -324,7 +324,7 @@ def make_partial(source: Mesh, kind: str, seed, settings: PartialitySettings | N
     Vp, Fp, corr, dist = _remesh_with_map(Vs, Fs, vid, rng, settings.n_vertices)
     length = float(np.sqrt(areas.sum()))
     if settings.noise > 0:
-        edge = np.linalg.norm(Vp[Fp] - Vp[np.roll(Fp, 1, axis=1)], axis=2).mean()
+        edge = face_edge_lengths(Vp, Fp).mean()
         Vp = Vp + vertex_normals(Vp, Fp) * rng.normal(size=(Vp.shape[0], 1)) * settings.noise * edge
     R, t, s = random_motion(rng, settings.rotate, settings.translate, length, settings.scale)
     centre = Vp.mean(axis=0)

@@ -35,17 +35,13 @@ TEMPLATE_KIND = "data.subject_template"
 
 
 def _template(first: Mesh, n_vertices: int, cache=None) -> dict:
-    """Coarse faces and, per coarse vertex, (original face, barycentric weights) on ``first``."""
-    from ..decimate import decimate, project
+    """Coarse faces and, per coarse vertex, (original face, barycentric weights) on ``first``
+    (:func:`mmpartial.decimate.decimate`'s ``to_fine`` map; identity when ``first`` is small enough)."""
+    from ..decimate import decimate
 
     def compute():
-        if first.n_vertices <= n_vertices:
-            from ..decimate import _any_face_of, _corner_weights
-
-            return {"F": first.F, "faces": _any_face_of(first), "weights": _corner_weights(first)}
-        coarse = decimate(first, n_vertices=n_vertices).coarse
-        m = project(coarse.V, first.V, first.F)
-        return {"F": coarse.F, "faces": m.faces, "weights": m.weights}
+        d = decimate(first, n_vertices=n_vertices)
+        return {"F": d.coarse.F, "faces": d.to_fine.faces, "weights": d.to_fine.weights}
 
     if cache is None:
         return compute()
