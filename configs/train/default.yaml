@@ -1,5 +1,8 @@
 # Default training config (issue 5): fits one SHREC'16 fold on a 2-core CPU.
 # python train.py --config configs/train/default.yaml --fold {0,1,2}
+# Historical protocol: the checkpoint is chosen by val_iou on the TEST fold (data.validation: test_fold),
+# kept so that this file reproduces the shipped checkpoints/fold<k>.ckpt and reports/eval/. New results use
+# configs/train/nested.yaml (validation on engine cuts of the null shapes, issue 16; docs/protocol.md).
 seed: 0
 threads: 1                 # torch intra-op threads (the CPU is shared); null = torch default
 data:
@@ -12,6 +15,7 @@ data:
   n_samples: 256           # farthest-point samples per shape for cross-attention
   num_workers: 0
   classes: null           # optional subset of SHREC classes (null = all 8)
+  validation: test_fold    # test_fold (historical, optimistic) | engine (nested; see configs/train/nested.yaml)
 model:
   features: hks            # hks | xyz | hks+xyz
   n_hks: 16

@@ -161,20 +161,68 @@ def settings_of(data_cfg: dict) -> DataSettings:
 def split_roles(cfg_data: dict, fold, progress: bool = True):
     """(train, validation, test) samples for ``fold``.
 
-    ``shrec16`` / ``synthetic``: train = the other folds, validation = test = fold ``fold`` (the
-    historical protocol; its checkpoint choice is optimistic). ``sources``: train = engine pairs +
+    ``shrec16``: train = the other folds, test = fold ``fold``; validation per ``data.validation``:
+    ``engine`` (the nested protocol, :func:`nested_validation`: engine cuts of the SHREC'16 null
+    shapes, never a CUTS partial) or ``test_fold`` (validation = test = fold ``fold``, the historical
+    protocol of ``configs/train/default.yaml``; its checkpoint choice is optimistic). ``synthetic``:
+    validation = test = fold ``fold`` always. ``sources``: train = engine pairs +
     CUTS of the other folds (all folds for ``"all"``); validation = engine validation pairs of the
     training subjects (never a test shape); test = CUTS fold ``fold`` (for ``"all"``: the validation
     pairs again, labelled so).
     """
-    if cfg_data.get("dataset", "shrec16") != "sources":
+    kind = cfg_data.get("dataset", "shrec16")
+    if kind != "sources":
         train, test = fold_split(load_samples(cfg_data, progress=progress), fold)
+        if validation_mode(cfg_data) == "engine":
+            return train, nested_validation(cfg_data, progress), test
         return train, test, test
     train, val = load_sources(cfg_data, progress)
     if fold == "all":
         return train, val, val
     test = [s for s in train if s.fold == fold]
     return [s for s in train if s.fold is None or s.fold != fold], val, test
+
+
+VALIDATION_MODES = ("engine", "test_fold")
+NESTED_DEFAULTS = {"per_class": 4, "seed": 2000, "kinds": ["cut"],
+                   "partiality": {"n_vertices": [400, 3000], "rotate": False, "translate": 0.0}}
+
+
+def validation_mode(data_cfg: dict) -> str:
+    """``data.validation`` of a ``shrec16`` config: ``engine`` (the default when the key is absent) or
+    ``test_fold`` (historical). ``synthetic`` data has no engine subjects: always ``test_fold``."""
+    if data_cfg.get("dataset", "shrec16") != "shrec16":
+        return "test_fold"
+    mode = data_cfg.get("validation", "engine")
+    if mode not in VALIDATION_MODES:
+        raise ConfigError(f"data.validation must be one of {VALIDATION_MODES}, got {mode!r}")
+    return mode
+
+
+def nested_validation(data_cfg: dict, progress: bool = True):
+    """Validation samples of the nested protocol for a ``shrec16`` config (the same for every fold).
+
+    Engine partials (:func:`mmpartial.data.sources.engine_pairs`) of the SHREC'16 *null* shapes
+    (``<root>/null``: the full shapes, in every fold's training set anyway), each against itself;
+    ``data.nested`` sets ``per_class`` (4), ``seed`` (2000: no other draw of the repository uses it),
+    ``kinds`` (``[cut]``: CUTS test partials are plane cuts) and ``partiality`` (in the full shape's
+    frame, like CUTS). No CUTS partial of any fold is ever a validation sample.
+    """
+    from ..data.partiality import PartialitySettings
+    from ..data.sources import SUBJECTS, engine_pairs, load_subjects
+
+    nested = {**NESTED_DEFAULTS, **(data_cfg.get("nested") or {})}
+    null_root = _path(nested["null"]) if nested.get("null") else _path(data_cfg["root"]) / "null"
+    if not null_root.is_dir():
+        raise ConfigError(f"data.validation engine: no null-shape folder {null_root}")
+    classes = data_cfg.get("classes") or SUBJECTS
+    subjects = load_subjects(None, null_root, subjects=classes)
+    missing = sorted(set(classes) - set(subjects))
+    if missing:
+        raise ConfigError(f"data.validation engine: no null shape for {missing} in {null_root}")
+    settings = PartialitySettings.from_dict(nested["partiality"])
+    return engine_pairs(subjects, int(nested["per_class"]), int(nested["seed"]), kinds=tuple(nested["kinds"]),
+                        settings=settings)
 
 
 def operator_cache(data_cfg: dict):
@@ -329,8 +377,11 @@ def run_fold(cfg: dict, fold, resume: str | None = None, progress: bool = True) 
                          if fold == "all" and val_ds is test_ds and cfg["data"].get("dataset") == "sources"
                          else "training score (fold 0 shapes are in the training set)" if fold == "all"
                          else "test-fold score"),
-              "validation": "engine pairs of the training subjects" if val_ds is not test_ds
-              else "the test fold (historical protocol)",
+              "validation": ("engine cuts of the SHREC'16 null shapes (nested protocol)"
+                             if validation_mode(cfg["data"]) == "engine"
+                             else "engine pairs of the training subjects" if val_ds is not test_ds
+                             else "the test fold (historical protocol)"),
+              "validation_names": list(val_ds.names),
               "n_validation": len(val_ds), "holdout_subjects": cfg["data"].get("holdout_subjects"),
               "epochs": trainer.current_epoch, "global_step": trainer.global_step,
               "n_train": len(train_ds), "n_test": len(test_ds), "best_checkpoint": ck.best_model_path,
@@ -426,8 +477,11 @@ def summarize(cfg: dict, folds=(0, 1, 2), out_path=None, baseline_draws: int = 1
     summary["per_class_all_ones_iou_all_folds"] = per_class(all_rows, "all_ones_iou")
     summary["per_class_random_region_iou_all_folds"] = per_class(all_rows, "random_region_iou")
     summary["checkpoints_total_bytes"] = int(sum(f[str(k)]["checkpoint_bytes"] or 0 for k in folds))
-    summary["note"] = ("mean_iou: the shipped checkpoint (best by validation IoU on the test fold; SHREC'16 has no "
-                       "separate validation split, so this selection is optimistic) re-scored by this summary on "
+    selection = ("best by validation IoU on engine cuts of the SHREC'16 null shapes (nested protocol; no CUTS "
+                 "partial of any fold)" if validation_mode(cfg["data"]) == "engine" else
+                 "best by validation IoU on the test fold; SHREC'16 has no separate validation split, so this "
+                 "selection is optimistic")
+    summary["note"] = (f"mean_iou: the shipped checkpoint ({selection}) re-scored by this summary on "
                        "freshly loaded shapes; mean_iou_at_training: the same scored at the end of training; "
                        "mean_iou_last_epoch: the final weights, no selection; mean_iou_best_of_sym: per shape the better "
                        "of the ground truth and its left-right symmetric version (SHREC'16 accepts either). IoU: area-weighted on the original full shape, network mask thresholded "
