@@ -1,4 +1,4 @@
-"""PNG pictures of meshes with per-vertex masks or scalars (matplotlib, offscreen).
+"""PNG pictures of meshes with per-vertex masks (matplotlib, offscreen).
 
 matplotlib's ``Poly3DCollection`` has no depth buffer; faces are drawn back to front by their
 centroid depth (painter's algorithm), which is adequate for previews of closed and partial shapes.
@@ -45,17 +45,6 @@ def mask_face_colors(F, mask, color_on=MASK_COLORS[True], color_off=MASK_COLORS[
     """(m, 3) face colours: a face is coloured 'on' when the majority of its vertices are in ``mask``."""
     frac = np.asarray(mask, dtype=np.float64)[F].mean(axis=1)
     return np.where((frac > 0.5)[:, None], np.array(color_on), np.array(color_off))
-
-
-def scalar_face_colors(F, values, cmap="viridis", vmin=None, vmax=None):
-    """(m, 4) face colours from per-vertex scalars averaged over each face."""
-    import matplotlib
-
-    vals = np.asarray(values, dtype=np.float64)[F].mean(axis=1)
-    vmin = np.nanmin(vals) if vmin is None else vmin
-    vmax = np.nanmax(vals) if vmax is None else vmax
-    norm = (vals - vmin) / max(vmax - vmin, 1e-30)
-    return matplotlib.colormaps[cmap](np.clip(norm, 0, 1))
 
 
 def render_masks(path, panels, ncols=None, elev=10.0, azim=70.0, up="z", size=3.2, title=None):

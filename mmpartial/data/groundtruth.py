@@ -135,11 +135,8 @@ def points_from_barycentric(V, F, tri, weights) -> np.ndarray:
     return np.einsum("kj,kjd->kd", weights, V[F[tri]])
 
 
-edge_counts = edge_face_counts  # kept as a name for the data package's callers
-
-
 def _mean_edge_length_per_vertex(V, F) -> np.ndarray:
-    edges, _ = edge_counts(F)
+    edges, _ = edge_face_counts(F)
     length = np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)
     n = V.shape[0]
     tot = np.bincount(edges.ravel(), weights=np.repeat(length, 2), minlength=n)
@@ -158,7 +155,7 @@ def _full_arrays(V, F) -> dict:
         return hit
     if len(_FULL_CACHE) >= 16:
         _FULL_CACHE.pop(next(iter(_FULL_CACHE)))
-    edges, counts = edge_counts(F)
+    edges, counts = edge_face_counts(F)
     own = np.zeros(V.shape[0], bool)
     own[edges[counts == 1].ravel()] = True
     length = np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)
@@ -207,7 +204,7 @@ class RegionInfo:
 
 def image_boundary(Fp: np.ndarray, n_partial: int):
     """Boundary edges (e, 2) sorted and boundary vertices (n_partial,) bool of the partial faces."""
-    edges, counts = edge_counts(Fp)
+    edges, counts = edge_face_counts(Fp)
     bedges = edges[counts == 1]
     bverts = np.zeros(n_partial, bool)
     bverts[bedges.ravel()] = True
@@ -356,14 +353,6 @@ def region_from_vertex_map(full: Mesh, partial_F, corr, **kwargs):
 def corr_from_barycentric(full_F, tri, weights) -> np.ndarray:
     """(k,) int64: the full vertex of largest barycentric weight in each triangle."""
     return np.asarray(full_F)[tri, np.argmax(weights, axis=1)].astype(np.int64)
-
-
-def region_area_ratio(full: Mesh, mask, partial: Mesh, partial_mask=None) -> float:
-    """Mass-weighted area of ``mask`` on the full shape over the area of the (masked) partial."""
-    mf = lumped_mass(full.V, full.F)
-    mp = lumped_mass(partial.V, partial.F)
-    pm = np.ones(partial.n_vertices, bool) if partial_mask is None else np.asarray(partial_mask, bool)
-    return float(mf[np.asarray(mask, bool)].sum() / mp[pm].sum())
 
 
 def mask_boundary_vertices(F, mask) -> np.ndarray:

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..mesh import Mesh
+from ..mesh import Mesh, edge_face_counts
 from . import Sample
 from .groundtruth import closest_points_on_mesh, corr_from_barycentric
 
@@ -182,11 +182,9 @@ def _polygonize(sk: Skeleton, cell: float, shift=(0.0, 0.0, 0.0)):
 def is_closed_sphere(V, F) -> bool:
     """True when (V, F) is a closed 2-manifold of genus 0: every edge in exactly two faces, no
     repeated face, Euler characteristic 2 (a pinched vertex or a handle lowers it)."""
-    from .groundtruth import edge_counts
-
     if F.shape[0] == 0:
         return False
-    edges, counts = edge_counts(F)
+    edges, counts = edge_face_counts(F)
     if not (counts == 2).all():
         return False
     if np.unique(np.sort(F, axis=1), axis=0).shape[0] != F.shape[0]:
@@ -330,21 +328,17 @@ def _cut(Vp, F, rng, keep=(0.3, 0.7)):
 
 def _is_clean_surface(F) -> bool:
     """No edge in more than two faces and no repeated face (a manifold with boundary)."""
-    from .groundtruth import edge_counts
-
-    _, counts = edge_counts(F)
+    _, counts = edge_face_counts(F)
     return bool((counts <= 2).all()) and np.unique(np.sort(F, axis=1), axis=0).shape[0] == F.shape[0]
 
 
 def _drop_nonmanifold(V, F):
     """Remove every copy of a repeated face and the faces on edges with more than two faces, then
     keep the largest component (last resort after :func:`_remesh`'s retries)."""
-    from .groundtruth import edge_counts
-
     key = np.sort(F, axis=1)
     _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
     F = F[cnt[inv.ravel()] == 1]
-    edges, counts = edge_counts(F)
+    edges, counts = edge_face_counts(F)
     bad = edges[counts > 2]
     if bad.size:
         n = V.shape[0]
