@@ -39,13 +39,14 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 import torch
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse.csgraph import dijkstra
 
 from .cache import operator_bundle
 from .decimate import decimate
+from .graph import adjacency, components, dilate, edge_graph, erode, farthest_points
+from .graph import boundary_band as _boundary_band  # align's boundary_band takes a Mesh
 from .hamiltonian import HamiltonianEigs, HamiltonianSpectrum
 from .mesh import Mesh
-from .operators import vertex_adjacency
 
 MODES = ("dual", "lbo", "si")
 OPTIMIZERS = ("trust-krylov", "trust-ncg", "lbfgs", "adam")
@@ -420,12 +421,6 @@ def x_from_mask(mask: np.ndarray, x_in: float = -2.0, x_out: float = 1.0, soft: 
     return x_out + (x_in - x_out) * m
 
 
-def _components(adj: sp.csr_matrix, sel: np.ndarray):
-    sub = adj[sel][:, sel]
-    n_c, lab = connected_components(sub, directed=False)
-    return n_c, lab
-
-
 def cleanup_mask(mask: np.ndarray, F: np.ndarray, mass: np.ndarray, min_component: float = 0.1,
                  rings: int = 0) -> np.ndarray:
     """Remove small components, fill small holes, then grow (rings > 0) or shrink (< 0) by rings.
@@ -436,27 +431,18 @@ def cleanup_mask(mask: np.ndarray, F: np.ndarray, mass: np.ndarray, min_componen
     always kept, so a non-empty mask stays non-empty.
     """
     mask = np.asarray(mask, dtype=bool).copy()
-    n = mask.size
-    adj = vertex_adjacency(F, n)
+    adj = adjacency(F, mask.size)
     for keep_value in (True, False):
         sel = np.flatnonzero(mask == keep_value)
         if sel.size == 0:
             continue
-        n_c, lab = _components(adj, sel)
+        lab = components(adj, mask == keep_value)[sel]
+        n_c = int(lab.max()) + 1
         if n_c > 1:
             area = np.bincount(lab, weights=mass[sel], minlength=n_c)
             small = area < min_component * area.max()
             mask[sel[small[lab]]] = not keep_value
-    for _ in range(abs(int(rings))):
-        nb = (adj @ mask.astype(np.float64)) > 0
-        if rings > 0:
-            mask = mask | nb
-        else:
-            out_nb = (adj @ (~mask).astype(np.float64)) > 0
-            shrunk = mask & ~out_nb
-            if shrunk.any():
-                mask = shrunk
-    return mask
+    return dilate(mask, adj, rings) if rings > 0 else erode(mask, adj, -int(rings))
 
 
 # ----------------------------------------------------------------------------- refinement
@@ -579,40 +565,14 @@ def refine(partial: Mesh, full: Mesh, init_mask: np.ndarray, config: RefineConfi
 
 # ----------------------------------------------------------------------------- multi-start
 
-def farthest_points(D_fn, n: int, k: int, first: int = 0) -> np.ndarray:
-    """k farthest-point samples; ``D_fn(i)`` returns the (n,) distances from vertex i."""
-    picks = [first]
-    dmin = D_fn(first)
-    for _ in range(k - 1):
-        nxt = int(np.argmax(dmin))
-        picks.append(nxt)
-        dmin = np.minimum(dmin, D_fn(nxt))
-    return np.asarray(picks)
-
-
-def edge_graph(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
-    """(n, n) sparse graph with Euclidean edge lengths (geodesic distances by Dijkstra)."""
-    A = vertex_adjacency(F, V.shape[0]).tocoo()
-    w = np.linalg.norm(V[A.row] - V[A.col], axis=1)
-    return sp.csr_matrix((w, (A.row, A.col)), shape=A.shape)
-
-
 BAND_SATURATION = 3.0  # |x| of the frozen potential outside the band: u = 0.0025 inside, 0.9975 outside
 
 
 def boundary_band(mesh: Mesh, mask: np.ndarray, width: float) -> np.ndarray:
     """(n,) bool: vertices within ``width`` (edge-path length, mesh units) of the boundary of
-    ``mask`` (n,) bool, i.e. of the vertices with a neighbour on the other side."""
-    from scipy.sparse.csgraph import dijkstra
-
-    mask = np.asarray(mask, dtype=bool)
-    G = edge_graph(mesh.V, mesh.F)
-    A = G.tocoo()
-    seeds = np.unique(A.row[mask[A.row] != mask[A.col]])
-    if seeds.size == 0:
-        return np.zeros(mask.size, bool)
-    d = dijkstra(G, directed=False, indices=seeds, min_only=True, limit=width * (1 + 1e-9))  # slack: summed edges
-    return np.isfinite(d)
+    ``mask`` (n,) bool, i.e. of the vertices with a neighbour on the other side
+    (:func:`mmpartial.graph.boundary_band` on the mesh's arrays)."""
+    return _boundary_band(mesh.V, mesh.F, mask, width)
 
 
 def ball_membership(d: np.ndarray, mass: np.ndarray, area: float) -> tuple[np.ndarray, float]:
@@ -641,7 +601,7 @@ def multistart_inits(work: WorkShape, partial_area: float, cfg: RefineConfig, de
         d[~np.isfinite(d)] = d[np.isfinite(d)].max()
         return d
 
-    centres = farthest_points(dist, b.n, cfg.n_centres, first=int(np.argmax(b.V[:, 2])))
+    centres = farthest_points(dist, cfg.n_centres, first=int(np.argmax(b.V[:, 2])))
     starts = []
     for ci in centres:
         d = dist(ci)
@@ -669,7 +629,7 @@ def descriptor_start(work_mesh: Mesh, partial_mesh: Mesh, desc_full: np.ndarray,
     sel = order[: max(1, int(np.searchsorted(cum, area_fraction)))]
     soft = np.zeros(work_mesh.n_vertices)
     soft[sel] = 1.0
-    ring = vertex_adjacency(work_mesh.F, work_mesh.n_vertices) + sp.identity(work_mesh.n_vertices)
+    ring = adjacency(work_mesh.F, work_mesh.n_vertices) + sp.identity(work_mesh.n_vertices)
     deg = np.asarray(ring.sum(axis=1)).ravel()
     return (ring @ soft) / deg
 

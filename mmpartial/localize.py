@@ -103,12 +103,11 @@ def check_pair(partial: Mesh, full: Mesh, max_area_ratio: float = 1.1) -> float:
 
 
 def fallback_mask(prob: np.ndarray, mass: np.ndarray, fraction: float) -> np.ndarray:
-    """The highest-probability vertices holding ``fraction`` of the total mass (at least one)."""
-    order = np.argsort(-prob, kind="stable")
-    cum = np.cumsum(mass[order]) / mass.sum()
-    mask = np.zeros(prob.size, bool)
-    mask[order[: max(1, int(np.searchsorted(cum, fraction)) + 1)]] = True
-    return mask
+    """The highest-probability vertices holding ``fraction`` of the total mass (at least one):
+    :func:`mmpartial.graph.area_cut`."""
+    from .graph import area_cut
+
+    return area_cut(prob, mass, fraction)
 
 
 def load_gt(path, partial: Mesh, full: Mesh) -> np.ndarray:

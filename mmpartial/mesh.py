@@ -30,8 +30,8 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
+
+from .graph import adjacency, components
 
 
 ZERO_AREA_RTOL = 1e-12  # a face is "zero-area" below this fraction of the mean face area
@@ -142,20 +142,14 @@ def duplicate_faces(F: np.ndarray, exclude=None) -> np.ndarray:
 
 def component_labels(n: int, F: np.ndarray) -> np.ndarray:
     """(n,) int connected-component label of each vertex in the edge graph of ``F``."""
-    rows = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
-    cols = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
-    adj = sp.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n))
-    return connected_components(adj, directed=False)[1]
+    return components(adjacency(F, n))
 
 
 def n_components(n: int, F: np.ndarray, referenced: np.ndarray | None = None) -> int:
     """Connected components among referenced vertices (unreferenced ones are not counted)."""
     if F.size == 0:
         return 0
-    rows = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
-    cols = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
-    adj = sp.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n))
-    _, labels = connected_components(adj, directed=False)
+    labels = component_labels(n, F)
     if referenced is None:
         referenced = np.zeros(n, bool)
         referenced[F.ravel()] = True

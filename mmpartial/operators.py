@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from .graph import adjacency
 from .mesh import edge_face_counts, face_areas
 
 DEFAULT_ALPHA = 0.33
@@ -102,15 +103,7 @@ def angle_defect(V: np.ndarray, F: np.ndarray, boundary: np.ndarray | None = Non
     return np.where(referenced, full - total, 0.0)
 
 
-def vertex_adjacency(F: np.ndarray, n: int) -> sp.csr_matrix:
-    """(n, n) symmetric 0/1 adjacency of the edge graph (no self loops)."""
-    I = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
-    J = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
-    A = sp.coo_matrix((np.ones(I.size), (I, J)), shape=(n, n)).tocsr()
-    A = ((A + A.T) > 0).astype(np.float64)
-    A.setdiag(0)
-    A.eliminate_zeros()
-    return A.tocsr()
+vertex_adjacency = adjacency  # the edge graph lives in mmpartial.graph; this name stays for its importers
 
 
 def gaussian_curvature(
@@ -135,14 +128,14 @@ def gaussian_curvature(
         boundary = boundary_vertices(F, n)
     defect = angle_defect(V, F, boundary)
     if boundary.any():
-        adj = vertex_adjacency(F, n)
+        adj = adjacency(F, n)
         interior = (~boundary).astype(np.float64)
         num = adj @ (defect * interior)
         den = adj @ (mass * interior)
         k_nb = np.divide(num, den, out=np.zeros(n), where=den > 0)
         defect = np.where(boundary, k_nb * mass, defect)
     if smooth:
-        ring = vertex_adjacency(F, n) + sp.identity(n, format="csr")
+        ring = adjacency(F, n) + sp.identity(n, format="csr")
         num, den = ring @ defect, ring @ mass
     else:
         num, den = defect, mass

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .graph import grow_ball, half_edge_graph, random_vertex
+
 
 def as_mask(mask, n: int | None = None, what: str = "mask") -> np.ndarray:
     """(n,) bool from a bool or soft mask (soft: ``>= 0.5`` is inside).
@@ -179,28 +181,12 @@ def random_connected_region(F, mass, area: float, seed=0, V=None) -> np.ndarray:
 
     The seed vertex is drawn with probability proportional to its mass; vertices are added in
     order of graph distance from it (edge lengths when ``V`` is given, hop counts otherwise),
-    i.e. a geodesic-like ball, until the region's mass reaches ``area``. Returns (n,) bool.
+    i.e. a geodesic-like ball, until the region's mass reaches ``area``
+    (:func:`mmpartial.graph.grow_ball` on :func:`mmpartial.graph.half_edge_graph`). Returns (n,) bool.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
-
-    F = np.asarray(F, dtype=np.int64)
     mass = np.asarray(mass, dtype=np.float64)
-    n = mass.shape[0]
-    rng = np.random.default_rng(seed)
-    start = int(rng.choice(n, p=mass / mass.sum()))
-    I = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
-    J = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
-    w = np.ones(I.size) if V is None else np.linalg.norm(np.asarray(V)[I] - np.asarray(V)[J], axis=1) + 1e-12
-    G = coo_matrix((w, (I, J)), shape=(n, n)).tocsr()
-    G = G.maximum(G.T)
-    dist = dijkstra(G, directed=False, indices=start)
-    order = np.argsort(dist, kind="stable")
-    order = order[np.isfinite(dist[order])]
-    k = int(np.searchsorted(np.cumsum(mass[order]), area)) + 1
-    mask = np.zeros(n, bool)
-    mask[order[:k]] = True
-    return mask
+    start = random_vertex(mass, np.random.default_rng(seed))
+    return grow_ball(F, mass, area, start, graph=half_edge_graph(F, mass.size, V))
 
 
 def trivial_baselines(sample_or_gt, mass=None, F=None, seed=0, V=None, n_draws: int = 10) -> dict:

@@ -38,9 +38,8 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
+from ..graph import components, face_adjacency
 from ..mesh import Mesh, face_areas
 from ..operators import face_edge_lengths, lumped_mass, vertex_normals
 from . import Sample
@@ -131,21 +130,12 @@ class PartialitySettings:
 
 # ----------------------------------------------------------------------------- face selection
 
-def _face_adjacency(F: np.ndarray) -> sp.csr_matrix:
-    """(m, m) faces sharing an edge."""
-    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    face = np.tile(np.arange(F.shape[0]), 3)
-    _, inv = np.unique(E, axis=0, return_inverse=True)
-    inc = sp.csr_matrix((np.ones(face.size), (face, inv.ravel())))
-    return (inc @ inc.T).tocsr()
-
-
 def largest_piece(F: np.ndarray, keep: np.ndarray, areas: np.ndarray) -> np.ndarray:
     """(m,) bool: the edge-connected component of the kept faces with the largest area."""
     idx = np.flatnonzero(keep)
     if idx.size == 0:
         return keep.copy()
-    _, lab = connected_components(_face_adjacency(F[idx]), directed=False)
+    lab = components(face_adjacency(F[idx]))
     best = np.argmax(np.bincount(lab, weights=areas[idx]))
     out = np.zeros_like(keep)
     out[idx[lab == best]] = True

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..graph import adjacency, components
 from ..mesh import Mesh, edge_face_counts
 from . import Sample
 from .groundtruth import closest_points_on_mesh, corr_from_barycentric
@@ -194,12 +195,8 @@ def is_closed_sphere(V, F) -> bool:
 
 
 def _largest_component(V, F):
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     n = V.shape[0]
-    A = coo_matrix((np.ones(3 * len(F)), (F.ravel(), np.roll(F, 1, axis=1).ravel())), shape=(n, n))
-    _, lab = connected_components(A, directed=False)
+    lab = components(adjacency(F, n))
     used = np.bincount(lab[F[:, 0]], minlength=lab.max() + 1)
     keep_lab = np.argmax(used)
     keepv = lab == keep_lab
@@ -374,10 +371,8 @@ def _remesh(V, F, fraction, rng, tries: int = 6):
 def _exact_region(full_F, Vp, nrm, off, corr):
     """Full vertices on the kept side of the plane, in the kept side's components that the partial
     hits (so a cut that splits the shape keeps only the partial's piece)."""
-    from .groundtruth import _adjacency, _components
-
     side = Vp @ nrm > off
-    lab = _components(_adjacency(full_F, Vp.shape[0]), side)
+    lab = components(adjacency(full_F, Vp.shape[0]), side)
     hit = lab[corr[side[corr]]]
     counts = np.bincount(hit, minlength=max(lab.max() + 1, 1))
     keep_labels = np.flatnonzero(counts >= max(3, 0.01 * corr.size))

@@ -18,9 +18,9 @@ normalisation.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from ..graph import adjacency, farthest_points
 from ..mesh import Mesh
 from ..operators import lumped_mass, stiffness, vertex_normals
 from ..spectra import generalized_eigs
@@ -49,9 +49,7 @@ def gradient_operator(V: np.ndarray, F: np.ndarray, basis_x: np.ndarray, basis_y
     1-ring edge vectors in the tangent basis; ``reg`` is relative to the mean squared edge length.
     """
     n = V.shape[0]
-    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    A = sp.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n))
-    A = ((A + A.T) > 0).tocsr()
+    A = adjacency(F, n)
     A.sort_indices()
     rows = np.repeat(np.arange(n), np.diff(A.indptr))
     cols = A.indices.astype(np.int64)
@@ -73,17 +71,11 @@ def gradient_operator(V: np.ndarray, F: np.ndarray, basis_x: np.ndarray, basis_y
 
 
 def farthest_point_sample(V: np.ndarray, n_samples: int, seed: int = 0) -> np.ndarray:
-    """(S,) int64 indices of a Euclidean farthest-point subsample, S = min(n_samples, n)."""
+    """(S,) int64 indices of a Euclidean farthest-point subsample, S = min(n_samples, n), from a
+    random first vertex (``seed``): :func:`mmpartial.graph.farthest_points` on Euclidean distances."""
     n = V.shape[0]
-    S = min(int(n_samples), n)
-    rng = np.random.default_rng(seed)
-    idx = np.empty(S, dtype=np.int64)
-    idx[0] = rng.integers(n)
-    dist = np.linalg.norm(V - V[idx[0]], axis=1)
-    for s in range(1, S):
-        idx[s] = int(np.argmax(dist))
-        dist = np.minimum(dist, np.linalg.norm(V - V[idx[s]], axis=1))
-    return idx
+    first = np.random.default_rng(seed).integers(n)
+    return farthest_points(lambda i: np.linalg.norm(V - V[i], axis=1), min(int(n_samples), n), first)
 
 
 def sample_interpolation(V: np.ndarray, samples: np.ndarray, k: int = 3):
