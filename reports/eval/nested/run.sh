@@ -12,13 +12,13 @@ PY=${PY:-python}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 runs=runs/eval/nested
 settings=("network-alone off" "learned-zoomout zoomout" "learned-dual dual")
-evaluate() {  # fold (0, 1, 2 or all)
-  local fold=$1 s name refine
+evaluate() {  # fold (0, 1, 2 or all) [checkpoint pattern] [output folder]
+  local fold=$1 ckpt=${2:-'checkpoints/nested_fold{fold}.ckpt'} out=${3:-$runs} s name refine
   for s in "${settings[@]}"; do
     read -r name refine <<< "$s"
-    echo "== $(date -Is) eval $name fold $fold"
+    echo "== $(date -Is) eval $name fold $fold ($ckpt)"
     $PY eval.py --config configs/eval/default.yaml --fold "$fold" --init learned --refine "$refine" \
-        --checkpoint 'checkpoints/nested_fold{fold}.ckpt' --out "$runs/$name" --no-progress
+        --checkpoint "$ckpt" --out "$out/$name" --no-progress
   done
 }
 for k in 0 1 2; do
@@ -31,5 +31,8 @@ for k in 0 1 2; do
   evaluate $k
 done
 evaluate all   # every shape is already there: writes the 120-shape summaries
+# the historical checkpoints (chosen on the test fold) through the same settings and code, so that a
+# difference from the rows above is the checkpoint choice alone (summary.json: previous_protocol.same_code_rerun)
+evaluate all 'checkpoints/fold{fold}.ckpt' runs/eval/nested-baseline
 $PY reports/eval/nested/collect.py
 echo "== $(date -Is) done"
