@@ -44,7 +44,7 @@ import numpy as np
 import yaml
 
 from .config import parse_overrides
-from .operators import vertex_adjacency
+from .data.corrupt import corrupt_gt
 
 REPO = Path(__file__).resolve().parents[1]
 INITS = ("learned", "onnx", "multistart", "gt-corrupt", "none")
@@ -268,53 +268,6 @@ def _subset(names, cfg, cls_of, fold_of):
 
 
 # ----------------------------------------------------------------------------- initial masks
-
-def grow_region(F, V, mass, allowed: np.ndarray, area: float, rng) -> np.ndarray:
-    """A connected blob of about ``area`` inside ``allowed`` (n,) bool, grown by edge-length
-    distance from a random allowed vertex (drawn by mass)."""
-    import scipy.sparse as sp
-    from scipy.sparse.csgraph import dijkstra
-
-    idx = np.flatnonzero(allowed)
-    A = vertex_adjacency(F, len(mass)).tocoo()
-    keep = allowed[A.row] & allowed[A.col]
-    w = np.linalg.norm(V[A.row[keep]] - V[A.col[keep]], axis=1) + 1e-12
-    G = sp.csr_matrix((w, (A.row[keep], A.col[keep])), shape=(len(mass),) * 2)
-    start = int(rng.choice(idx, p=mass[idx] / mass[idx].sum()))
-    d = dijkstra(G, directed=False, indices=start)
-    order = np.argsort(d)
-    order = order[np.isfinite(d[order])]
-    k = int(np.searchsorted(np.cumsum(mass[order]), area)) + 1
-    out = np.zeros(len(mass), bool)
-    out[order[:k]] = True
-    return out
-
-
-def corrupt_gt(gt: np.ndarray, V, F, mass, kind: str = "dilate", rings: int = 3, fraction: float = 0.2,
-               seed: int = 0) -> np.ndarray:
-    """A corrupted ground truth (n,) bool: ``dilate`` / ``erode`` by ``rings`` vertex rings, or
-    ``blob``: a connected ``fraction`` of the region's area removed and a connected blob of the same
-    area added outside it (the paper-style "20 % replaced by a random wrong blob")."""
-    gt = np.asarray(gt, bool)
-    adj = vertex_adjacency(F, gt.size)
-    m = gt.copy()
-    if kind in ("dilate", "erode"):
-        for _ in range(int(rings)):
-            if kind == "dilate":
-                m = m | ((adj @ m.astype(float)) > 0)
-            else:
-                shrunk = m & ~((adj @ (~m).astype(float)) > 0)
-                if not shrunk.any():
-                    break
-                m = shrunk
-        return m
-    rng = np.random.default_rng(seed)
-    area = fraction * mass[gt].sum()
-    m &= ~grow_region(F, V, mass, gt, area, rng)
-    if (~gt).any():
-        m |= grow_region(F, V, mass, ~gt, area, rng)
-    return m
-
 
 _INITIALIZERS: dict = {}
 

@@ -3,13 +3,14 @@
 Truths from outside the code: the edge and face graphs of hand-written meshes, the column structure
 of a triangulated strip (one vertex ring = one column), areas summed by hand. The reference vertex
 lists marked "before graph.py" were printed by the functions this module replaced
-(``scores.random_connected_region``, ``models.geometry.farthest_point_sample``)
+(``scores.random_connected_region``, ``evaluation.corrupt_gt``, ``models.geometry.farthest_point_sample``)
 on the same inputs before the move, so they pin the behaviour the move had to keep.
 """
 import numpy as np
 import pytest
 
 from mmpartial import graph as g
+from mmpartial.data.corrupt import corrupt_gt
 from mmpartial.models.geometry import farthest_point_sample
 from mmpartial.operators import lumped_mass
 from mmpartial.primitives import grid, icosphere
@@ -200,6 +201,17 @@ def test_grow_ball_is_a_connected_ball_inside_allowed():
     assert d[ball].max() < d[allowed & ~ball].max()  # nearer vertices first
     whole = g.grow_ball(F, mass, 10 * mass.sum(), start, V=V, allowed=allowed)
     np.testing.assert_array_equal(whole, allowed)  # the piece is exhausted
+
+
+def test_corruptions_equal_the_evaluation_before_graph_py():
+    V, F = grid(8, 6)
+    mass = lumped_mass(V, F)
+    gt = V[:, 0] < 0.5
+    # before graph.py: evaluation.corrupt_gt(gt, V, F, mass, "blob", fraction=0.2, seed=4) and "erode", rings=2
+    ref_blob = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 20, 21, 22, 23, 24, 37, 43, 44, 45, 51]
+    assert np.flatnonzero(corrupt_gt(gt, V, F, mass, "blob", fraction=0.2, seed=4)).tolist() == ref_blob
+    assert np.flatnonzero(corrupt_gt(gt, V, F, mass, "erode", rings=2)).tolist() == list(range(14))
+    np.testing.assert_array_equal(corrupt_gt(gt, V, F, mass, "dilate", rings=1), g.dilate(gt, F, 1))
 
 
 # ----------------------------------------------------------------------------- sampling

@@ -31,13 +31,15 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from mmpartial.align import RefineConfig, Refiner, cleanup_mask, multistart, x_from_mask  # noqa: E402
+from mmpartial.data.corrupt import corrupt_gt  # noqa: E402
 from mmpartial.data.folds import fold_of, split  # noqa: E402
 from mmpartial.data.shrec16 import list_cuts, load_sample  # noqa: E402
-from mmpartial.operators import lumped_mass, vertex_adjacency  # noqa: E402
 from mmpartial import scores  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 CORRUPTIONS = ("erode3", "dilate3", "blob20")
+_CORRUPTION_ARGS = {"erode3": {"kind": "erode", "rings": 3}, "dilate3": {"kind": "dilate", "rings": 3},
+                    "blob20": {"kind": "blob", "fraction": 0.2}}
 
 
 def default_root() -> Path:
@@ -47,52 +49,15 @@ def default_root() -> Path:
 
 # ----------------------------------------------------------------------------- corruptions
 
-def grow(adj, mask, rings):
-    for _ in range(rings):
-        mask = mask | ((adj @ mask.astype(float)) > 0)
-    return mask
-
-
-def shrink(adj, mask, rings):
-    for _ in range(rings):
-        mask = mask & ~((adj @ (~mask).astype(float)) > 0)
-    return mask
-
-
-def blob(adj, allowed, mass, area, seed_vertex):
-    """Connected blob grown ring by ring from ``seed_vertex`` inside ``allowed`` up to ``area``."""
-    out = np.zeros(allowed.size, bool)
-    out[seed_vertex] = True
-    while mass[out].sum() < area:
-        nxt = grow(adj, out, 1) & allowed
-        if nxt.sum() == out.sum():
-            break
-        new = np.flatnonzero(nxt & ~out)
-        need = area - mass[out].sum()
-        cum = np.cumsum(mass[new])
-        take = new[: int(np.searchsorted(cum, need)) + 1]
-        out[take] = True
-    return out
-
-
-def corrupt(gt, F, mass, kind, seed=0):
+def corrupt(gt, F, mass, kind, seed=0, V=None):
     """Corrupted copy of the ground-truth mask: erode3, dilate3 or blob20 (20% of the area moved
-    to a random connected blob outside the region)."""
-    adj = vertex_adjacency(F, gt.size)
-    if kind == "erode3":
-        m = shrink(adj, gt, 3)
-        return m if m.any() else gt.copy()
-    if kind == "dilate3":
-        return grow(adj, gt, 3)
-    if kind == "blob20":
-        rng = np.random.default_rng(seed)
-        area = 0.2 * mass[gt].sum()
-        inside = np.flatnonzero(gt)
-        hole = blob(adj, gt, mass, area, rng.choice(inside))
-        outside = np.flatnonzero(~grow(adj, gt, 2))
-        extra = blob(adj, ~gt, mass, area, rng.choice(outside)) if outside.size else np.zeros_like(gt)
-        return (gt & ~hole) | extra
-    raise ValueError(kind)
+    to a random connected blob outside the region; needs ``V``), by
+    :func:`mmpartial.data.corrupt.corrupt_gt` (the evaluation's definition)."""
+    if kind not in CORRUPTIONS:
+        raise ValueError(kind)
+    if kind == "blob20" and V is None:
+        raise ValueError("blob20 grows its blobs by edge length: give V")
+    return corrupt_gt(gt, V, F, mass, **_CORRUPTION_ARGS[kind], seed=seed)
 
 
 # ----------------------------------------------------------------------------- runs
@@ -147,7 +112,7 @@ def cmd_corrupt(args):
                 continue
             r = r or Refiner(s.partial, s.full, cfg)
             seed = int(name.split("_")[-1]) * 10 + CORRUPTIONS.index(kind)
-            init = corrupt(s.gt_full, s.full.F, mass, kind, seed=seed)
+            init = corrupt(s.gt_full, s.full.F, mass, kind, seed=seed, V=s.full.V)
             x0 = x_from_mask(r.work.mask_to_work(init), cfg.x_in, cfg.x_out)
             res = r.run(x0)
             rec = {"tag": tag, "kind": kind, "name": name, "fold": fold_of(name), "cls": s.cls,
@@ -399,7 +364,7 @@ def cmd_pictures(args):
             continue
         s, mass = samples.get(name)
         seed = int(name.split("_")[-1]) * 10 + CORRUPTIONS.index(kind)
-        init = corrupt(s.gt_full, s.full.F, mass, kind, seed=seed)
+        init = corrupt(s.gt_full, s.full.F, mass, kind, seed=seed, V=s.full.V)
         u = np.load(out / "u" / f"{tag}.npz")["u_full"]
         th, mc, rings = ((rule["threshold"], rule["min_component"], rule["rings"]) if rule else (0.5, 0.1, 0))
         refined = cleanup_mask(u < th, s.full.F, mass, mc, rings)
