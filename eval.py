@@ -38,7 +38,7 @@ def main(argv=None) -> int:
                    help="with --collect: labels of one PNG panel per argument (comma-separated)")
     args, rest = p.parse_known_args(argv)
     from mmpartial.evaluation import EvalError, collect, load_settings, merge, run
-    from mmpartial.export import ExportError
+    from mmpartial.inference import ModelError
     from mmpartial.mesh import MeshError
 
     try:
@@ -63,7 +63,7 @@ def main(argv=None) -> int:
                 over += ["--progress", "false"]
             cfg = load_settings(args.config, over)
             summary = run(cfg, force=args.force, log=lambda m: print(m, file=sys.stderr))
-    except (EvalError, ExportError, MeshError, OSError) as exc:
+    except (EvalError, ModelError, MeshError, OSError) as exc:
         print(f"eval.py: error: {exc}", file=sys.stderr)
         return 2
     if summary is None:

@@ -42,8 +42,8 @@ def median_time(fn, repeats: int) -> float:
 
 def main(argv=None) -> int:
     from mmpartial.data.shrec16 import list_cuts, load_shrec16
-    from mmpartial.export import (OnnxInitializer, TorchInitializer, export_onnx, load_checkpoint, prepare_pair,
-                                  untrained_net, write_checkpoint)
+    from mmpartial.export import export_onnx, untrained_net, write_checkpoint
+    from mmpartial.inference import OnnxInitializer, TorchInitializer, load_checkpoint, prepare_pair
     from mmpartial.models.dataset import DataSettings
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])

@@ -41,7 +41,7 @@ def main(argv=None) -> int:
     from mmpartial.cache import OperatorCache
     from mmpartial.data.folds import fold_of
     from mmpartial.data.shrec16 import list_cuts, load_sample
-    from mmpartial.export import OnnxInitializer, TorchInitializer, prepare_pair
+    from mmpartial.inference import OnnxInitializer, TorchInitializer, prepare_pair
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--data-root", default=str(REPO.parent / "shared" / "data" / "shrec16"))

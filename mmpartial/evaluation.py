@@ -16,8 +16,9 @@ Settings (``configs/eval/*.yaml``, every key overridable as ``--key value`` / ``
   templates with ``{fold}``;
 * ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode, from
   ``refine_config`` with ``refine_settings`` on top) or ``off``;
-* ``normalize``: ``area`` scales both shapes by ``1 / sqrt(area(full))`` before the refinement (see
-  :func:`mmpartial.localize.normalize_pair`), ``none`` keeps the file's units; the network always
+* ``normalize``: ``area`` (the only value since the one pipeline, :mod:`mmpartial.pipeline`) scales both
+  shapes by ``1 / sqrt(area(full))`` before the refinement (see
+  :func:`mmpartial.pipeline.normalize_pair`); the network always
   gets the pair as given and normalises it itself (by the area of its decimated full shape, as in
   training); scores are computed on the original full shape (IoU is scale-free);
 * ``out``: output folder (template with ``{name}``, ``{init}``, ``{refine}``, ``{fold}``, ``{dec}``).
@@ -127,7 +128,7 @@ def parse_shard(value):
 def check_settings(cfg: dict) -> dict:
     if cfg["refine"] is False:  # YAML 1.1 reads a bare `off` as false
         cfg["refine"] = "off"
-    for key, allowed in (("dataset", DATASETS), ("init", INITS), ("refine", REFINES), ("normalize", ("area", "none"))):
+    for key, allowed in (("dataset", DATASETS), ("init", INITS), ("refine", REFINES), ("normalize", ("area",))):
         if cfg[key] not in allowed:
             raise EvalError(f"{key} must be one of {allowed}, got {cfg[key]!r}")
     if cfg["fold"] != "all":
@@ -137,9 +138,9 @@ def check_settings(cfg: dict) -> dict:
             raise EvalError(f"fold must be 0, 1, 2 or 'all', got {cfg['fold']!r}") from exc
         if cfg["fold"] not in (0, 1, 2):
             raise EvalError(f"fold must be 0, 1, 2 or 'all', got {cfg['fold']!r}")
-    if cfg["refine"] == "zoomout" and cfg["init"] != "learned":
-        raise EvalError("refine zoomout refines the network's features: it needs init learned (a torch "
-                        "checkpoint; the ONNX graph exports only the logits)")
+    if cfg["refine"] == "zoomout" and cfg["init"] not in ("learned", "onnx"):
+        raise EvalError("refine zoomout refines the network's features: it needs init learned (a checkpoint) "
+                        "or onnx (an ONNX file exported with features)")
     if cfg["init"] == "multistart" and cfg["refine"] == "off":
         raise EvalError("init multistart is a refinement: it needs refine dual, lbo or si")
     if cfg["decimate"] is not None and not 0 < float(cfg["decimate"]) <= 1:
@@ -183,7 +184,7 @@ def model_path(cfg: dict, fold) -> Path | None:
 
 
 def _file_sha(path) -> str:
-    from .export import sha256
+    from .inference import sha256
 
     return sha256(path)
 
@@ -207,7 +208,7 @@ def settings_key(cfg: dict) -> str:
 
 def load_samples(cfg: dict):
     """The test samples of the configured data set, fold and subset, sorted by name."""
-    kind, fold = cfg["dataset"], cfg["fold"]
+    kind = cfg["dataset"]
     dec = None if cfg["decimate"] in (None, 1, 1.0) else float(cfg["decimate"])
     if kind == "shrec16":
         from .data.folds import fold_of
@@ -275,7 +276,7 @@ _INITIALIZERS: dict = {}
 def initializer_for(path, cfg: dict):
     """One initializer per model file per process."""
     from .cache import OperatorCache
-    from .export import make_initializer
+    from .inference import make_initializer
 
     key = str(path)
     if key not in _INITIALIZERS:
@@ -303,107 +304,93 @@ def zoomout_config(cfg: dict):
         raise EvalError(f"zoomout settings: {exc}") from exc
 
 
-_ZOOMOUT: dict = {}
-
-
-def zoomout_for(path, cfg: dict):
-    """One :class:`~mmpartial.fmaps.ZoomOutRefiner` per model file per process."""
-    from .cache import OperatorCache
-    from .fmaps import ZoomOutRefiner
-
-    zc = zoomout_config(cfg)
-    key = (str(path), zc)
-    if key not in _ZOOMOUT:
-        cache = OperatorCache(cfg["cache"]) if cfg["cache"] != "none" else None
-        try:
-            _ZOOMOUT[key] = ZoomOutRefiner(path, zc, cache=cache)
-        except ValueError as exc:
-            raise EvalError(f"{path}: {exc}") from exc
-    return _ZOOMOUT[key]
-
-
 def _prefixed(scores: dict, prefix: str) -> dict:
     return {f"{prefix}{k}": v for k, v in scores.items() if k != "best"}
 
 
+PIPELINE_INITS = {"learned": "network", "onnx": "network", "multistart": "multistart", "gt-corrupt": "given",
+                  "none": "given"}
+
+
+def initial_mask(sample, cfg: dict, mass) -> np.ndarray | None:
+    """The given initial mask of init ``gt-corrupt`` / ``none`` (None for the network and multistart)."""
+    if cfg["init"] == "gt-corrupt":
+        g = cfg["gt_corrupt"]
+        return corrupt_gt(sample.gt_full, sample.full.V, sample.full.F, mass, g["kind"], g.get("rings", 3),
+                          g.get("fraction", 0.2), int(g.get("seed", 0)) + sum(map(ord, sample.name)))
+    if cfg["init"] == "none":
+        return np.ones(sample.full.n_vertices, bool)
+    return None
+
+
+def pipeline_config(cfg: dict):
+    """The :class:`mmpartial.pipeline.PipelineConfig` of evaluation settings."""
+    from .pipeline import PipelineConfig, PipelineError, SPECTRAL
+
+    try:
+        return PipelineConfig(init=PIPELINE_INITS[cfg["init"]], refine=cfg["refine"], threshold=float(cfg["threshold"]),
+                              refinement=refine_config(cfg) if cfg["refine"] in SPECTRAL else None,
+                              zoomout=zoomout_config(cfg))
+    except PipelineError as exc:
+        raise EvalError(str(exc)) from exc
+
+
+def _refine_record(r, start, sample, mass) -> dict:
+    from .scores import score_sample
+
+    rec = {"refine_cost": r.cost, "refine_iterations": r.n_iter, "refine_eigen_s": r.eigen_seconds,
+           # gt_mask_cost is a diagnostic only: does the cost prefer the true region?
+           "mask_cost": r.mask_cost, "gt_mask_cost": r.gt_mask_cost}
+    if r.init_mask_cost is not None:
+        # the safeguard's choice, recorded whether or not it is on, so one run gives both rows
+        rec.update({"init_mask_cost": r.init_mask_cost, "kept_init": r.kept_init})
+        guarded = start if not r.mask_cost < r.init_mask_cost else r.mask
+        rec["guarded_iou"] = score_sample(guarded, sample, mass)["iou"]
+    return rec
+
+
 def evaluate_sample(sample, cfg: dict, model=None) -> dict:
-    """Initial mask, refinement and scores of one sample; returns its record (JSON-ready)."""
+    """Initial mask, refinement (:func:`mmpartial.pipeline.localize_pair`) and scores of one sample;
+    returns its record (JSON-ready)."""
     import torch
 
-    from .localize import fallback_mask, normalize_pair
+    from .pipeline import SPECTRAL, PipelineError, localize_pair
     from .scores import full_mass, score_sample, trivial_baselines
 
     if cfg["threads"]:
         torch.set_num_threads(int(cfg["threads"]))
     t_all = time.perf_counter()
-    partial, full = sample.partial, sample.full
-    scale = 1.0
-    if cfg["normalize"] == "area":
-        partial, full, scale = normalize_pair(partial, full)
     mass = full_mass(sample)
+    pc = pipeline_config(cfg)
+    needs_net = cfg["init"] in ("learned", "onnx") or cfg["refine"] == "zoomout"
+    if needs_net and model is None:
+        raise EvalError(f"{sample.name}: init {cfg['init']!r} / refine {cfg['refine']!r} need a model file")
+    init = initializer_for(model, cfg) if needs_net else None
+    try:
+        r = localize_pair(sample.partial, sample.full, pc, initializer=init,
+                          init_mask=initial_mask(sample, cfg, mass), gt_mask=sample.gt_full)
+    except PipelineError as exc:
+        raise EvalError(f"{sample.name}: {exc}") from exc
     rec = {"name": sample.name, "cls": sample.cls, "fold": sample.fold, "n_partial": sample.partial.n_vertices,
-           "n_full": sample.full.n_vertices, "scale": scale, "init": cfg["init"], "refine": cfg["refine"],
+           "n_full": sample.full.n_vertices, "scale": r.scale, "init": cfg["init"], "refine": cfg["refine"],
            "model": None if model is None else os.path.relpath(model, REPO)}
-    t0 = time.perf_counter()
-    init_mask, prob, notes = None, None, []
-    if cfg["init"] in ("learned", "onnx"):
-        # the network gets the pair as given and normalises it itself, after decimation, as in training
-        # (decimation is not scale-equivariant; see docs/end_to_end.md, "Scale")
-        res = initializer_for(model, cfg).predict(sample.partial, sample.full)
-        init_mask, prob = res.mask, res.prob_full
-        rec["init_operator_s"], rec["init_network_s"] = res.operator_seconds, res.network_seconds
-    elif cfg["init"] == "gt-corrupt":
-        g = cfg["gt_corrupt"]
-        init_mask = corrupt_gt(sample.gt_full, sample.full.V, sample.full.F, mass, g["kind"], g.get("rings", 3),
-                               g.get("fraction", 0.2), int(g.get("seed", 0)) + sum(map(ord, sample.name)))
-    elif cfg["init"] == "none":
-        init_mask = np.ones(sample.full.n_vertices, bool)
-    rec["init_s"] = time.perf_counter() - t0
-    if init_mask is not None:
-        rec.update(_prefixed(score_sample(init_mask, sample, mass), "init_"))
-        rec["init_area_fraction"] = float(mass[init_mask].sum() / mass.sum())
-    t0 = time.perf_counter()
-    final = init_mask
-    if cfg["refine"] == "zoomout":
-        z = zoomout_for(model, cfg).run(sample.partial, sample.full)
-        final = z.mask
-        if not final.any():
-            notes.append("zoomout: empty region; the network mask is kept")
-            final = init_mask
-    elif cfg["refine"] != "off":
-        from .align import multistart, refine
-
-        rc = refine_config(cfg)
-        if cfg["init"] == "multistart":
-            r = multistart(partial, full, rc, gt_mask=sample.gt_full)
-        else:
-            start = init_mask
-            if not start.any():
-                from .localize import mesh_area
-
-                if prob is None:
-                    raise EvalError(f"{sample.name}: the initial mask is empty")
-                start = fallback_mask(prob, mass, min(mesh_area(partial) / mesh_area(full), 1.0))
-                notes.append("empty initial mask: started from the top-probability region of the partial's area")
-            r = refine(partial, full, start, rc, gt_mask=sample.gt_full)
-        final = r.mask
-        rec.update({"refine_cost": r.cost, "refine_iterations": r.n_iter, "refine_eigen_s": r.eigen_seconds})
-        # gt_mask_cost is a diagnostic only: does the cost prefer the true region?
-        rec.update({"mask_cost": r.mask_cost, "gt_mask_cost": r.gt_mask_cost})
-        if r.init_mask_cost is not None:
-            # the safeguard's choice, recorded whether or not it is on, so one run gives both rows
-            rec.update({"init_mask_cost": r.init_mask_cost, "kept_init": r.kept_init})
-            guarded = start if not r.mask_cost < r.init_mask_cost else r.mask
-            rec["guarded_iou"] = score_sample(guarded, sample, mass)["iou"]
-    rec["refine_s"] = time.perf_counter() - t0
-    rec.update(_prefixed(score_sample(final, sample, mass), ""))
-    rec["area_fraction"] = float(mass[final].sum() / mass.sum())
+    if r.init is not None:
+        rec["init_operator_s"], rec["init_network_s"] = r.init.operator_seconds, r.init.network_seconds
+    rec["init_s"] = r.seconds["init"]
+    if r.init_mask is not None:
+        rec.update(_prefixed(score_sample(r.init_mask, sample, mass), "init_"))
+        rec["init_area_fraction"] = float(mass[r.init_mask].sum() / mass.sum())
+    if cfg["refine"] in SPECTRAL:
+        rec.update(_refine_record(r.refined, r.start, sample, mass))
+    rec["refine_s"] = r.seconds["refine"]
+    rec.update(_prefixed(score_sample(r.mask, sample, mass), ""))
+    rec["area_fraction"] = float(mass[r.mask].sum() / mass.sum())
     rec["gt_area_fraction"] = float(mass[sample.gt_full].sum() / mass.sum())
     b = cfg["baselines"] or {}
     if int(b.get("n_draws", 0)) > 0:
         tb = trivial_baselines(sample, mass=mass, seed=int(b.get("seed", 0)), n_draws=int(b["n_draws"]))
         rec["all_ones_iou"], rec["random_region_iou"] = tb["all_ones_iou"], tb["random_region_iou"]
-    rec["notes"] = notes
+    rec["notes"] = r.notes
     rec["total_s"] = time.perf_counter() - t_all
     return rec
 

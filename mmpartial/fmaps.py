@@ -1,7 +1,7 @@
 """A standard refinement of the network's output to compare against (issue 8, paper Table 2):
 a partial functional map refined by ZoomOut, turned into a region on the full shape.
 
-Pipeline, all at the network's working resolution (the decimated pair of :func:`export.prepare_pair`):
+Pipeline, all at the network's working resolution (the decimated pair of :func:`inference.prepare_pair`):
 
 1. the overlap network's extractor features (trained with an InfoNCE correspondence loss,
    :func:`models.lightning.correspondence_loss`) give a point map: each partial vertex goes to the
@@ -26,7 +26,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 from scipy.spatial import cKDTree
 
 from .mesh import Mesh
@@ -121,34 +120,31 @@ def stretch_filter(Fp: np.ndarray, Vp: np.ndarray, X: np.ndarray, max_stretch: f
 
 
 class ZoomOutRefiner:
-    """Network features -> ZoomOut point map -> region, for a torch checkpoint (the ONNX graph
-    exports only the logits). ``cache``: an :class:`~mmpartial.cache.OperatorCache` or None;
-    ``initializer``: an existing :class:`~mmpartial.export.TorchInitializer` instead of a checkpoint."""
+    """Network features -> ZoomOut point map -> region. ``model``: a checkpoint or an ONNX file
+    exported with features (see :mod:`mmpartial.export`); ``initializer``: an existing
+    :class:`~mmpartial.inference.Initializer` instead; ``cache``: an
+    :class:`~mmpartial.cache.OperatorCache` or None."""
 
-    def __init__(self, checkpoint=None, config: ZoomOutConfig | None = None, cache=None, initializer=None):
-        from .export import TorchInitializer, input_names
+    def __init__(self, model=None, config: ZoomOutConfig | None = None, cache=None, initializer=None):
+        from .inference import make_initializer
 
-        if initializer is not None and not isinstance(initializer, TorchInitializer):
-            raise ValueError("ZoomOut needs the network's features: a TorchInitializer (not ONNX)")
-        self.init = initializer if initializer is not None else TorchInitializer(checkpoint, cache=cache)
+        self.init = initializer if initializer is not None else make_initializer(model, cache=cache)
         self.cfg = config or ZoomOutConfig()
-        self.names = input_names()
         if self.cfg.k_full_max > self.init.settings.k:
             raise ValueError(f"k_full_max {self.cfg.k_full_max} exceeds the network's eigenbasis ({self.init.settings.k})")
 
-    @torch.no_grad()
     def features(self, tensors: dict):
         """(feat_p (n_p, W), feat_f (n_f, W), prob_p (n_p,), prob_f (n_f,)) at working resolution."""
-        fp, ff, lp, lf = self.init.net.features_and_logits(*[tensors[n] for n in self.names])
-        return fp.double().numpy(), ff.double().numpy(), torch.sigmoid(lp).double().numpy(), \
-            torch.sigmoid(lf).double().numpy()
+        from .inference import sigmoid
+
+        fp, ff, lp, lf = self.init.features(tensors)
+        return fp, ff, sigmoid(lp), sigmoid(lf)
 
     def run(self, partial: Mesh, full: Mesh) -> ZoomOutResult:
         from .data.groundtruth import region_from_image
-        from .export import prepare_pair
 
         t0 = time.perf_counter()
-        pair = prepare_pair(partial, full, self.init.settings, self.init.cache)
+        pair = self.init.prepare(partial, full)
         dec_f, dec_p = pair.coarse_f, pair.coarse_p
         fp, ff, _, pf = self.features(pair.tensors)
         t = pair.tensors

@@ -3,21 +3,17 @@
 Stages (each reported on stderr with its time):
 
 1. **read** both meshes (OFF/PLY/OBJ/STL) and validate them (:func:`mmpartial.io.read_mesh`);
-   refuse a partial whose area exceeds ``max_area_ratio`` (default 1.1) times the full shape's;
-2. **normalise** (:func:`normalize_pair`): for the refinement both shapes are scaled by the *same*
-   factor ``c = 1 / sqrt(area(full))``, so the full shape has unit area and the partial keeps its
-   relative size. Eigenvalues scale as ``1 / c^2`` for both shapes alike, so the spectral alignment
-   sees the same problem in any unit. The network gets the meshes as given and applies the same
-   normalisation itself after decimating them to its working resolution (exactly as in training);
-3. **initialise**: the overlap network (the shipped ONNX model, or ``--model`` ONNX/checkpoint) gives
-   a probability per full vertex; the initial mask is ``prob >= threshold``. If it is empty, the
-   ``area(partial) / area(full)`` fraction of the full shape with the highest probabilities is used
-   instead (a warning in ``summary.json``);
-4. **refine** with the dual-spectra alignment (:func:`mmpartial.align.refine`; ``--refine off``
-   keeps the network mask);
-5. **write** ``mask.ply`` (the full shape in its original units, region red, the rest grey, and a
-   ``quality`` scalar in [0, 1]: 1 - saturated potential after refinement, the network probability
-   with ``--refine off``), ``mask.npy`` ((n_full,) bool), ``summary.json`` and ``view.png``.
+   refuse a partial whose area exceeds ``max_area_ratio`` (default 1.1) times the full shape's,
+   with the ``--partial-scale`` hint;
+2. **load the network** (the shipped ONNX model, or ``--model`` ONNX/checkpoint), unless
+   ``--init multistart`` without ZoomOut;
+3. **localise** with the one pipeline (:func:`mmpartial.pipeline.localize_pair`, the call ``eval.py``
+   makes too): normalisation, initial mask (network probability ``>= threshold``, or the multi-start
+   search), the fallback for an empty network mask, and the refinement ``--refine`` (dual-spectra
+   alignment, LBO or SI only, ZoomOut, or off). Its notes go to ``summary.json``'s warnings;
+4. **write** ``mask.ply`` (the full shape in its original units, region red, the rest grey, and a
+   ``quality`` scalar in [0, 1]: 1 - saturated potential after a spectral refinement, else the network
+   probability), ``mask.npy`` ((n_full,) bool), ``summary.json`` and ``view.png``.
 
 Outputs are written into a hidden temporary folder beside ``DIR`` and moved to ``DIR`` only when
 everything is written, so a failed run leaves no ``DIR`` that looks complete and never loses an
@@ -50,6 +46,8 @@ from pathlib import Path
 import numpy as np
 
 from .mesh import Mesh
+from .operators import lumped_mass
+from .pipeline import PipelineConfig, PipelineError, area_ratio, fallback_mask, localize_pair, mesh_area  # noqa: F401
 
 log = logging.getLogger(__name__)
 REFINE_CHOICES = ("dual", "lbo", "si", "zoomout", "off")
@@ -70,44 +68,22 @@ def _os_error(exc: OSError, what: str, path=None) -> LocalizeError:
     return LocalizeError(f"{where}: cannot {what} ({exc.strerror or exc})")
 
 
-def mesh_area(mesh: Mesh) -> float:
-    from .operators import face_areas
-
-    return float(face_areas(mesh.V, mesh.F).sum())
-
-
-def normalize_pair(partial: Mesh, full: Mesh):
-    """(partial, full, c): both meshes scaled by ``c = 1 / sqrt(area(full))`` (full: unit area)."""
-    area = mesh_area(full)
-    if not area > 0:
-        raise LocalizeError(f"{full.path or full.name}: the full shape has zero area")
-    c = 1.0 / np.sqrt(area)
-    return dataclasses.replace(partial, V=partial.V * c), dataclasses.replace(full, V=full.V * c), float(c)
-
-
 def check_pair(partial: Mesh, full: Mesh, max_area_ratio: float = 1.1) -> float:
-    """``area(partial) / area(full)``; LocalizeError when above ``max_area_ratio``."""
-    ratio = mesh_area(partial) / mesh_area(full)
+    """``area(partial) / area(full)``; LocalizeError (with the ``--partial-scale`` hint) when above
+    ``max_area_ratio``."""
+    ratio = area_ratio(partial, full)
     if ratio > max_area_ratio:
         # a power of ten that would bring the partial's area below the full shape's
         suggest = 10.0 ** -max(1, int(np.ceil(np.log10(ratio) / 2)))
         example = ("--partial-scale 0.001 (a partial in millimetres against a full shape in metres)"
                    if suggest == 1e-3 else
                    f"--partial-scale {suggest:g} for this ratio (0.001 for millimetres against metres)")
-        raise LocalizeError(
-            f"{partial.path or partial.name}: the partial shape's area is {ratio:.3g} times the full shape's "
-            f"({full.path or full.name}); a part cannot be larger than the whole (limit {max_area_ratio}; "
-            "are the two files swapped, or in different units?); if the partial is in other units, pass "
-            f"--partial-scale FACTOR, e.g. {example}")
-    return float(ratio)
-
-
-def fallback_mask(prob: np.ndarray, mass: np.ndarray, fraction: float) -> np.ndarray:
-    """The highest-probability vertices holding ``fraction`` of the total mass (at least one):
-    :func:`mmpartial.graph.area_cut`."""
-    from .graph import area_cut
-
-    return area_cut(prob, mass, fraction)
+        try:
+            area_ratio(partial, full, max_area_ratio)
+        except PipelineError as exc:
+            raise LocalizeError(f"{exc}; if the partial is in other units, pass --partial-scale FACTOR, "
+                                f"e.g. {example}") from None
+    return ratio
 
 
 def load_gt(path, partial: Mesh, full: Mesh) -> np.ndarray:
@@ -347,6 +323,21 @@ def _scores(mask, gt, mass) -> dict:
     return {"iou": iou(mask, gt, mass), "precision": precision(mask, gt, mass), "recall": recall(mask, gt, mass)}
 
 
+def _initializer(initializer, model, cache, threshold, threads):
+    """The given initializer, else one for ``model`` (default: the shipped model)."""
+    from .cache import OperatorCache
+    from .inference import make_initializer, shipped_model
+
+    if initializer is not None:
+        return initializer
+    m = model or shipped_model("onnx") or shipped_model("torch")
+    if m is None:
+        raise LocalizeError("no shipped model found (mmpartial/models/shipped/default.onnx, or $MMPARTIAL_MODEL); "
+                            "pass --model M.onnx|M.ckpt, or use --init multistart (no network)")
+    c = OperatorCache(None if cache == "default" else cache) if cache else None
+    return make_initializer(m, cache=c, threshold=threshold, threads=threads)
+
+
 def localize(partial_path, full_path, out, model=None, refine: str = "dual", refine_config=None,
              refine_overrides: dict | None = None, gt=None, cache="default", threshold: float = 0.5,
              force: bool = False, quiet: bool = False, up: str = "z", max_area_ratio: float = 1.1,
@@ -358,14 +349,14 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
     Args:
         partial_path, full_path: mesh files (or :class:`Mesh` objects).
         out: output folder (must be absent or empty unless ``force``).
-        model: ONNX file or checkpoint (default: :func:`mmpartial.export.shipped_model`).
+        model: ONNX file or checkpoint (default: :func:`mmpartial.inference.shipped_model`).
         refine: "dual", "lbo", "si" (refinement mode), "zoomout" (the network's features refined by
-            ZoomOut, :mod:`mmpartial.fmaps`; needs a torch checkpoint) or "off".
+            ZoomOut, :mod:`mmpartial.fmaps`; a checkpoint or an ONNX file exported with features) or "off".
         refine_config: YAML of :class:`mmpartial.align.RefineConfig` (default its default file);
             refine_overrides: {setting: value} on top.
         gt: ground-truth file (see :func:`load_gt`) or (n_full,) bool array; adds IoU to the summary.
         cache: OperatorCache folder, "default" ($MMPARTIAL_CACHE or ~/.cache/mmpartial) or None.
-        initializer: an :class:`mmpartial.export.Initializer` to use instead of ``model``.
+        initializer: an :class:`mmpartial.inference.Initializer` to use instead of ``model``.
         init: "network" (the overlap network's mask, refined) or "multistart" (no network: the
             axiomatic multi-start refinement of :func:`mmpartial.align.multistart`).
         partial_scale: multiply the partial's coordinates by this factor right after reading (a
@@ -373,9 +364,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         extra_files: {relative name: source file} copied into the output folder with the outputs.
         extra_summary: entries added to ``summary.json``.
     """
-    from .export import make_initializer, shipped_model
     from .io import read_mesh, write_ply
-    from .operators import lumped_mass
     from .viz import MASK_COLORS
 
     if refine not in REFINE_CHOICES:
@@ -384,11 +373,6 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         raise LocalizeError(f"init must be one of {INIT_CHOICES}, got {init!r}")
     if init == "multistart" and refine in ("off", "zoomout"):
         raise LocalizeError("--init multistart is a refinement: it needs --refine dual, lbo or si")
-    if refine == "zoomout":
-        model = model or shipped_model("torch")
-        if model is None or Path(str(model)).suffix.lower() == ".onnx":
-            raise LocalizeError("--refine zoomout needs the network's features: give a torch checkpoint "
-                                "(--model M.ckpt); the ONNX graph exports only the logits")
     try:
         partial_scale = float(partial_scale)
     except (TypeError, ValueError):
@@ -397,7 +381,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         raise LocalizeError(f"--partial-scale must be a positive finite number, got {partial_scale!r}")
     out = resolve_out(out)
     _prepare_out(out, force, reusable)
-    stages = Stages(5, quiet)
+    stages = Stages(4 if init == "network" or refine == "zoomout" else 3, quiet)
     caught, originals = [], {}
 
     def read_both():
@@ -411,74 +395,31 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         return meshes
 
     partial, full = stages.run("read and validate meshes", read_both)
-    area_ratio = check_pair(partial, full, max_area_ratio)
+    ratio = check_pair(partial, full, max_area_ratio)
     gt_mask = None
     if gt is not None:
         gt_mask = np.asarray(gt, bool) if isinstance(gt, np.ndarray) else load_gt(gt, partial, full)
         if gt_mask.shape != (full.n_vertices,):
             raise LocalizeError(f"ground truth has shape {gt_mask.shape}, expected ({full.n_vertices},)")
-    partial_n, full_n, scale = stages.run("normalise (full shape to unit area)", normalize_pair, partial, full)
-
-    def run_init():
-        nonlocal initializer
-        if init == "multistart":
-            return None
-        if initializer is None:
-            m = model or shipped_model("onnx") or shipped_model("torch")
-            if m is None:
-                raise LocalizeError("no shipped model found (mmpartial/models/shipped/default.onnx, or $MMPARTIAL_MODEL); "
-                                    "pass --model M.onnx|M.ckpt, or use --init multistart (no network)")
-            from .cache import OperatorCache
-
-            c = OperatorCache(None if cache == "default" else cache) if cache else None
-            initializer = make_initializer(m, cache=c, threshold=threshold, threads=threads)
+    if init == "network" or refine == "zoomout":
+        initializer = stages.run("load the network", _initializer, initializer, model, cache, threshold, threads)
         caught.extend(training_set_notes(getattr(initializer, "info", None) or {}, originals["partial"], full))
-        # the network normalises the pair itself after decimating it, as in training (decimation is
-        # not scale-equivariant, so pre-scaled meshes would decimate differently from training's)
-        return initializer.predict(partial, full)
+    from .align import RefineConfig  # torch: imported only when localizing
 
-    res = stages.run("network initialisation" if init == "network" else "initialisation (multi-start: none)",
-                     run_init)
-    mass = lumped_mass(full_n.V, full_n.F)
-    init_mask = res.mask.copy() if res is not None else None
-    if res is not None and not init_mask.any() and refine != "off":
-        init_mask = fallback_mask(res.prob_full, mass, min(area_ratio, 1.0))
-        caught.append("network mask is empty at threshold "
-                      f"{threshold}; refinement starts from the top-probability region of the partial's area")
-
-    def do_refine():
-        if refine == "off":
-            return None
-        from .align import RefineConfig, refine as run_refine
-
-        cfg = RefineConfig.from_yaml(refine_config, **{**(refine_overrides or {}), "mode": refine})
-        if init == "multistart":
-            from .align import multistart
-
-            return multistart(partial_n, full_n, cfg)
-        return run_refine(partial_n, full_n, init_mask, cfg)
-
-    def do_zoomout():
-        from .fmaps import ZoomOutConfig, ZoomOutRefiner
-
-        # on the meshes as given: the network decimates and normalises them itself
-        try:
-            zr = ZoomOutRefiner(config=ZoomOutConfig().fitted(initializer.settings.k), initializer=initializer)
-        except ValueError as exc:
-            raise LocalizeError(str(exc)) from exc
-        z = zr.run(partial, full)
-        if not z.mask.any():
-            raise LocalizeError("ZoomOut gave an empty region; nothing written")
-        return z
-
-    if refine == "zoomout":
-        ref = None
-        zo = stages.run("refinement (network features + ZoomOut)", do_zoomout)
-        mask, quality = zo.mask, res.prob_full
-    else:
-        ref = stages.run(f"refinement ({refine}{', multi-start' if init == 'multistart' else ''})", do_refine)
-        mask = init_mask if ref is None else ref.mask
-        quality = res.prob_full if ref is None else 1.0 - ref.u_full
+    try:
+        refinement = None if refine not in ("dual", "lbo", "si") else \
+            RefineConfig.from_yaml(refine_config, **{**(refine_overrides or {}), "mode": refine})
+        config = PipelineConfig(init=init, refine=refine, threshold=threshold, max_area_ratio=max_area_ratio,
+                                refinement=refinement)
+    except ValueError as exc:
+        raise LocalizeError(str(exc)) from exc
+    what = f"localise: {init} initialisation, {'no refinement' if refine == 'off' else refine + ' refinement'}"
+    r = stages.run(what, localize_pair, partial, full, config, initializer)
+    caught.extend(r.notes)
+    res, init_mask, mask, quality = r.init, r.init_mask, r.mask, r.quality
+    ref = r.refined if refine in ("dual", "lbo", "si") else None
+    mass = lumped_mass(full.V, full.F)
+    scale = r.scale
     if not mask.any():
         raise LocalizeError(f"empty result: no vertex of {full.path or full.name} was assigned to the region "
                             f"(refine={refine}, threshold={threshold}); nothing written")
@@ -490,15 +431,17 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
                  "area": mesh_area(full)},
         "normalisation": "both shapes scaled by c = 1/sqrt(area(full)) (full shape of unit area)", "scale": scale,
         "partial_scale": partial_scale,
-        "partial_area_fraction": area_ratio,
+        "partial_area_fraction": ratio,
         "init": init,
         "init_area_fraction": None if init_mask is None else float(mass[init_mask].sum() / mass.sum()),
+        "start_area_fraction": None if r.start is None else float(mass[r.start].sum() / mass.sum()),
         "area_fraction": float(mass[mask].sum() / mass.sum()),
         "model": _model_summary(getattr(initializer, "info", None)), "threshold": threshold, "refine": refine,
         "refine_config": None if ref is None else ref.config,
         "refine_cost": None if ref is None else ref.cost, "refine_iterations": None if ref is None else ref.n_iter,
         "init_operator_seconds": None if res is None else res.operator_seconds,
         "init_network_seconds": None if res is None else res.network_seconds,
+        "pipeline_seconds": r.seconds,
         "warnings": caught,
     }
     summary.update(extra_summary or {})
@@ -565,7 +508,7 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
     from .io import write_off
     from .scores import trivial_baselines
 
-    from .export import shipped_model
+    from .inference import shipped_model
 
     out = resolve_out(out)
     _prepare_out(out, force, _is_demo_dir)
@@ -609,10 +552,10 @@ def parse_settings(items) -> dict:
 
 
 def _errors():
-    from .export import ExportError
+    from .inference import ModelError
     from .mesh import MeshError
 
-    return (LocalizeError, MeshError, ExportError, OSError)
+    return (LocalizeError, MeshError, ModelError, PipelineError, OSError)
 
 
 def _message(exc) -> str:

@@ -7,8 +7,8 @@ import pytest
 pytest.importorskip("onnxruntime")
 
 from mmpartial.cli import main as cli_main
-from mmpartial.export import (REPO, ExportError, OnnxInitializer, TorchInitializer, export_onnx, load_checkpoint,
-                              prepare_pair, untrained_net, write_checkpoint)
+from mmpartial.export import REPO, ExportError, export_onnx, untrained_net, write_checkpoint
+from mmpartial.inference import ModelError, OnnxInitializer, TorchInitializer, load_checkpoint, prepare_pair
 from mmpartial.models.dataset import DataSettings
 from mmpartial.models.toy import toy_samples
 
@@ -73,6 +73,22 @@ def test_onnx_matches_torch_on_two_mesh_sizes(exported):
     assert info["parity"]["max_abs_prob_diff"] <= 1e-4
 
 
+def test_onnx_features_match_torch_and_serve_zoomout(exported):
+    """The ONNX graph's feature outputs equal torch's, so ZoomOut gives the same map from either."""
+    from mmpartial.fmaps import ZoomOutConfig, ZoomOutRefiner
+
+    ckpt, onnx_path, _ = exported
+    ti, oi = TorchInitializer(ckpt), OnnxInitializer(onnx_path, providers=["CPUExecutionProvider"])
+    assert oi.has_features
+    s = toy_samples(2)[1]
+    pair = prepare_pair(s.partial, s.full, SETTINGS)
+    for a, b in zip(ti.features(pair.tensors), oi.features(pair.tensors)):
+        assert a.shape == b.shape and np.abs(a - b).max() <= 1e-3 * max(1.0, np.abs(a).max())
+    cfg = ZoomOutConfig(k_full=8, k_full_max=16, step=4)
+    zt, zo = ZoomOutRefiner(config=cfg, initializer=ti), ZoomOutRefiner(config=cfg, initializer=oi)
+    assert np.mean(zt.run(s.partial, s.full).mask == zo.run(s.partial, s.full).mask) > 0.99
+
+
 def test_onnx_file_metadata_and_inputs(exported):
     import onnx
 
@@ -102,11 +118,11 @@ def test_unsupported_configurations_fail_clearly(exported, tmp_path):
     assert not (tmp_path / "old.onnx").exists()
     bad = tmp_path / "bad.ckpt"
     bad.write_bytes(b"not a checkpoint")
-    with pytest.raises(ExportError, match="bad.ckpt"):
+    with pytest.raises(ModelError, match="bad.ckpt"):
         load_checkpoint(bad)
-    with pytest.raises(ExportError, match="no such"):
+    with pytest.raises(ModelError, match="no such"):
         load_checkpoint(tmp_path / "missing.ckpt")
-    with pytest.raises(ExportError, match="no such"):
+    with pytest.raises(ModelError, match="no such"):
         OnnxInitializer(tmp_path / "missing.onnx")
 
 
@@ -126,7 +142,7 @@ def test_shipped_onnx_matches_its_checkpoint(fold):
     if fold == "all":
         ckpt, onnx_path = REPO / "checkpoints" / "all.ckpt", REPO / "checkpoints" / "all.onnx"
     if fold == "default":  # the package's own default model
-        from mmpartial.export import shipped_model
+        from mmpartial.inference import shipped_model
 
         ckpt, onnx_path = shipped_model("torch"), shipped_model("onnx")
         assert ckpt is not None and onnx_path is not None, "the package ships no default model"

@@ -86,9 +86,13 @@ def test_eval_zoomout_end_to_end(models, tmp_path, capsys):  # noqa: F811
     assert len(recs) == 2
     for r in recs:
         assert r["refine"] == "zoomout" and 0.0 <= r["iou"] <= 1.0 and 0.0 <= r["init_iou"] <= 1.0
-    # the ONNX graph has no features: a clear refusal
+    # the ONNX graph has the features too: the same records
     assert run(tmp_path / "zo2", "--fold", "0", "--init", "onnx", "--refine", "zoomout",
-               "--onnx", str(models / "fold{fold}.onnx")) == 2
+               "--onnx", str(models / "fold{fold}.onnx"), *zo) == 0
+    recs2 = [json.loads(p.read_text()) for p in sorted((tmp_path / "zo2" / "per_shape").glob("*.json"))]
+    assert [r["name"] for r in recs2] == [r["name"] for r in recs]
+    for a, b in zip(recs, recs2):
+        assert abs(a["iou"] - b["iou"]) <= 0.01
     # a basis larger than the network's: a clear refusal, not a crash
     assert run(tmp_path / "zo3", "--fold", "0", "--init", "learned", "--refine", "zoomout",
                "--checkpoint", str(models / "fold{fold}.ckpt")) == 2

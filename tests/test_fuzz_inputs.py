@@ -186,7 +186,7 @@ def files(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def model(tmp_path_factory):
-    from mmpartial.export import shipped_model
+    from mmpartial.inference import shipped_model
 
     m = shipped_model("onnx")
     if m is not None:

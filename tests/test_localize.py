@@ -57,7 +57,9 @@ def test_localize_writes_all_outputs(model, pair, tmp_path, capsys):
 
     assert summ["iou"] == pytest.approx(iou(m, s.gt_full, lumped_mass(s.full.V, s.full.F)), abs=1e-9)
     assert summ["scale"] == pytest.approx(1 / np.sqrt(summ["full"]["area"]))
-    assert set(summ["stage_seconds"]) >= {"network initialisation", "refinement (dual)", "write outputs"}
+    assert set(summ["stage_seconds"]) >= {"load the network", "write outputs"}
+    assert any(k.startswith("localise: network initialisation, dual") for k in summ["stage_seconds"])
+    assert set(summ["pipeline_seconds"]) == {"init", "refine"}
     assert (out / "view.png").stat().st_size > 10_000
     assert leftovers(tmp_path) == []
     # an existing folder is not replaced without --force
@@ -66,20 +68,29 @@ def test_localize_writes_all_outputs(model, pair, tmp_path, capsys):
     assert rc == 2 and "--force" in capsys.readouterr().err
 
 
-def test_localize_zoomout_needs_a_checkpoint(model, pair, tmp_path, capsys):
+def test_localize_zoomout_from_checkpoint_or_onnx(model, pair, tmp_path, capsys):
+    """ZoomOut runs from the checkpoint and from the ONNX file (exported with features) alike; an
+    ONNX file without feature outputs is refused in one line naming it."""
+    from mmpartial.inference import LOGIT_OUTPUTS, ModelError, OnnxInitializer
+    from mmpartial.localize import localize
+
     d, s = pair
-    ckpt = model.with_suffix(".ckpt")
-    out = tmp_path / "zo"
-    rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(ckpt),
-                   "--refine", "zoomout", "--gt", str(d / "gt.npy"), "--cache", "none", "--quiet"])
-    assert rc == 0, capsys.readouterr().err
-    summ = json.loads((out / "summary.json").read_text())
-    assert summ["refine"] == "zoomout" and 0.0 <= summ["iou"] <= 1.0
-    assert "refinement (network features + ZoomOut)" in summ["stage_seconds"]
-    assert np.load(out / "mask.npy").shape == (s.full.n_vertices,)
-    rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(tmp_path / "zo2"),
-                   "--model", str(model), "--refine", "zoomout", "--quiet"])
-    assert rc == 2 and "torch checkpoint" in capsys.readouterr().err
+    masks = []
+    for m, name in ((model.with_suffix(".ckpt"), "zo"), (model, "zo_onnx")):
+        out = tmp_path / name
+        rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(m),
+                       "--refine", "zoomout", "--gt", str(d / "gt.npy"), "--cache", "none", "--quiet"])
+        assert rc == 0, capsys.readouterr().err
+        summ = json.loads((out / "summary.json").read_text())
+        assert summ["refine"] == "zoomout" and 0.0 <= summ["iou"] <= 1.0
+        assert any("zoomout refinement" in k for k in summ["stage_seconds"])
+        masks.append(np.load(out / "mask.npy"))
+        assert masks[-1].shape == (s.full.n_vertices,)
+    assert np.mean(masks[0] == masks[1]) > 0.99
+    old = OnnxInitializer(model)
+    old.outputs = list(LOGIT_OUTPUTS)  # as an ONNX file exported before the feature outputs
+    with pytest.raises(ModelError, match="without feature outputs"):
+        localize(d / "partial.off", d / "full.off", tmp_path / "zo2", initializer=old, refine="zoomout", quiet=True)
     assert not (tmp_path / "zo2").exists()
 
 
@@ -136,7 +147,7 @@ def test_empty_result_writes_nothing(pair, tmp_path):
         info = {"model": "zero"}
 
         def predict(self, partial, full):
-            from mmpartial.export import InitResult
+            from mmpartial.inference import InitResult
 
             z = np.zeros(full.n_vertices)
             return InitResult(z, np.zeros(partial.n_vertices), z >= 0.5, 0.0, 0.0)
@@ -163,9 +174,9 @@ def test_multistart_needs_no_model(pair, tmp_path):
 
 
 def test_demo_without_a_model_falls_back_to_multistart(tmp_path, monkeypatch, capsys):
-    import mmpartial.export
+    import mmpartial.inference
 
-    monkeypatch.setattr(mmpartial.export, "shipped_model", lambda *a, **k: None)
+    monkeypatch.setattr(mmpartial.inference, "shipped_model", lambda *a, **k: None)
     out = tmp_path / "demo"
     argv = ["demo", "--out", str(out), "--n-vertices", "600", *FAST, "--set", "n_centres=2", "--set", "screen_iter=2",
             "--set", "n_keep=1", "--set", "ms_max_iter=3"]

@@ -15,6 +15,7 @@ the working meshes, and the network's output, depend on the file's units.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,7 @@ from tqdm import tqdm
 
 from ..decimate import Decimation, SurfaceMap, decimate
 from ..mesh import Mesh
+from ..operators import face_areas, lumped_mass
 from .geometry import mesh_operators, rescale
 from .overlap import SHAPE_INPUTS
 
@@ -45,8 +47,6 @@ def working_scale(full: Mesh, settings: DataSettings) -> float:
     """The factor applied to both shapes before decimation: ``1/sqrt(area(full))`` with ``prescale``, else 1."""
     if not settings.prescale:
         return 1.0
-    from ..operators import face_areas
-
     area = float(face_areas(full.V, full.F).sum())
     if not area > 0:
         raise ValueError(f"{full.path or full.name}: the full shape has zero area")
@@ -55,8 +55,6 @@ def working_scale(full: Mesh, settings: DataSettings) -> float:
 
 def scaled(mesh: Mesh, c: float) -> Mesh:
     """``mesh`` with its vertices multiplied by ``c`` (the same object when ``c == 1``)."""
-    import dataclasses
-
     return mesh if c == 1.0 else dataclasses.replace(mesh, V=mesh.V * c)
 
 
@@ -99,6 +97,47 @@ def shape_tensors(mesh: Mesh, ops: dict, scale: float, suffix: str) -> dict:
     return out
 
 
+@dataclass
+class WorkingPair:
+    """A pair at the network's working resolution: dec_p / dec_f the decimations of the (scaled)
+    partial and full shapes, tensors the network inputs (:data:`SHAPE_INPUTS`, suffixes ``_p`` / ``_f``),
+    c the prescale factor (:func:`working_scale`) applied before decimation."""
+
+    dec_p: Decimation
+    dec_f: Decimation
+    tensors: dict
+    c: float
+
+    def coarse_full(self) -> Mesh:
+        """The decimated full shape in the input's units."""
+        return scaled(self.dec_f.coarse, 1.0 / self.c)
+
+    def coarse_partial(self) -> Mesh:
+        return scaled(self.dec_p.coarse, 1.0 / self.c)
+
+
+def working_full(full: Mesh, settings: DataSettings, cache=None) -> tuple:
+    """(decimation, operators, c) of a full shape at working resolution (shared by its pairs)."""
+    c = working_scale(full, settings)
+    dec = cached_decimation(scaled(full, c), settings.n_full, cache)
+    return dec, mesh_operators(dec.coarse, settings.k, settings.n_samples, cache), c
+
+
+def working_pair(partial: Mesh, full: Mesh, settings: DataSettings, cache=None, full_work=None) -> WorkingPair:
+    """The one path from a pair of meshes to network inputs, for training and inference alike.
+
+    ``full_work``: the full shape's :func:`working_full` when already computed (training reuses
+    it across the pairs of one full shape). Both shapes are scaled by ``c`` (prescale), decimated,
+    their operators computed (cached), then scaled by ``1/sqrt(area of the coarse full shape)``.
+    """
+    dec_f, ops_f, c = full_work if full_work is not None else working_full(full, settings, cache)
+    dec_p = cached_decimation(scaled(partial, c), settings.n_partial, cache)
+    ops_p = mesh_operators(dec_p.coarse, settings.k, settings.n_samples, cache)
+    scale = 1.0 / np.sqrt(ops_f["mass"].sum())
+    tensors = {**shape_tensors(dec_p.coarse, ops_p, scale, "_p"), **shape_tensors(dec_f.coarse, ops_f, scale, "_f")}
+    return WorkingPair(dec_p, dec_f, tensors, c)
+
+
 class PairDataset(torch.utils.data.Dataset):
     """Working-resolution pairs as dicts of tensors (one pair per item; use ``batch_size=None``).
 
@@ -121,21 +160,13 @@ class PairDataset(torch.utils.data.Dataset):
         for i, s in enumerate(it):
             key = id(s.full)
             if key not in full_cache:
-                c = working_scale(s.full, settings)
-                dec = cached_decimation(scaled(s.full, c), settings.n_full, cache)
-                ops = mesh_operators(dec.coarse, settings.k, settings.n_samples, cache)
-                full_cache[key] = (dec, ops, c)
-            dec_f, ops_f, c = full_cache[key]
-            dec_p = cached_decimation(scaled(s.partial, c), settings.n_partial, cache)
-            ops_p = mesh_operators(dec_p.coarse, settings.k, settings.n_samples, cache)
-            self.items.append(self._item(i, s, dec_p, ops_p, dec_f, ops_f))
+                full_cache[key] = working_full(s.full, settings, cache)
+            self.items.append(self._item(i, s, working_pair(s.partial, s.full, settings, cache, full_cache[key])))
 
     @staticmethod
-    def _item(i, s, dec_p, ops_p, dec_f, ops_f) -> dict:
-        scale = 1.0 / np.sqrt(ops_f["mass"].sum())
-        item = {"index": torch.tensor(i)}
-        item.update(shape_tensors(dec_p.coarse, ops_p, scale, "_p"))
-        item.update(shape_tensors(dec_f.coarse, ops_f, scale, "_f"))
+    def _item(i, s, w: WorkingPair) -> dict:
+        dec_p, dec_f = w.dec_p, w.dec_f
+        item = {"index": torch.tensor(i), **w.tensors}
         item["target_p"] = torch.as_tensor(dec_p.mask_to_coarse(s.gt_partial), dtype=torch.float32)
         item["target_f"] = torch.as_tensor(dec_f.mask_to_coarse(s.gt_full), dtype=torch.float32)
         # coarse partial vertex -> nearest fine partial vertex -> matched fine full vertex -> nearest coarse
@@ -146,8 +177,6 @@ class PairDataset(torch.utils.data.Dataset):
         m = dec_f.to_coarse
         item["fine_idx"] = torch.as_tensor(m.target_F[m.faces], dtype=torch.int64)
         item["fine_w"] = torch.as_tensor(m.weights, dtype=torch.float32)
-        from ..operators import lumped_mass
-
         item["fine_mass"] = torch.as_tensor(lumped_mass(s.full.V, s.full.F), dtype=torch.float32)
         item["fine_gt"] = torch.as_tensor(s.gt_full, dtype=torch.bool)
         if s.gt_full_sym is not None:

@@ -24,7 +24,7 @@ sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 from mmpartial.cache import OperatorCache  # noqa: E402
 from mmpartial.data.pairs import load_pairs  # noqa: E402
 from mmpartial.data.sources import SUBJECTS  # noqa: E402
-from mmpartial.export import TorchInitializer  # noqa: E402
+from mmpartial.inference import TorchInitializer  # noqa: E402
 from mmpartial.fmaps import ZoomOutRefiner  # noqa: E402
 from mmpartial.operators import face_areas, lumped_mass  # noqa: E402
 

@@ -28,7 +28,7 @@ def main(argv=None) -> int:
 
     from mmpartial.cache import OperatorCache
     from mmpartial.data.pairs import load_pairs, list_pairs
-    from mmpartial.export import TorchInitializer
+    from mmpartial.inference import TorchInitializer
     from mmpartial.viz import draw_mesh, mask_face_colors
 
     rows = [json.loads(x) for x in (REPO / "reports/generalisation/per_shape.jsonl").read_text().splitlines() if x]

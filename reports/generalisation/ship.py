@@ -23,7 +23,8 @@ def main(argv=None) -> int:
     p.add_argument("name")
     p.add_argument("--validation", default=str(REPO / "reports" / "generalisation" / "validation.json"))
     a = p.parse_args(argv)
-    from mmpartial.export import export_onnx, load_checkpoint, sha256
+    from mmpartial.export import export_onnx
+    from mmpartial.inference import load_checkpoint, sha256
 
     val = json.loads(Path(a.validation).read_text())["models"]
     ranked = sorted(val, key=lambda n: (val[n]["synthetic"]["iou"], val[n]["engine"]["iou"]), reverse=True)
@@ -40,7 +41,7 @@ def main(argv=None) -> int:
         f"{val[n]['engine']['iou']:.3f} | {val[n]['engine']['all_ones_iou']:.3f} |" for n in ranked)
     text = f"""# The default model shipped inside the package
 
-`default.ckpt` (torch, for `--refine zoomout`) and `default.onnx` (onnxruntime) are the model
+`default.ckpt` (torch) and `default.onnx` (onnxruntime; logits and, for ZoomOut, features) are the model
 `mmpartial localize` and `mmpartial demo` use unless `--model` or `$MMPARTIAL_MODEL` says otherwise.
 
 * chosen: `{a.name}` (`{val[a.name]['model']}`), by `python reports/generalisation/ship.py {a.name}`

@@ -26,7 +26,7 @@ import numpy as np
 from mmpartial.cache import OperatorCache
 from mmpartial.data.partiality import PartialitySettings
 from mmpartial.data.sources import engine_pairs, load_subjects, synthetic_subjects
-from mmpartial.export import make_initializer, sha256
+from mmpartial.inference import make_initializer, sha256
 from mmpartial.operators import lumped_mass
 from mmpartial.scores import iou, trivial_baselines
 

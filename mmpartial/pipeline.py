@@ -1,0 +1,230 @@
+"""One pipeline from a pair of meshes to a region: the call behind ``mmpartial localize`` and ``eval.py``.
+
+    check -> normalise -> initial mask -> (fallback) -> refinement -> mask
+
+:func:`localize_pair` ``(partial, full, config, initializer=None, init_mask=None) -> PairResult``:
+
+1. **check**: ``area(partial) / area(full)`` (:func:`area_ratio`); above ``max_area_ratio`` a
+   :class:`PipelineError` names both files (a part cannot be larger than the whole: swapped files
+   or other units);
+2. **normalise**: both shapes scaled by the same ``c = 1 / sqrt(area(full))`` for the refinement
+   (:func:`normalize_pair`: unit full area, the partial keeps its relative size; eigenvalues scale as
+   ``1 / c^2`` for both alike, so the alignment sees the same problem in any unit). The network gets
+   the meshes as given and normalises them itself after decimation, as in training;
+3. **initial mask** (``config.init``): ``network``: the overlap network's probability per full vertex
+   (:mod:`mmpartial.inference`), mask ``prob >= config.threshold``; ``given``: ``init_mask``;
+   ``multistart``: none (the axiomatic search of :func:`mmpartial.align.multistart` is the refinement);
+4. **fallback**: an empty network mask before a spectral refinement becomes the highest-probability
+   ``area_ratio`` of the full shape (:func:`mmpartial.graph.area_cut`), with a note;
+5. **refinement** (``config.refine``): ``dual`` / ``lbo`` / ``si`` (:func:`mmpartial.align.refine`,
+   settings :class:`mmpartial.align.RefineConfig`), ``zoomout`` (the network's features + ZoomOut,
+   :mod:`mmpartial.fmaps`; an empty ZoomOut region keeps the initial mask, with a note) or ``off``.
+
+No ground truth enters any step; scores are computed by the caller (:mod:`mmpartial.scores`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .graph import area_cut
+from .mesh import Mesh
+from .operators import face_areas, lumped_mass
+
+log = logging.getLogger(__name__)
+INITS = ("network", "multistart", "given")
+REFINES = ("dual", "lbo", "si", "zoomout", "off")
+SPECTRAL = ("dual", "lbo", "si")
+
+
+class PipelineError(ValueError):
+    """A pair or a setting the pipeline cannot run on (names the file and the fault)."""
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    """Settings of :func:`localize_pair` (one settings group; unknown keys refused by :meth:`from_dict`).
+
+    init: "network" | "multistart" | "given"; refine: "dual" | "lbo" | "si" | "zoomout" | "off";
+    threshold: network probability of the initial mask; max_area_ratio: largest accepted
+    ``area(partial) / area(full)``; refinement: :class:`mmpartial.align.RefineConfig` (None: its
+    defaults; ``mode`` is set from ``refine``); zoomout: :class:`mmpartial.fmaps.ZoomOutConfig`
+    (None: its defaults with the basis sizes capped at the network's; explicit settings are used as
+    given, and a basis larger than the network's is an error).
+    """
+
+    init: str = "network"
+    refine: str = "dual"
+    threshold: float = 0.5
+    max_area_ratio: float = 1.1
+    refinement: object = None
+    zoomout: object = None
+
+    def __post_init__(self):
+        if self.init not in INITS:
+            raise PipelineError(f"init must be one of {INITS}, got {self.init!r}")
+        if self.refine not in REFINES:
+            raise PipelineError(f"refine must be one of {REFINES}, got {self.refine!r}")
+        if self.init == "multistart" and self.refine not in SPECTRAL:
+            raise PipelineError(f"init 'multistart' is a spectral refinement: it needs refine in {SPECTRAL}")
+        if not 0.0 <= float(self.threshold) <= 1.0:
+            raise PipelineError(f"threshold must be in [0, 1], got {self.threshold!r}")
+        if not float(self.max_area_ratio) > 0:
+            raise PipelineError(f"max_area_ratio must be positive, got {self.max_area_ratio!r}")
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "PipelineConfig":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise PipelineError(f"unknown pipeline settings {sorted(unknown)} (known: {sorted(names)})")
+        return cls(**d)
+
+    def refine_config(self):
+        """The :class:`RefineConfig` of a spectral refinement, its mode set from ``refine``."""
+        from .align import RefineConfig
+
+        base = self.refinement if self.refinement is not None else RefineConfig()
+        return dataclasses.replace(base, mode=self.refine)
+
+
+@dataclass
+class PairResult:
+    """What the pipeline found for one pair (arrays on the original full vertices).
+
+    mask (n_full,) bool: the region; init_mask (n_full,) bool: the initial mask as made (network
+    threshold or given; None for multistart); start: the mask the refinement started from (the
+    fallback when init_mask was empty); prob (n_full,)
+    network probability or None; quality (n_full,) in [0, 1]: ``1 - u`` of the refined potential,
+    else the network probability (None without either); area_ratio: area(partial)/area(full);
+    scale: the normalisation factor c; init: the network's InitResult or None; refined: the
+    RefineResult or ZoomOutResult or None; notes: repairs made (fallback, empty ZoomOut);
+    seconds: {"init", "refine"} wall times.
+    """
+
+    mask: np.ndarray
+    init_mask: np.ndarray | None
+    start: np.ndarray | None
+    prob: np.ndarray | None
+    quality: np.ndarray | None
+    area_ratio: float
+    scale: float
+    init: object = None
+    refined: object = None
+    notes: list = field(default_factory=list)
+    seconds: dict = field(default_factory=dict)
+
+
+def mesh_area(mesh: Mesh) -> float:
+    """Total surface area (mesh units squared)."""
+    return float(face_areas(mesh.V, mesh.F).sum())
+
+
+def area_ratio(partial: Mesh, full: Mesh, max_ratio: float | None = None) -> float:
+    """``area(partial) / area(full)``; PipelineError when above ``max_ratio``."""
+    ratio = mesh_area(partial) / mesh_area(full)
+    if max_ratio is not None and ratio > max_ratio:
+        raise PipelineError(
+            f"{partial.path or partial.name}: the partial shape's area is {ratio:.3g} times the full shape's "
+            f"({full.path or full.name}); a part cannot be larger than the whole (limit {max_ratio}; "
+            "are the two files swapped, or in different units?)")
+    return float(ratio)
+
+
+def normalize_pair(partial: Mesh, full: Mesh):
+    """(partial, full, c): both meshes scaled by ``c = 1 / sqrt(area(full))`` (full: unit area)."""
+    area = mesh_area(full)
+    if not area > 0:
+        raise PipelineError(f"{full.path or full.name}: the full shape has zero area")
+    c = 1.0 / np.sqrt(area)
+    return dataclasses.replace(partial, V=partial.V * c), dataclasses.replace(full, V=full.V * c), float(c)
+
+
+def fallback_mask(prob: np.ndarray, mass: np.ndarray, fraction: float) -> np.ndarray:
+    """The highest-probability vertices holding ``fraction`` of the total mass (at least one)."""
+    return area_cut(prob, mass, fraction)
+
+
+def _initial(partial, full, config, initializer, init_mask):
+    if config.init == "given":
+        if init_mask is None:
+            raise PipelineError("init 'given' needs init_mask")
+        m = np.asarray(init_mask, bool)
+        if m.shape != (full.n_vertices,):
+            raise PipelineError(f"init_mask has shape {m.shape}, expected ({full.n_vertices},) for "
+                                f"{full.path or full.name}")
+        return None, m.copy()
+    if config.init == "multistart":
+        return None, None
+    if initializer is None:
+        raise PipelineError("init 'network' needs an initializer (mmpartial.inference.make_initializer)")
+    res = initializer.predict(partial, full)
+    return res, np.asarray(res.prob_full >= config.threshold)
+
+
+def _zoomout(partial, full, config, initializer):
+    from .fmaps import ZoomOutConfig, ZoomOutRefiner
+    from .inference import ModelError
+
+    if initializer is None:
+        raise PipelineError("refine 'zoomout' needs the network (an initializer with features)")
+    # the defaults are capped at the network's eigenbasis; explicit settings are used as given
+    zc = config.zoomout if config.zoomout is not None else ZoomOutConfig().fitted(initializer.settings.k)
+    try:
+        return ZoomOutRefiner(config=zc, initializer=initializer).run(partial, full)
+    except ModelError:
+        raise
+    except ValueError as exc:
+        raise PipelineError(str(exc)) from exc
+
+
+def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = None, initializer=None,
+                  init_mask: np.ndarray | None = None, gt_mask: np.ndarray | None = None) -> PairResult:
+    """The region of ``full`` that ``partial`` is (steps in the module docstring).
+
+    Args:
+        partial, full: meshes in the same units (any unit).
+        initializer: an :class:`mmpartial.inference.Initializer` (init "network", refine "zoomout").
+        init_mask: (n_full,) bool, the initial mask of init "given".
+        gt_mask: (n_full,) bool, for evaluation diagnostics only: a spectral refinement reports its
+            cost (``refined.gt_mask_cost``); never used to choose anything.
+    """
+    config = config or PipelineConfig()
+    ratio = area_ratio(partial, full, config.max_area_ratio)
+    partial_n, full_n, c = normalize_pair(partial, full)
+    mass = lumped_mass(full_n.V, full_n.F)
+    notes, seconds = [], {}
+    t0 = time.perf_counter()
+    res, first = _initial(partial, full, config, initializer, init_mask)
+    seconds["init"] = time.perf_counter() - t0
+    prob, start = (None if res is None else res.prob_full), first
+    if start is not None and not start.any() and config.refine in SPECTRAL:
+        if prob is None:
+            raise PipelineError(f"the initial mask on {full.path or full.name} is empty")
+        start = fallback_mask(prob, mass, min(ratio, 1.0))
+        notes.append(f"network mask empty at threshold {config.threshold}: the refinement starts from the "
+                     "top-probability region of the partial's area")
+        log.warning(notes[-1])
+    t0 = time.perf_counter()
+    mask, quality, refined = start, prob, None
+    if config.refine == "zoomout":
+        refined = _zoomout(partial, full, config, initializer)
+        if refined.mask.any():
+            mask = refined.mask
+        else:
+            notes.append("ZoomOut gave an empty region: the network mask is kept")
+            log.warning(notes[-1])
+    elif config.refine in SPECTRAL:
+        from .align import multistart, refine
+
+        rc = config.refine_config()
+        refined = multistart(partial_n, full_n, rc, gt_mask=gt_mask) if config.init == "multistart" else \
+            refine(partial_n, full_n, start, rc, gt_mask=gt_mask)
+        mask, quality = refined.mask, 1.0 - refined.u_full
+    seconds["refine"] = time.perf_counter() - t0
+    return PairResult(mask=np.asarray(mask, bool), init_mask=first, start=start, prob=prob, quality=quality,
+                      area_ratio=ratio, scale=c, init=res, refined=refined, notes=notes, seconds=seconds)

@@ -1,0 +1,92 @@
+"""The one pipeline (mmpartial.pipeline): settings validation, each init and refinement, the fallback,
+and the property that `mmpartial localize` and the evaluation get the same mask from it."""
+import json
+
+import numpy as np
+import pytest
+
+from mmpartial.align import RefineConfig
+from mmpartial.data.synthetic import make_benchmark
+from mmpartial.evaluation import evaluate_sample, load_settings
+from mmpartial.export import untrained_net, write_checkpoint
+from mmpartial.inference import TorchInitializer
+from mmpartial.localize import localize
+from mmpartial.models.dataset import DataSettings
+from mmpartial.pipeline import PipelineConfig, PipelineError, area_ratio, localize_pair
+
+SMALL = dict(width=16, n_blocks=2, head_blocks=1, n_attention=1, heads=2, n_hks=8)
+FAST = RefineConfig(max_iter=6, n_work=400, k=8)
+
+
+@pytest.fixture(scope="module")
+def sample():
+    return make_benchmark(seed=2, n_classes=1, poses_per_class=1, partials_per_pose=1, n_vertices=600)[0]
+
+
+@pytest.fixture(scope="module")
+def ckpt(tmp_path_factory):
+    d = tmp_path_factory.mktemp("pipe")
+    return write_checkpoint(d / "m.ckpt", untrained_net(seed=0, **SMALL),
+                            DataSettings(n_full=400, n_partial=250, k=24, n_samples=48))
+
+
+def test_settings_are_validated():
+    with pytest.raises(PipelineError, match="refine must be one of"):
+        PipelineConfig(refine="icp")
+    with pytest.raises(PipelineError, match="multistart"):
+        PipelineConfig(init="multistart", refine="zoomout")
+    with pytest.raises(PipelineError, match="threshold"):
+        PipelineConfig(threshold=1.5)
+    with pytest.raises(PipelineError, match="unknown pipeline settings"):
+        PipelineConfig.from_dict({"refine": "off", "treshold": 0.4})
+    assert PipelineConfig.from_dict({"refine": "lbo"}).refine_config().mode == "lbo"
+
+
+def test_given_mask_without_refinement_is_returned_unchanged(sample):
+    m = sample.gt_full.copy()
+    r = localize_pair(sample.partial, sample.full, PipelineConfig(init="given", refine="off"), init_mask=m)
+    assert np.array_equal(r.mask, m) and np.array_equal(r.init_mask, m) and r.refined is None
+    assert r.area_ratio == pytest.approx(area_ratio(sample.partial, sample.full))
+    with pytest.raises(PipelineError, match="shape"):
+        localize_pair(sample.partial, sample.full, PipelineConfig(init="given", refine="off"), init_mask=m[:-1])
+
+
+def test_partial_larger_than_whole_is_refused(sample):
+    with pytest.raises(PipelineError, match="cannot be larger"):
+        localize_pair(sample.full, sample.partial, PipelineConfig(init="given", refine="off"),
+                      init_mask=np.ones(sample.partial.n_vertices, bool))
+
+
+def test_empty_network_mask_falls_back_to_the_area_cut(sample, ckpt):
+    init = TorchInitializer(ckpt)
+    r = localize_pair(sample.partial, sample.full, PipelineConfig(threshold=1.0, refine="dual", refinement=FAST),
+                      initializer=init)
+    assert not r.init_mask.any() and r.start.any() and r.notes and "empty" in r.notes[0]
+    from mmpartial.operators import lumped_mass
+
+    mass = lumped_mass(sample.full.V, sample.full.F)
+    assert mass[r.start].sum() / mass.sum() == pytest.approx(min(r.area_ratio, 1.0), abs=0.02)
+    assert r.refined is not None and r.mask.shape == (sample.full.n_vertices,) and r.quality is not None
+    # without a refinement the empty mask stays what the network said
+    r = localize_pair(sample.partial, sample.full, PipelineConfig(threshold=1.0, refine="off"), initializer=init)
+    assert not r.mask.any() and not r.notes
+
+
+def test_network_needs_an_initializer(sample):
+    with pytest.raises(PipelineError, match="initializer"):
+        localize_pair(sample.partial, sample.full, PipelineConfig(refine="off"))
+
+
+def test_localize_and_evaluation_get_the_same_mask(sample, ckpt, tmp_path):
+    """Both callers go through localize_pair: same pair, same settings -> same mask and IoU."""
+    overrides = {"max_iter": 6, "n_work": 400, "k": 8}
+    summ = localize(sample.partial, sample.full, tmp_path / "loc", model=ckpt, refine="dual",
+                    refine_overrides=overrides, gt=sample.gt_full, cache=None, quiet=True)
+    argv = ["--init", "learned", "--refine", "dual", "--cache", "none", "--baselines.n_draws", "0"]
+    for k, v in overrides.items():
+        argv += [f"--refine_settings.{k}", str(v)]
+    cfg = load_settings(None, argv)
+    rec = evaluate_sample(sample, cfg, model=ckpt)
+    assert rec["iou"] == pytest.approx(summ["iou"], abs=1e-12)
+    assert rec["init_iou"] == pytest.approx(summ["init_scores"]["iou"], abs=1e-12)
+    assert json.loads((tmp_path / "loc" / "summary.json").read_text())["iou"] == pytest.approx(summ["iou"])
