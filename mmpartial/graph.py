@@ -256,3 +256,23 @@ def farthest_points(distance: Callable[[int], np.ndarray], k: int, first: int = 
         picks.append(nxt)
         dmin = np.minimum(dmin, distance(nxt))
     return np.asarray(picks, dtype=np.int64)
+
+
+def expected_iou_cut(prob: np.ndarray, mass: np.ndarray) -> np.ndarray:
+    """(n,) bool: the highest-probability set that maximises the expected area-weighted IoU.
+
+    With ``p`` independent per-vertex probabilities, the mask of the ``j`` most probable vertices has
+    expected intersection ``I_j = sum_{i<=j} m_i p_i`` and union ``U_j = sum_{i<=j} m_i + sum_{i>j} m_i p_i``;
+    the mask maximising ``I_j / U_j`` (the ratio of expectations, Nowozin 2014's approximation of
+    expected IoU) is returned. Unlike ``p >= 0.5`` (the accuracy-optimal rule) it widens the mask
+    when the probabilities are spread, since a missed region costs IoU more than an extra margin.
+    """
+    p, m = np.clip(np.asarray(prob, float), 0.0, 1.0), np.asarray(mass, float)
+    order = np.argsort(-p, kind="stable")
+    mp = (m * p)[order]
+    inter = np.cumsum(mp)
+    union = np.cumsum(m[order]) + (mp.sum() - inter)
+    j = int(np.argmax(inter / np.maximum(union, 1e-300)))
+    mask = np.zeros(p.size, bool)
+    mask[order[: j + 1]] = True
+    return mask

@@ -228,3 +228,24 @@ def test_farthest_point_sample_before_graph_py():
     # before graph.py: models.geometry.farthest_point_sample(V, 6, seed=2)
     assert farthest_point_sample(V, 6, seed=2).tolist() == [52, 0, 6, 17, 35, 41]
     assert farthest_point_sample(V, 1000).size == len(V)
+
+
+def test_expected_iou_cut():
+    from mmpartial.graph import expected_iou_cut
+
+    rng = np.random.default_rng(0)
+    m = rng.uniform(0.5, 2.0, 40)
+    p = (rng.uniform(size=40) > 0.6).astype(float)
+    assert np.array_equal(expected_iou_cut(p, m), p == 1)  # certain probabilities: exactly the sure set
+    assert expected_iou_cut(np.full(40, 0.3), m).all()  # uniform doubt: the whole shape
+    p = rng.uniform(size=40)
+    got = expected_iou_cut(p, m)
+    order = np.argsort(-p)
+
+    def ratio(j):
+        sel = np.zeros(40, bool)
+        sel[order[:j]] = True
+        return (m * p)[sel].sum() / (m[sel].sum() + (m * p)[~sel].sum())
+
+    best = max(range(1, 41), key=ratio)
+    assert got.sum() == best and ratio(got.sum()) >= max(ratio(j) for j in range(1, 41)) - 1e-12

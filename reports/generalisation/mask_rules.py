@@ -9,6 +9,7 @@ Rules (``fraction`` = area(partial) / area(full), known from the two meshes in t
 * ``grow``: the connected region of ``fraction`` of the area grown best-first from the most
   probable vertex (graph.grow_by_score);
 * ``area@f`` / ``grow@f``: the same with ``f * fraction``;
+* ``expected_iou``: the most probable vertices maximising the expected IoU (graph.expected_iou_cut);
 * ``zoomout``: the network's features + ZoomOut (fmaps.py), for reference.
 
 The rule is chosen by the mean IoU over the ``validation`` split (the leave-one-subject-out models on
@@ -23,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mmpartial.graph import area_cut, grow_by_score
+from mmpartial.graph import area_cut, expected_iou_cut, grow_by_score
 from mmpartial.scores import iou, trivial_baselines
 
 REPO = Path(__file__).resolve().parents[2]
@@ -38,6 +39,7 @@ def rules(d) -> dict[str, np.ndarray]:
     thr = prob >= 0.5
     out = {"threshold": thr if thr.any() else area_cut(prob, mass, frac),
            "area": area_cut(prob, mass, frac), "grow": grow_by_score(F, prob, mass, frac),
+           "expected_iou": expected_iou_cut(prob, mass),
            "zoomout": d["zoomout"], "all_ones": np.ones(prob.size, bool)}
     for f in FACTORS:
         out[f"area@{f}"] = area_cut(prob, mass, min(f * frac, 1.0))
