@@ -14,6 +14,8 @@ Settings (``configs/eval/*.yaml``, every key overridable as ``--key value`` / ``
   ``gt_corrupt`` says: ``dilate`` / ``erode`` by ``rings`` rings or ``blob``: ``fraction`` of its area
   moved to a random wrong blob) or ``none`` (the whole shape); ``checkpoint`` / ``onnx`` are path
   templates with ``{fold}``;
+* ``mask_rule``: how the network's probability becomes the initial mask: ``threshold`` (``>=
+  threshold``) or ``expected_iou`` (:func:`mmpartial.graph.expected_iou_cut`);
 * ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode, from
   ``refine_config`` with ``refine_settings`` on top) or ``off``;
 * ``normalize``: ``area`` (the only value since the one pipeline, :mod:`mmpartial.pipeline`) scales both
@@ -57,7 +59,7 @@ DEFAULTS = {
     "decimate": None, "classes": None, "names": None, "limit_per_class": None,
     "fold": "all", "init": "learned", "refine": "dual",
     "checkpoint": "checkpoints/fold{fold}.ckpt", "onnx": "checkpoints/fold{fold}.onnx",
-    "threshold": 0.5, "normalize": "area",
+    "threshold": 0.5, "mask_rule": "threshold", "normalize": "area",
     "gt_corrupt": {"kind": "dilate", "rings": 3, "fraction": 0.2, "seed": 0},
     "refine_config": None, "refine_settings": {}, "zoomout": {},
     "baselines": {"n_draws": 10, "seed": 0},
@@ -196,6 +198,8 @@ def settings_key(cfg: dict) -> str:
                                 "normalize", "refine_settings", "baselines")}
     if cfg["init"] == "gt-corrupt":
         keep["gt_corrupt"] = cfg["gt_corrupt"]
+    if cfg["mask_rule"] != "threshold":  # absent for the historical rule: earlier records keep their key
+        keep["mask_rule"] = cfg["mask_rule"]
     if cfg["refine"] == "zoomout":
         keep["zoomout"] = dataclasses.asdict(zoomout_config(cfg))
     elif cfg["refine"] != "off":
@@ -328,7 +332,8 @@ def pipeline_config(cfg: dict):
     from .pipeline import PipelineConfig, PipelineError, SPECTRAL
 
     try:
-        return PipelineConfig(init=PIPELINE_INITS[cfg["init"]], refine=cfg["refine"], threshold=float(cfg["threshold"]),
+        return PipelineConfig(init=PIPELINE_INITS[cfg["init"]], refine=cfg["refine"], mask_rule=cfg["mask_rule"],
+                              threshold=float(cfg["threshold"]),
                               refinement=refine_config(cfg) if cfg["refine"] in SPECTRAL else None,
                               zoomout=zoomout_config(cfg))
     except PipelineError as exc:

@@ -12,7 +12,9 @@
    ``1 / c^2`` for both alike, so the alignment sees the same problem in any unit). The network gets
    the meshes as given and normalises them itself after decimation, as in training;
 3. **initial mask** (``config.init``): ``network``: the overlap network's probability per full vertex
-   (:mod:`mmpartial.inference`), mask ``prob >= config.threshold``; ``given``: ``init_mask``;
+   (:mod:`mmpartial.inference`), turned into a mask by ``config.mask_rule``: ``threshold``
+   (``prob >= config.threshold``, the accuracy-optimal rule) or ``expected_iou`` (the most probable
+   vertices maximising the expected IoU, :func:`mmpartial.graph.expected_iou_cut`); ``given``: ``init_mask``;
    ``multistart``: none (the axiomatic search of :func:`mmpartial.align.multistart` is the refinement);
 4. **fallback**: an empty network mask before a spectral refinement becomes the highest-probability
    ``area_ratio`` of the full shape (:func:`mmpartial.graph.area_cut`), with a note;
@@ -31,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .graph import area_cut
+from .graph import area_cut, expected_iou_cut
 from .mesh import Mesh
 from .operators import face_areas, lumped_mass
 
@@ -39,6 +41,7 @@ log = logging.getLogger(__name__)
 INITS = ("network", "multistart", "given")
 REFINES = ("dual", "lbo", "si", "zoomout", "off")
 SPECTRAL = ("dual", "lbo", "si")
+MASK_RULES = ("threshold", "expected_iou")
 
 
 class PipelineError(ValueError):
@@ -50,7 +53,8 @@ class PipelineConfig:
     """Settings of :func:`localize_pair` (one settings group; unknown keys refused by :meth:`from_dict`).
 
     init: "network" | "multistart" | "given"; refine: "dual" | "lbo" | "si" | "zoomout" | "off";
-    threshold: network probability of the initial mask; max_area_ratio: largest accepted
+    mask_rule: "threshold" | "expected_iou" (how the network's probability becomes the initial mask);
+    threshold: network probability of the ``threshold`` rule; max_area_ratio: largest accepted
     ``area(partial) / area(full)``; refinement: :class:`mmpartial.align.RefineConfig` (None: its
     defaults; ``mode`` is set from ``refine``); zoomout: :class:`mmpartial.fmaps.ZoomOutConfig`
     (None: its defaults with the basis sizes capped at the network's; explicit settings are used as
@@ -59,6 +63,7 @@ class PipelineConfig:
 
     init: str = "network"
     refine: str = "dual"
+    mask_rule: str = "threshold"
     threshold: float = 0.5
     max_area_ratio: float = 1.1
     refinement: object = None
@@ -71,6 +76,8 @@ class PipelineConfig:
             raise PipelineError(f"refine must be one of {REFINES}, got {self.refine!r}")
         if self.init == "multistart" and self.refine not in SPECTRAL:
             raise PipelineError(f"init 'multistart' is a spectral refinement: it needs refine in {SPECTRAL}")
+        if self.mask_rule not in MASK_RULES:
+            raise PipelineError(f"mask_rule must be one of {MASK_RULES}, got {self.mask_rule!r}")
         if not 0.0 <= float(self.threshold) <= 1.0:
             raise PipelineError(f"threshold must be in [0, 1], got {self.threshold!r}")
         if not float(self.max_area_ratio) > 0:
@@ -163,7 +170,14 @@ def _initial(partial, full, config, initializer, init_mask):
     if initializer is None:
         raise PipelineError("init 'network' needs an initializer (mmpartial.inference.make_initializer)")
     res = initializer.predict(partial, full)
-    return res, np.asarray(res.prob_full >= config.threshold)
+    return res, network_mask(res.prob_full, lumped_mass(full.V, full.F), config)
+
+
+def network_mask(prob: np.ndarray, mass: np.ndarray, config: PipelineConfig) -> np.ndarray:
+    """(n_full,) bool: the network's probability (n_full,) as a mask by ``config.mask_rule``."""
+    if config.mask_rule == "expected_iou":
+        return expected_iou_cut(prob, mass)
+    return np.asarray(prob >= config.threshold)
 
 
 def _zoomout(partial, full, config, initializer):

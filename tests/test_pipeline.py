@@ -90,3 +90,15 @@ def test_localize_and_evaluation_get_the_same_mask(sample, ckpt, tmp_path):
     assert rec["iou"] == pytest.approx(summ["iou"], abs=1e-12)
     assert rec["init_iou"] == pytest.approx(summ["init_scores"]["iou"], abs=1e-12)
     assert json.loads((tmp_path / "loc" / "summary.json").read_text())["iou"] == pytest.approx(summ["iou"])
+
+
+def test_expected_iou_rule_makes_the_mask(sample, ckpt):
+    from mmpartial.graph import expected_iou_cut
+    from mmpartial.operators import lumped_mass
+
+    init = TorchInitializer(ckpt)
+    r = localize_pair(sample.partial, sample.full, PipelineConfig(refine="off", mask_rule="expected_iou"),
+                      initializer=init)
+    assert np.array_equal(r.mask, expected_iou_cut(r.prob, lumped_mass(sample.full.V, sample.full.F)))
+    with pytest.raises(PipelineError, match="mask_rule"):
+        PipelineConfig(mask_rule="otsu")
