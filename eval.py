@@ -37,10 +37,12 @@ def main(argv=None) -> int:
     p.add_argument("--panels", nargs="+", default=None, metavar="L1,L2,...",
                    help="with --collect: labels of one PNG panel per argument (comma-separated)")
     args, rest = p.parse_known_args(argv)
+    from mmpartial.cli import configure_logging
     from mmpartial.evaluation import EvalError, collect, load_settings, merge, run
     from mmpartial.inference import ModelError
     from mmpartial.mesh import MeshError
 
+    configure_logging()
     try:
         if args.collect:
             if not args.out:
@@ -62,7 +64,7 @@ def main(argv=None) -> int:
             if args.no_progress:
                 over += ["--progress", "false"]
             cfg = load_settings(args.config, over)
-            summary = run(cfg, force=args.force, log=lambda m: print(m, file=sys.stderr))
+            summary = run(cfg, force=args.force)
     except (EvalError, ModelError, MeshError, OSError) as exc:
         print(f"eval.py: error: {exc}", file=sys.stderr)
         return 2

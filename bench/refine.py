@@ -66,7 +66,7 @@ def main(argv=None):
     p.add_argument("--out", type=Path, default=REPO / "bench" / "results" / "refine.json")
     args = p.parse_args(argv)
 
-    cfg = RefineConfig.from_yaml()
+    cfg = RefineConfig()
     names = select_names(args.root, args.fold, None, args.per_class)
     resolutions = (1000, 1500, 2500, None)
     if args.quick:

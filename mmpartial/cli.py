@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import logging
 import sys
 
 # modules with a register(subparsers) function; add one line per new module
@@ -69,6 +70,32 @@ def register(sub) -> None:
     p.set_defaults(func=_spectrum)
 
 
+class _StderrHandler(logging.StreamHandler):
+    """Writes to the ``sys.stderr`` of the moment (so redirections and captures see the lines)."""
+
+    def __init__(self):
+        super().__init__(sys.stderr)
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value):
+        pass
+
+
+def configure_logging(level=logging.INFO) -> None:
+    """The commands' logging: ``mmpartial.*`` progress and diagnostics at ``level`` and above on stderr,
+    as bare lines. Idempotent; library users configure logging themselves."""
+    logger = logging.getLogger("mmpartial")
+    logger.setLevel(level)
+    if not any(isinstance(h, _StderrHandler) for h in logger.handlers):
+        handler = _StderrHandler()
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        logger.addHandler(handler)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mmpartial", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -82,6 +109,7 @@ def main(argv=None) -> int:
     from .spectra import SpectralError
 
     args = build_parser().parse_args(argv)
+    configure_logging()
     try:
         return int(args.func(args) or 0)
     except (MeshError, SpectralError) as exc:

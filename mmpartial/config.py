@@ -1,27 +1,13 @@
-"""Command-line overrides of YAML configs, shared by ``train.py`` and ``eval.py``."""
+"""Command-line overrides of YAML configs for ``train.py`` (:mod:`mmpartial.models.training`).
+
+The parser is :func:`mmpartial.settings.parse_overrides`; this name stays until training loads its
+settings through :func:`mmpartial.settings.load` too.
+"""
 from __future__ import annotations
 
-import yaml
+from .settings import parse_overrides as _parse
 
 
 def parse_overrides(args, error=ValueError, what="settings look like --key value"):
-    """``["--a.b", "v", "--c=v", ...]`` -> ``[("a.b", value), ("c", value)]``, values parsed as YAML.
-
-    Raises ``error`` (an exception class) naming the offending argument.
-    """
-    args = list(args)
-    pairs, i = [], 0
-    while i < len(args):
-        a = args[i]
-        if not a.startswith("--"):
-            raise error(f"unexpected argument {a!r} ({what})")
-        if "=" in a:
-            key, val = a[2:].split("=", 1)
-            i += 1
-        else:
-            if i + 1 >= len(args):
-                raise error(f"setting {a} has no value")
-            key, val = a[2:], args[i + 1]
-            i += 2
-        pairs.append((key, yaml.safe_load(val)))
-    return pairs
+    """``["--a.b", "v", "--c=v", ...]`` -> ``[("a.b", value), ("c", value)]``, values parsed as YAML."""
+    return _parse(args, error, what, bare=False)

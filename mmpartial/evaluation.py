@@ -1,7 +1,8 @@
 """Fold evaluation behind ``eval.py``: initial masks (network, ONNX, multi-start, corrupted ground
 truth, none), refinement, scores per shape, summaries, per-class tables, cumulative-IoU plots.
 
-Settings (``configs/eval/*.yaml``, every key overridable as ``--key value`` / ``--a.b value``):
+Settings (:class:`EvalSettings`, which holds the defaults; a YAML file such as ``configs/eval/*.yaml`` and
+``--key value`` / ``--a.b value`` flags change them through :func:`mmpartial.settings.load`):
 
 * ``dataset``: ``shrec16`` (``root``), ``pairs`` (``root`` with ``shapes/`` + ``maps/``) or
   ``synthetic`` (``synthetic``: keyword arguments of :func:`mmpartial.data.synthetic.make_benchmark`);
@@ -16,8 +17,9 @@ Settings (``configs/eval/*.yaml``, every key overridable as ``--key value`` / ``
   templates with ``{fold}``;
 * ``mask_rule``: how the network's probability becomes the initial mask: ``threshold`` (``>=
   threshold``) or ``expected_iou`` (:func:`mmpartial.graph.expected_iou_cut`);
-* ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode, from
-  ``refine_config`` with ``refine_settings`` on top) or ``off``;
+* ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode;
+  ``refine_settings``: its fields, on top of the YAML file ``refine_config`` when given), ``zoomout``
+  (``zoomout``: :class:`mmpartial.fmaps.ZoomOutConfig`) or ``off``;
 * ``normalize``: ``area`` (the only value since the one pipeline, :mod:`mmpartial.pipeline`) scales both
   shapes by ``1 / sqrt(area(full))`` before the refinement (see
   :func:`mmpartial.pipeline.normalize_pair`); the network always
@@ -38,35 +40,28 @@ import copy
 import dataclasses
 import hashlib
 import json
+import logging
 import os
 import shutil
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from .config import parse_overrides
+from .align_settings import RefineConfig
 from .data.corrupt import corrupt_gt
+from .fmaps import ZoomOutConfig
+from .pipeline import MASK_RULES, SPECTRAL, PipelineConfig, PipelineError, localize_pair
+from .settings import build, gather, load
 
+log = logging.getLogger(__name__)
 REPO = Path(__file__).resolve().parents[1]
 INITS = ("learned", "onnx", "multistart", "gt-corrupt", "none")
 REFINES = ("dual", "lbo", "si", "zoomout", "off")
 DATASETS = ("shrec16", "pairs", "synthetic")
 BACKENDS = ("loky", "dask")
-DEFAULTS = {
-    "name": "default", "dataset": "shrec16", "root": "../shared/data/shrec16", "synthetic": {},
-    "decimate": None, "classes": None, "names": None, "limit_per_class": None,
-    "fold": "all", "init": "learned", "refine": "dual",
-    "checkpoint": "checkpoints/fold{fold}.ckpt", "onnx": "checkpoints/fold{fold}.onnx",
-    "threshold": 0.5, "mask_rule": "threshold", "normalize": "area",
-    "gt_corrupt": {"kind": "dilate", "rings": 3, "fraction": 0.2, "seed": 0},
-    "refine_config": None, "refine_settings": {}, "zoomout": {},
-    "baselines": {"n_draws": 10, "seed": 0},
-    "cache": None, "threads": 1, "jobs": 1, "shard": None, "progress": True,
-    "backend": "loky", "scheduler": None,
-    "out": "runs/eval/{name}/{init}-{refine}{dec}",
-}
+CORRUPTIONS = ("dilate", "erode", "blob")
 
 
 class EvalError(ValueError):
@@ -75,40 +70,128 @@ class EvalError(ValueError):
 
 # ----------------------------------------------------------------------------- settings
 
-def _set(cfg: dict, dotted: str, value) -> None:
-    parts = dotted.split(".")
-    if parts[0] not in DEFAULTS:
-        raise EvalError(f"unknown setting {dotted!r}; known: {sorted(DEFAULTS)}")
-    node = cfg
-    for p in parts[:-1]:
-        node = node.setdefault(p, {})
-        if not isinstance(node, dict):
-            raise EvalError(f"setting {dotted!r}: {p!r} is not a section")
-    node[parts[-1]] = value
+@dataclass
+class GtCorrupt:
+    """init ``gt-corrupt``: the ground truth dilated / eroded by ``rings`` rings, or (``blob``)
+    ``fraction`` of its area moved to a random wrong blob (:func:`mmpartial.data.corrupt.corrupt_gt`);
+    the seed is ``seed`` plus the sum of the shape name's character codes."""
+
+    kind: str = "dilate"
+    rings: int = 3
+    fraction: float = 0.2
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.kind not in CORRUPTIONS:
+            raise EvalError(f"gt_corrupt.kind must be dilate, erode or blob, got {self.kind!r}")
 
 
-def load_settings(path=None, overrides=()) -> dict:
-    """DEFAULTS <- YAML at ``path`` <- ``overrides`` (``["--a.b", "v", "--c=v", ...]``, values as YAML)."""
-    cfg = copy.deepcopy(DEFAULTS)
-    if path is not None:
-        path = Path(path)
-        if not path.is_file():
-            raise EvalError(f"{path}: no such config file")
-        data = yaml.safe_load(path.read_text()) or {}
-        unknown = set(data) - set(DEFAULTS)
-        if unknown:
-            raise EvalError(f"{path}: unknown settings {sorted(unknown)}; known: {sorted(DEFAULTS)}")
-        for k, v in data.items():
-            if isinstance(v, dict) and isinstance(cfg.get(k), dict):
-                cfg[k].update(v)
-            else:
-                cfg[k] = v
-        cfg.setdefault("name", path.stem)
-        if "name" not in data:
-            cfg["name"] = path.stem
-    for key, val in parse_overrides(overrides, EvalError):
-        _set(cfg, key.replace("-", "_") if "." not in key else key, val)
-    return check_settings(cfg)
+@dataclass
+class Baselines:
+    """The all-ones and random-region baselines of each shape (``n_draws`` 0: off)."""
+
+    n_draws: int = 10
+    seed: int = 0
+
+
+@dataclass
+class EvalSettings:
+    """Every evaluation setting with its default (the keys of the module docstring; the YAML files in
+    ``configs/eval/`` and ``--key value`` / ``--a.b value`` flags change them, :func:`load_settings`).
+
+    ``refine_settings``: the :class:`RefineConfig` of a spectral refinement (its ``mode`` is
+    ``refine``), on top of the YAML file ``refine_config`` when given; ``zoomout``: the
+    :class:`mmpartial.fmaps.ZoomOutConfig` of ``refine zoomout``.
+    """
+
+    name: str = "default"
+    dataset: str = "shrec16"
+    root: str | None = "../shared/data/shrec16"
+    synthetic: dict = field(default_factory=dict)
+    decimate: float | None = None
+    classes: list | None = None
+    names: list | None = None
+    limit_per_class: int | None = None
+    fold: object = "all"
+    init: str = "learned"
+    refine: object = "dual"
+    checkpoint: str = "checkpoints/fold{fold}.ckpt"
+    onnx: str = "checkpoints/fold{fold}.onnx"
+    threshold: float = 0.5
+    mask_rule: str = "threshold"
+    normalize: str = "area"
+    gt_corrupt: GtCorrupt = field(default_factory=GtCorrupt)
+    refine_config: str | None = None
+    refine_settings: RefineConfig = field(default_factory=RefineConfig)
+    zoomout: ZoomOutConfig = field(default_factory=ZoomOutConfig)
+    baselines: Baselines = field(default_factory=Baselines)
+    cache: str | None = None
+    threads: int | None = 1
+    jobs: int = 1
+    shard: object = None
+    progress: bool = True
+    backend: str = "loky"
+    scheduler: str | None = None
+    out: str = "runs/eval/{name}/{init}-{refine}{dec}"
+
+    def __post_init__(self):
+        if self.refine is False:  # YAML 1.1 reads a bare `off` as false
+            self.refine = "off"
+        for key, allowed in (("dataset", DATASETS), ("init", INITS), ("refine", REFINES), ("mask_rule", MASK_RULES),
+                             ("normalize", ("area",))):
+            if getattr(self, key) not in allowed:
+                raise EvalError(f"{key} must be one of {allowed}, got {getattr(self, key)!r}")
+        if self.fold != "all":
+            try:
+                self.fold = int(self.fold)
+            except (TypeError, ValueError) as exc:
+                raise EvalError(f"fold must be 0, 1, 2 or 'all', got {self.fold!r}") from exc
+            if self.fold not in (0, 1, 2):
+                raise EvalError(f"fold must be 0, 1, 2 or 'all', got {self.fold!r}")
+        if self.refine == "zoomout" and self.init not in ("learned", "onnx"):
+            raise EvalError("refine zoomout refines the network's features: it needs init learned (a checkpoint) "
+                            "or onnx (an ONNX file exported with features)")
+        if self.init == "multistart" and self.refine == "off":
+            raise EvalError("init multistart is a refinement: it needs refine dual, lbo or si")
+        if self.decimate is not None and not 0 < float(self.decimate) <= 1:
+            raise EvalError(f"decimate must be a fraction in (0, 1], got {self.decimate!r}")
+        self.shard = parse_shard(self.shard)
+        self.jobs = int(self.jobs)
+        if self.backend not in BACKENDS:
+            raise EvalError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
+        if self.scheduler is not None and self.backend != "dask":
+            raise EvalError("scheduler is an address for backend dask (e.g. tcp://head:8786 or local:4)")
+
+
+def load_settings(path=None, overrides=()) -> EvalSettings:
+    """The defaults <- YAML at ``path`` (its ``name`` defaults to the file's stem) <- ``overrides``
+    (``["--a.b", "v", "--c=v", ...]``, values as YAML); EvalError names an unknown key's file or flag."""
+    first = {"name": Path(path).stem} if path is not None else None
+    given = gather(EvalSettings, path, overrides, error=EvalError, first=first)
+    cfg = build(EvalSettings, given, error=EvalError)
+    cfg._given = {k: copy.deepcopy(given.get(k, {})) for k in GIVEN_SECTIONS}
+    return cfg
+
+
+def _changed(obj, default) -> dict:
+    """The fields of ``obj`` that differ from ``default`` (a section given as overrides)."""
+    return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)
+            if getattr(obj, f.name) != getattr(default, f.name)}
+
+
+GIVEN_SECTIONS = ("refine_settings", "zoomout")  # recorded as given (overrides of their defaults)
+
+
+def settings_dict(s: EvalSettings) -> dict:
+    """The settings as the dict that ``settings.json`` holds and :func:`settings_key` hashes (as before
+    the typed settings): ``refine_settings`` and ``zoomout`` as the overrides given (in their order;
+    for settings not made by :func:`load_settings`, the fields that differ from the defaults)."""
+    d = {f.name: getattr(s, f.name) for f in dataclasses.fields(s)}
+    d.update(gt_corrupt=dataclasses.asdict(s.gt_corrupt), baselines=dataclasses.asdict(s.baselines))
+    given = getattr(s, "_given", None)
+    for k, default in (("refine_settings", RefineConfig()), ("zoomout", ZoomOutConfig())):
+        d[k] = given[k] if given is not None else _changed(getattr(s, k), default)
+    return copy.deepcopy(d)
 
 
 def parse_shard(value):
@@ -127,61 +210,28 @@ def parse_shard(value):
     return i, n
 
 
-def check_settings(cfg: dict) -> dict:
-    if cfg["refine"] is False:  # YAML 1.1 reads a bare `off` as false
-        cfg["refine"] = "off"
-    for key, allowed in (("dataset", DATASETS), ("init", INITS), ("refine", REFINES), ("normalize", ("area",))):
-        if cfg[key] not in allowed:
-            raise EvalError(f"{key} must be one of {allowed}, got {cfg[key]!r}")
-    if cfg["fold"] != "all":
-        try:
-            cfg["fold"] = int(cfg["fold"])
-        except (TypeError, ValueError) as exc:
-            raise EvalError(f"fold must be 0, 1, 2 or 'all', got {cfg['fold']!r}") from exc
-        if cfg["fold"] not in (0, 1, 2):
-            raise EvalError(f"fold must be 0, 1, 2 or 'all', got {cfg['fold']!r}")
-    if cfg["refine"] == "zoomout" and cfg["init"] not in ("learned", "onnx"):
-        raise EvalError("refine zoomout refines the network's features: it needs init learned (a checkpoint) "
-                        "or onnx (an ONNX file exported with features)")
-    if cfg["init"] == "multistart" and cfg["refine"] == "off":
-        raise EvalError("init multistart is a refinement: it needs refine dual, lbo or si")
-    if cfg["decimate"] is not None and not 0 < float(cfg["decimate"]) <= 1:
-        raise EvalError(f"decimate must be a fraction in (0, 1], got {cfg['decimate']!r}")
-    kind = cfg["gt_corrupt"].get("kind")
-    if kind not in ("dilate", "erode", "blob"):
-        raise EvalError(f"gt_corrupt.kind must be dilate, erode or blob, got {kind!r}")
-    cfg["shard"] = parse_shard(cfg["shard"])
-    cfg["jobs"] = int(cfg["jobs"])
-    if cfg["backend"] not in BACKENDS:
-        raise EvalError(f"backend must be one of {BACKENDS}, got {cfg['backend']!r}")
-    if cfg["scheduler"] is not None and cfg["backend"] != "dask":
-        raise EvalError("scheduler is an address for backend dask (e.g. tcp://head:8786 or local:4)")
-    return cfg
-
-
 def _repo_path(p) -> Path:
     p = Path(p)
     return p if p.is_absolute() else REPO / p
 
 
-def out_dir(cfg: dict) -> Path:
-    dec = "" if cfg["decimate"] in (None, 1, 1.0) else f"-dec{int(round(100 * float(cfg['decimate'])))}"
-    init = cfg["init"] + (f"-{cfg['gt_corrupt']['kind']}" if cfg["init"] == "gt-corrupt" else "")
-    return _repo_path(str(cfg["out"]).format(name=cfg["name"], init=init, refine=cfg["refine"],
-                                             fold=cfg["fold"], dec=dec))
+def out_dir(cfg: EvalSettings) -> Path:
+    dec = "" if cfg.decimate in (None, 1, 1.0) else f"-dec{int(round(100 * float(cfg.decimate)))}"
+    init = cfg.init + (f"-{cfg.gt_corrupt.kind}" if cfg.init == "gt-corrupt" else "")
+    return _repo_path(str(cfg.out).format(name=cfg.name, init=init, refine=cfg.refine, fold=cfg.fold, dec=dec))
 
 
-def model_path(cfg: dict, fold) -> Path | None:
+def model_path(cfg: EvalSettings, fold) -> Path | None:
     """The checkpoint / ONNX file the init uses for a shape of ``fold`` (None for non-learned inits)."""
-    if cfg["init"] not in ("learned", "onnx"):
+    if cfg.init not in ("learned", "onnx"):
         return None
-    template = str(cfg["checkpoint"] if cfg["init"] == "learned" else cfg["onnx"])
+    template = str(cfg.checkpoint if cfg.init == "learned" else cfg.onnx)
     if "{fold}" in template and fold is None:
         raise EvalError(f"{template}: the model path needs a fold, but the data have none (zero-shot: "
                         "give --checkpoint / --onnx without {fold}, e.g. checkpoints/all.ckpt)")
     p = _repo_path(template.format(fold=fold))
     if not p.is_file():
-        raise EvalError(f"{p}: no such model file (init {cfg['init']}, fold {fold})")
+        raise EvalError(f"{p}: no such model file (init {cfg.init}, fold {fold})")
     return p
 
 
@@ -191,49 +241,51 @@ def _file_sha(path) -> str:
     return sha256(path)
 
 
-def settings_key(cfg: dict) -> str:
+def settings_key(cfg: EvalSettings) -> str:
     """Hash of every setting that changes a per-shape result (not the fold, jobs, shard, progress,
-    out; the model file is checked per shape by its sha256, so folds can be added to a folder)."""
-    keep = {k: cfg[k] for k in ("dataset", "root", "synthetic", "decimate", "init", "refine", "threshold",
-                                "normalize", "refine_settings", "baselines")}
-    if cfg["init"] == "gt-corrupt":
-        keep["gt_corrupt"] = cfg["gt_corrupt"]
-    if cfg["mask_rule"] != "threshold":  # absent for the historical rule: earlier records keep their key
-        keep["mask_rule"] = cfg["mask_rule"]
-    if cfg["refine"] == "zoomout":
-        keep["zoomout"] = dataclasses.asdict(zoomout_config(cfg))
-    elif cfg["refine"] != "off":
-        # the resolved settings, so that an edited configs/refine/default.yaml is not taken for the old one
+    out; the model file is checked per shape by its sha256, so folds can be added to a folder).
+    Computed from :func:`settings_dict`, the dict the key was always computed from."""
+    d = settings_dict(cfg)
+    keep = {k: d[k] for k in ("dataset", "root", "synthetic", "decimate", "init", "refine", "threshold",
+                              "normalize", "refine_settings", "baselines")}
+    if cfg.init == "gt-corrupt":
+        keep["gt_corrupt"] = d["gt_corrupt"]
+    if cfg.mask_rule != "threshold":  # absent for the historical rule: earlier records keep their key
+        keep["mask_rule"] = cfg.mask_rule
+    if cfg.refine == "zoomout":
+        keep["zoomout"] = dataclasses.asdict(cfg.zoomout)
+    elif cfg.refine != "off":
+        # the resolved settings, so that an edited refine_config file is not taken for the old one
         keep["refine_resolved"] = dataclasses.asdict(refine_config(cfg))
     return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 # ----------------------------------------------------------------------------- data
 
-def load_samples(cfg: dict):
+def load_samples(cfg: EvalSettings):
     """The test samples of the configured data set, fold and subset, sorted by name."""
-    kind = cfg["dataset"]
-    dec = None if cfg["decimate"] in (None, 1, 1.0) else float(cfg["decimate"])
+    kind = cfg.dataset
+    dec = None if cfg.decimate in (None, 1, 1.0) else float(cfg.decimate)
     if kind == "shrec16":
         from .data.folds import fold_of
         from .data.shrec16 import list_cuts, load_shrec16, parse_name
 
-        root = _repo_path(cfg["root"])
+        root = _repo_path(cfg.root)
         names = list_cuts(root)
         names = _subset(names, cfg, lambda n: parse_name(n)[0], fold_of)
-        samples = load_shrec16(root, names, progress=bool(cfg["progress"]), decimate=dec)
+        samples = load_shrec16(root, names, progress=bool(cfg.progress), decimate=dec)
     else:
         if kind == "synthetic":
             from .data.synthetic import make_benchmark
 
-            samples = make_benchmark(**(cfg["synthetic"] or {}))
+            samples = make_benchmark(**(cfg.synthetic or {}))
         else:
             from .data.pairs import PairFormatError, load_pairs
 
-            if not cfg["root"]:
+            if not cfg.root:
                 raise EvalError("dataset pairs needs root: the folder holding shapes/ and maps/ (--root PATH)")
             try:
-                samples = load_pairs(_repo_path(cfg["root"]))
+                samples = load_pairs(_repo_path(cfg.root))
             except PairFormatError as exc:  # a bad map or folder: one clear line, as for a bad mesh file
                 raise EvalError(str(exc)) from exc
         by_name = {s.name: s for s in samples}
@@ -247,24 +299,24 @@ def load_samples(cfg: dict):
 
 
 def _subset(names, cfg, cls_of, fold_of):
-    fold = cfg["fold"]
+    fold = cfg.fold
     if fold != "all":
         folds = [fold_of(n) for n in names]
         if any(f is None for f in folds):
-            raise EvalError(f"the {cfg['dataset']} data have no folds; use fold all (zero-shot)")
+            raise EvalError(f"the {cfg.dataset} data have no folds; use fold all (zero-shot)")
         names = [n for n, f in zip(names, folds) if f == fold]
-    if cfg["classes"]:
-        names = [n for n in names if cls_of(n) in set(cfg["classes"])]
-    if cfg["names"]:
-        wanted = set(cfg["names"])
+    if cfg.classes:
+        names = [n for n in names if cls_of(n) in set(cfg.classes)]
+    if cfg.names:
+        wanted = set(cfg.names)
         names = [n for n in names if n in wanted]
-    if cfg["limit_per_class"]:
+    if cfg.limit_per_class:
         seen: dict = {}
         kept = []
         for n in names:
             key = (cls_of(n), fold_of(n))
             seen[key] = seen.get(key, 0) + 1
-            if seen[key] <= int(cfg["limit_per_class"]):
+            if seen[key] <= int(cfg.limit_per_class):
                 kept.append(n)
         names = kept
     if not names:
@@ -277,35 +329,27 @@ def _subset(names, cfg, cls_of, fold_of):
 _INITIALIZERS: dict = {}
 
 
-def initializer_for(path, cfg: dict):
+def initializer_for(path, cfg: EvalSettings):
     """One initializer per model file per process."""
     from .cache import OperatorCache
     from .inference import make_initializer
 
     key = str(path)
     if key not in _INITIALIZERS:
-        cache = OperatorCache(cfg["cache"]) if cfg["cache"] != "none" else None
-        _INITIALIZERS[key] = make_initializer(path, cache=cache, threshold=float(cfg["threshold"]),
-                                              threads=cfg["threads"])
+        cache = OperatorCache(cfg.cache) if cfg.cache != "none" else None
+        _INITIALIZERS[key] = make_initializer(path, cache=cache, threshold=float(cfg.threshold),
+                                              threads=cfg.threads)
     return _INITIALIZERS[key]
 
 
 # ----------------------------------------------------------------------------- one shape
 
-def refine_config(cfg: dict):
-    from .align import RefineConfig
-
-    path = _repo_path(cfg["refine_config"]) if cfg["refine_config"] else None
-    return RefineConfig.from_yaml(path, **{**(cfg["refine_settings"] or {}), "mode": cfg["refine"]})
-
-
-def zoomout_config(cfg: dict):
-    from .fmaps import ZoomOutConfig
-
-    try:
-        return ZoomOutConfig(**(cfg.get("zoomout") or {}))
-    except TypeError as exc:
-        raise EvalError(f"zoomout settings: {exc}") from exc
+def refine_config(cfg: EvalSettings) -> RefineConfig:
+    """The refinement's settings: ``refine_settings`` (on top of the YAML file ``refine_config`` when
+    given), with mode ``refine``."""
+    over = {**_changed(cfg.refine_settings, RefineConfig()), "mode": cfg.refine}
+    path = _repo_path(cfg.refine_config) if cfg.refine_config else None
+    return load(RefineConfig, path, over, error=EvalError)
 
 
 def _prefixed(scores: dict, prefix: str) -> dict:
@@ -316,26 +360,24 @@ PIPELINE_INITS = {"learned": "network", "onnx": "network", "multistart": "multis
                   "none": "given"}
 
 
-def initial_mask(sample, cfg: dict, mass) -> np.ndarray | None:
+def initial_mask(sample, cfg: EvalSettings, mass) -> np.ndarray | None:
     """The given initial mask of init ``gt-corrupt`` / ``none`` (None for the network and multistart)."""
-    if cfg["init"] == "gt-corrupt":
-        g = cfg["gt_corrupt"]
-        return corrupt_gt(sample.gt_full, sample.full.V, sample.full.F, mass, g["kind"], g.get("rings", 3),
-                          g.get("fraction", 0.2), int(g.get("seed", 0)) + sum(map(ord, sample.name)))
-    if cfg["init"] == "none":
+    if cfg.init == "gt-corrupt":
+        g = cfg.gt_corrupt
+        return corrupt_gt(sample.gt_full, sample.full.V, sample.full.F, mass, g.kind, g.rings, g.fraction,
+                          int(g.seed) + sum(map(ord, sample.name)))
+    if cfg.init == "none":
         return np.ones(sample.full.n_vertices, bool)
     return None
 
 
-def pipeline_config(cfg: dict):
+def pipeline_config(cfg: EvalSettings) -> PipelineConfig:
     """The :class:`mmpartial.pipeline.PipelineConfig` of evaluation settings."""
-    from .pipeline import PipelineConfig, PipelineError, SPECTRAL
-
     try:
-        return PipelineConfig(init=PIPELINE_INITS[cfg["init"]], refine=cfg["refine"], mask_rule=cfg["mask_rule"],
-                              threshold=float(cfg["threshold"]),
-                              refinement=refine_config(cfg) if cfg["refine"] in SPECTRAL else None,
-                              zoomout=zoomout_config(cfg))
+        return PipelineConfig(init=PIPELINE_INITS[cfg.init], refine=cfg.refine, mask_rule=cfg.mask_rule,
+                              threshold=float(cfg.threshold),
+                              refinement=refine_config(cfg) if cfg.refine in SPECTRAL else None,
+                              zoomout=cfg.zoomout)
     except PipelineError as exc:
         raise EvalError(str(exc)) from exc
 
@@ -354,22 +396,21 @@ def _refine_record(r, start, sample, mass) -> dict:
     return rec
 
 
-def evaluate_sample(sample, cfg: dict, model=None) -> dict:
+def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
     """Initial mask, refinement (:func:`mmpartial.pipeline.localize_pair`) and scores of one sample;
     returns its record (JSON-ready)."""
     import torch
 
-    from .pipeline import SPECTRAL, PipelineError, localize_pair
     from .scores import full_mass, score_sample, trivial_baselines
 
-    if cfg["threads"]:
-        torch.set_num_threads(int(cfg["threads"]))
+    if cfg.threads:
+        torch.set_num_threads(int(cfg.threads))
     t_all = time.perf_counter()
     mass = full_mass(sample)
     pc = pipeline_config(cfg)
-    needs_net = cfg["init"] in ("learned", "onnx") or cfg["refine"] == "zoomout"
+    needs_net = cfg.init in ("learned", "onnx") or cfg.refine == "zoomout"
     if needs_net and model is None:
-        raise EvalError(f"{sample.name}: init {cfg['init']!r} / refine {cfg['refine']!r} need a model file")
+        raise EvalError(f"{sample.name}: init {cfg.init!r} / refine {cfg.refine!r} need a model file")
     init = initializer_for(model, cfg) if needs_net else None
     try:
         r = localize_pair(sample.partial, sample.full, pc, initializer=init,
@@ -377,7 +418,7 @@ def evaluate_sample(sample, cfg: dict, model=None) -> dict:
     except PipelineError as exc:
         raise EvalError(f"{sample.name}: {exc}") from exc
     rec = {"name": sample.name, "cls": sample.cls, "fold": sample.fold, "n_partial": sample.partial.n_vertices,
-           "n_full": sample.full.n_vertices, "scale": r.scale, "init": cfg["init"], "refine": cfg["refine"],
+           "n_full": sample.full.n_vertices, "scale": r.scale, "init": cfg.init, "refine": cfg.refine,
            "model": None if model is None else os.path.relpath(model, REPO)}
     if r.init is not None:
         rec["init_operator_s"], rec["init_network_s"] = r.init.operator_seconds, r.init.network_seconds
@@ -385,15 +426,15 @@ def evaluate_sample(sample, cfg: dict, model=None) -> dict:
     if r.init_mask is not None:
         rec.update(_prefixed(score_sample(r.init_mask, sample, mass), "init_"))
         rec["init_area_fraction"] = float(mass[r.init_mask].sum() / mass.sum())
-    if cfg["refine"] in SPECTRAL:
+    if cfg.refine in SPECTRAL:
         rec.update(_refine_record(r.refined, r.start, sample, mass))
     rec["refine_s"] = r.seconds["refine"]
     rec.update(_prefixed(score_sample(r.mask, sample, mass), ""))
     rec["area_fraction"] = float(mass[r.mask].sum() / mass.sum())
     rec["gt_area_fraction"] = float(mass[sample.gt_full].sum() / mass.sum())
-    b = cfg["baselines"] or {}
-    if int(b.get("n_draws", 0)) > 0:
-        tb = trivial_baselines(sample, mass=mass, seed=int(b.get("seed", 0)), n_draws=int(b["n_draws"]))
+    b = cfg.baselines
+    if int(b.n_draws) > 0:
+        tb = trivial_baselines(sample, mass=mass, seed=int(b.seed), n_draws=int(b.n_draws))
         rec["all_ones_iou"], rec["random_region_iou"] = tb["all_ones_iou"], tb["random_region_iou"]
     rec["notes"] = r.notes
     rec["total_s"] = time.perf_counter() - t_all
@@ -434,7 +475,7 @@ def _record_ok(rec: dict, key: str, models: dict) -> bool:
 
 # ----------------------------------------------------------------------------- a run
 
-def run(cfg: dict, force: bool = False, log=print) -> dict:
+def run(cfg: EvalSettings, force: bool = False) -> dict:
     """Evaluate (this shard of) the configured shapes; returns the summary (None for a shard)."""
     out = out_dir(cfg)
     samples = load_samples(cfg)
@@ -456,10 +497,10 @@ def run(cfg: dict, force: bool = False, log=print) -> dict:
                             "use --force to recompute or another --out")
         prev_models = prev.get("models") or {}
     cur = {str(f): {"path": os.path.relpath(m, REPO), "sha256": shas[f]} for f, m in models.items()}
-    settings = {"settings": cfg, "settings_key": key, "expected": [s.name for s in samples],
+    settings = {"settings": settings_dict(cfg), "settings_key": key, "expected": [s.name for s in samples],
                 "models": {**prev_models, **cur}}
     _write_json(old, settings)
-    shard = cfg["shard"]
+    shard = cfg.shard
     mine = [s for i, s in enumerate(samples) if shard is None or i % shard[1] == shard[0]]
     todo = []
     for s in mine:
@@ -471,7 +512,7 @@ def run(cfg: dict, force: bool = False, log=print) -> dict:
             except ValueError:
                 pass  # a corrupt record: recompute it
         todo.append((s, path))
-    log(f"eval: {len(mine)} shapes{'' if shard is None else f' in shard {shard[0]}/{shard[1]}'}, "
+    log.info(f"eval: {len(mine)} shapes{'' if shard is None else f' in shard {shard[0]}/{shard[1]}'}, "
         f"{len(mine) - len(todo)} already done, {len(todo)} to do -> {out}")
     _run_jobs(todo, cfg, models, key, shas)
     if shard is not None and shard[1] > 1:
@@ -500,24 +541,24 @@ def _run_jobs(todo, cfg, models, key, shas) -> None:
 
     if not todo:
         return
-    bar = tqdm(total=len(todo), desc="shapes", disable=not cfg["progress"], dynamic_ncols=True)
+    bar = tqdm(total=len(todo), desc="shapes", disable=not cfg.progress, dynamic_ncols=True)
 
     def done(rec):
         bar.set_postfix_str(f"{rec['name']} IoU {rec['iou']:.3f}")
         bar.update()
 
     calls = [(s, cfg, models.get(s.fold), key, p, shas.get(s.fold)) for s, p in todo]
-    if cfg["backend"] == "dask":
+    if cfg.backend == "dask":
         import joblib
 
-        with _dask_client(cfg["scheduler"], cfg["jobs"]) as client, joblib.parallel_config(backend="dask"):
+        with _dask_client(cfg.scheduler, cfg.jobs) as client, joblib.parallel_config(backend="dask"):
             for rec in joblib.Parallel(n_jobs=-1)(joblib.delayed(_job)(*c) for c in calls):
                 done(rec)
             client.close()
-    elif cfg["jobs"] > 1:
+    elif cfg.jobs > 1:
         from joblib import Parallel, delayed
 
-        for rec in Parallel(n_jobs=cfg["jobs"], return_as="generator_unordered")(delayed(_job)(*c) for c in calls):
+        for rec in Parallel(n_jobs=cfg.jobs, return_as="generator_unordered")(delayed(_job)(*c) for c in calls):
             done(rec)
     else:
         for c in calls:

@@ -47,7 +47,9 @@ import numpy as np
 
 from .mesh import Mesh
 from .operators import lumped_mass
-from .pipeline import PipelineConfig, PipelineError, area_ratio, fallback_mask, localize_pair, mesh_area  # noqa: F401
+from .pipeline import (MASK_RULES, PipelineConfig, PipelineError, area_ratio, fallback_mask,  # noqa: F401
+                       localize_pair, mesh_area)
+from .settings import load, parse_overrides
 
 log = logging.getLogger(__name__)
 REFINE_CHOICES = ("dual", "lbo", "si", "zoomout", "off")
@@ -343,7 +345,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
              force: bool = False, quiet: bool = False, up: str = "z", max_area_ratio: float = 1.1,
              initializer=None, command: str = "localize", reusable=None, threads: int | None = None,
              init: str = "network", partial_scale: float = 1.0, extra_files: dict | None = None,
-             extra_summary: dict | None = None) -> dict:
+             extra_summary: dict | None = None, mask_rule: str = "threshold") -> dict:
     """Run the pipeline of the module docstring; returns the summary (also in ``out/summary.json``).
 
     Args:
@@ -357,6 +359,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         gt: ground-truth file (see :func:`load_gt`) or (n_full,) bool array; adds IoU to the summary.
         cache: OperatorCache folder, "default" ($MMPARTIAL_CACHE or ~/.cache/mmpartial) or None.
         initializer: an :class:`mmpartial.inference.Initializer` to use instead of ``model``.
+        mask_rule: "threshold" (``prob >= threshold``) or "expected_iou" (see :mod:`mmpartial.pipeline`).
         init: "network" (the overlap network's mask, refined) or "multistart" (no network: the
             axiomatic multi-start refinement of :func:`mmpartial.align.multistart`).
         partial_scale: multiply the partial's coordinates by this factor right after reading (a
@@ -408,9 +411,9 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
 
     try:
         refinement = None if refine not in ("dual", "lbo", "si") else \
-            RefineConfig.from_yaml(refine_config, **{**(refine_overrides or {}), "mode": refine})
-        config = PipelineConfig(init=init, refine=refine, threshold=threshold, max_area_ratio=max_area_ratio,
-                                refinement=refinement)
+            load(RefineConfig, refine_config, {**(refine_overrides or {}), "mode": refine})
+        config = PipelineConfig(init=init, refine=refine, mask_rule=mask_rule, threshold=threshold,
+                                max_area_ratio=max_area_ratio, refinement=refinement)
     except ValueError as exc:
         raise LocalizeError(str(exc)) from exc
     what = f"localise: {init} initialisation, {'no refinement' if refine == 'off' else refine + ' refinement'}"
@@ -436,7 +439,8 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         "init_area_fraction": None if init_mask is None else float(mass[init_mask].sum() / mass.sum()),
         "start_area_fraction": None if r.start is None else float(mass[r.start].sum() / mass.sum()),
         "area_fraction": float(mass[mask].sum() / mass.sum()),
-        "model": _model_summary(getattr(initializer, "info", None)), "threshold": threshold, "refine": refine,
+        "model": _model_summary(getattr(initializer, "info", None)), "mask_rule": mask_rule,
+        "threshold": threshold, "refine": refine,
         "refine_config": None if ref is None else ref.config,
         "refine_cost": None if ref is None else ref.cost, "refine_iterations": None if ref is None else ref.n_iter,
         "init_operator_seconds": None if res is None else res.operator_seconds,
@@ -540,15 +544,7 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
 
 def parse_settings(items) -> dict:
     """``["max_iter=20", "n_work=800"]`` -> {"max_iter": 20, "n_work": 800} (values parsed as YAML)."""
-    import yaml
-
-    out = {}
-    for item in items or ():
-        if "=" not in item:
-            raise LocalizeError(f"--set {item!r}: expected key=value")
-        k, v = item.split("=", 1)
-        out[k.strip()] = yaml.safe_load(v)
-    return out
+    return dict(parse_overrides(items or (), LocalizeError, "--set expects KEY=VALUE"))
 
 
 def _errors():
@@ -570,7 +566,8 @@ def _localize_cmd(args) -> int:
                      refine_config=args.refine_config, refine_overrides=parse_settings(args.set), gt=args.gt,
                      cache=None if args.cache == "none" else args.cache, threshold=args.threshold,
                      force=args.force, quiet=args.quiet, up=args.up, max_area_ratio=args.max_area_ratio,
-                     threads=args.threads, init=args.init, partial_scale=args.partial_scale)
+                     threads=args.threads, init=args.init, partial_scale=args.partial_scale,
+                     mask_rule=args.mask_rule)
     except _errors() as exc:
         print(f"mmpartial localize: error: {_message(exc)}", file=sys.stderr)
         return 2
@@ -658,9 +655,12 @@ def register(sub) -> None:
     p.add_argument("full", help="full shape (OFF/PLY/OBJ/STL)")
     p.add_argument("--out", required=True, help="output folder (absent or empty, or use --force)")
     _common(p)
-    p.add_argument("--refine-config", default=None, help="refinement YAML (default configs/refine/default.yaml)")
+    p.add_argument("--refine-config", default=None,
+                   help="YAML file of RefineConfig fields (default: RefineConfig's defaults)")
     p.add_argument("--gt", default=None, help="ground truth (.npy/.txt 0/1 per full vertex, .map, .baryc_gt)")
     p.add_argument("--threshold", type=float, default=0.5, help="network probability threshold (default 0.5)")
+    p.add_argument("--mask-rule", choices=MASK_RULES, default="threshold",
+                   help="network probability -> mask: threshold (>= --threshold) or expected_iou (default threshold)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--up", choices=["z", "y"], default="z", help="up axis for the picture")
     p.add_argument("--max-area-ratio", type=float, default=1.1,

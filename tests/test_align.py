@@ -176,12 +176,14 @@ def test_cleanup_mask_components_holes_and_rings():
 
 
 def test_config_yaml_and_validation(tmp_path):
-    cfg = RefineConfig.from_yaml()
+    from mmpartial.settings import load
+
+    cfg = load(RefineConfig)
     assert cfg.mode == "dual" and cfg.c == 10.0
     p = tmp_path / "bad.yaml"
     p.write_text("nonsense: 3\n")
     with pytest.raises(ValueError, match="unknown"):
-        RefineConfig.from_yaml(p)
+        load(RefineConfig, p)
     with pytest.raises(ValueError, match="mode"):
         RefineConfig(mode="xyz")
     assert RefineConfig(mode="lbo", k=5).metric_counts() == {"lbo": 10}

@@ -96,7 +96,10 @@ def test_refine_with_band_freezes_decided_vertices_saturated(pair):  # noqa: F81
 
 
 def test_config_overrides_take_explicit_null_and_refuse_unknown_keys():
-    assert RefineConfig.from_yaml(None, n_work=None).n_work is None
-    assert RefineConfig.from_yaml(None).n_work == 1500
-    with pytest.raises(ValueError, match="unknown refinement settings"):
-        RefineConfig.from_yaml(None, n_wrok=10)
+    from mmpartial.settings import load
+
+    assert load(RefineConfig, None, {"n_work": None}).n_work is None
+    assert load(RefineConfig, None, ["n_work=null"]).n_work is None
+    assert load(RefineConfig).n_work == 1500
+    with pytest.raises(ValueError, match="unknown setting 'n_wrok'"):
+        load(RefineConfig, None, {"n_wrok": 10})

@@ -1,4 +1,6 @@
-# Refinement (dual-Hamiltonian spectral alignment) defaults; every field of mmpartial.align.RefineConfig.
+# Refinement (dual-Hamiltonian spectral alignment): every field of mmpartial.align.RefineConfig with its
+# default. A copy for reference and a starting point for --config / --refine-config; the defaults live in
+# the dataclass (mmpartial/align_settings.py), nothing reads this file, tests/test_settings.py keeps it equal.
 # Evidence for each choice: docs/refinement.md.
 mode: dual            # dual (k LBO + k SI) | lbo (2k) | si (2k)
 k: 20                 # eigenvalues per metric in dual mode

@@ -35,6 +35,7 @@ from mmpartial.data.corrupt import corrupt_gt  # noqa: E402
 from mmpartial.data.folds import fold_of, split  # noqa: E402
 from mmpartial.data.shrec16 import list_cuts, load_sample  # noqa: E402
 from mmpartial import scores  # noqa: E402
+from mmpartial.settings import load  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 CORRUPTIONS = ("erode3", "dilate3", "blob20")
@@ -100,7 +101,7 @@ def cmd_corrupt(args):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     done = _done(out)
-    cfg = RefineConfig.from_yaml(args.config)
+    cfg = load(RefineConfig, args.config)
     names = select_names(args.root, args.fold, args.train_of, args.per_class, args.names)
     for name in names:
         s = load_sample(args.root, name)
@@ -127,7 +128,7 @@ def cmd_multistart(args):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     done = _done(out)
-    cfg = RefineConfig.from_yaml(args.config, mode=args.mode)
+    cfg = load(RefineConfig, args.config, {"mode": args.mode})
     names = select_names(args.root, args.fold, None, args.per_class, args.names, interleave=True)
     for name in names:
         tag = f"multistart_{args.mode}_{name}"
@@ -258,7 +259,7 @@ def cmd_summary(args):
     rule = json.loads(rule_file.read_text())
     best = rule["best"]
     tuned = (best["threshold"], best["min_component"], best["rings"])
-    cfg = RefineConfig.from_yaml(args.config)
+    cfg = load(RefineConfig, args.config)
     untuned = UNTUNED_RULE
     summary = {"command": "python reports/refinement/experiments.py {corrupt,multistart,tune,summary} "
                           "(see docs/refinement.md)",

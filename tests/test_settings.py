@@ -1,0 +1,117 @@
+"""The one settings loader: YAML then dotted overrides onto nested dataclasses, unknown keys refused."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+import yaml
+
+from mmpartial.config import parse_overrides as training_overrides
+from mmpartial.settings import SettingsError, load, parse_overrides, to_dict
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@dataclass
+class Inner:
+    k: int = 3
+    widths: tuple = (1.0, 2.0)
+    band: float | None = None
+
+    def __post_init__(self):
+        if self.k < 1:
+            raise ValueError(f"need k >= 1, got {self.k}")
+        self.widths = tuple(self.widths)
+
+
+@dataclass
+class Outer:
+    name: str = "x"
+    inner: Inner = field(default_factory=Inner)
+    extra: dict = field(default_factory=dict)
+
+
+def test_defaults_yaml_then_overrides(tmp_path):
+    assert load(Outer) == Outer()
+    p = tmp_path / "s.yaml"
+    p.write_text("name: y\ninner: {k: 5}\nextra: {a: 1}\n")
+    s = load(Outer, p, ["--inner.band", "0.5", "--extra.b.c=2", "inner.widths=[3, 4]", "--name", "z"])
+    assert s == Outer(name="z", inner=Inner(k=5, widths=(3, 4), band=0.5), extra={"a": 1, "b": {"c": 2}})
+    assert load(Outer, p, {"inner.k": 7, "inner.band": None}).inner == Inner(k=7)  # a mapping of parsed values
+    assert load(Outer, None, ["--inner.band", "null"]).inner.band is None  # YAML null is a value
+    assert to_dict(s) == {"name": "z", "inner": {"k": 5, "widths": [3, 4], "band": 0.5},
+                          "extra": {"a": 1, "b": {"c": 2}}}
+
+
+def test_unknown_keys_name_the_source_and_the_known_keys(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("inner: {kk: 1}\n")
+    with pytest.raises(SettingsError, match=r"bad\.yaml: unknown setting 'inner\.kk'; known in inner: band, k, widths"):
+        load(Outer, p)
+    with pytest.raises(SettingsError, match=r"--nope: unknown setting 'nope'; known: extra, inner, name"):
+        load(Outer, None, ["--nope", "1"])
+    with pytest.raises(SettingsError, match=r"--name\.a: 'name' is a value, not a section"):
+        load(Outer, None, ["--name.a", "1"])
+    with pytest.raises(SettingsError, match="must be a mapping"):
+        load(Outer, None, ["--inner", "3"])
+    with pytest.raises(SettingsError, match="no such config file"):
+        load(Outer, tmp_path / "absent.yaml")
+
+
+def test_validation_is_the_dataclass_own_and_errors_keep_their_class():
+    with pytest.raises(SettingsError, match=r"^inner: need k >= 1, got 0"):
+        load(Outer, None, ["inner.k=0"])
+
+    class MyError(ValueError):
+        pass
+
+    with pytest.raises(MyError, match="unknown setting"):
+        load(Outer, None, ["--zz", "1"], error=MyError)
+
+
+def test_flag_syntax():
+    assert parse_overrides(["--a.b", "1", "--c=x y", "d=[1, 2]"]) == [("a.b", 1), ("c", "x y"), ("d", [1, 2])]
+    with pytest.raises(SettingsError, match="has no value"):
+        parse_overrides(["--a"])
+    with pytest.raises(SettingsError, match="unexpected argument"):
+        parse_overrides(["a"])
+    with pytest.raises(KeyError, match="unexpected argument"):  # train.py's flags: no bare key=value
+        training_overrides(["a=1"], KeyError)
+
+
+def test_refine_defaults_live_in_the_dataclass():
+    """configs/refine/default.yaml is a reference copy for users: every field, the dataclass's values."""
+    from mmpartial.align import RefineConfig
+
+    ref = REPO / "configs/refine/default.yaml"
+    assert set(yaml.safe_load(ref.read_text())) == set(to_dict(RefineConfig()))
+    assert load(RefineConfig, ref) == RefineConfig()
+
+
+def test_evaluation_settings_keep_their_key_and_settings_json(tmp_path):
+    """The typed evaluation settings hash to the keys of the dict settings before them (resume)."""
+    from mmpartial.evaluation import EvalError, EvalSettings, load_settings, settings_dict, settings_key
+
+    cfg = load_settings(REPO / "configs/eval/default.yaml")
+    assert settings_key(cfg) == settings_key(load_settings()) == settings_key(EvalSettings()) == "489b494d8787b4f7"
+    assert settings_dict(cfg) == settings_dict(EvalSettings())  # configs/eval/default.yaml: the defaults
+    syn = load_settings(REPO / "configs/eval/synthetic.yaml")
+    assert settings_key(syn) == "e8ffb6de44fe733f" and syn.name == "synthetic"
+    # the overrides as given (in their order), as settings.json always held them
+    assert list(settings_dict(syn)["refine_settings"]) == ["n_work", "k", "max_iter", "max_seconds"]
+    assert syn.refine_settings.k == 10 and syn.refine_settings.n_work == 500
+    zoom = load_settings(None, ["--refine", "zoomout", "--zoomout.k_full", "16"])
+    assert settings_key(zoom) == "c80cfb4fe4aa5992" and settings_dict(zoom)["zoomout"] == {"k_full": 16}
+    gt = load_settings(REPO / "configs/eval/synthetic.yaml", ["--init", "gt-corrupt", "--gt_corrupt.kind", "blob",
+                                                              "--refine_settings.max_iter", "7"])
+    assert settings_key(gt) == "f7def40728aea3f2"
+    assert settings_key(load_settings(None, ["--mask_rule", "expected_iou"])) == "58c3c57da59d6960"
+    off = load_settings(None, ["--refine", "off", "--fold", "1", "--shard", "0/2", "--jobs", "2"])
+    assert (off.fold, off.shard, off.jobs, settings_key(off)) == (1, (0, 2), 2, "a6f573b88a9fe35b")
+    with pytest.raises(EvalError, match=r"--refine_settings\.max_iterr: unknown setting 'refine_settings\.max_iterr'"):
+        load_settings(None, ["--refine_settings.max_iterr", "3"])
+    with pytest.raises(EvalError, match="gt_corrupt.kind must be"):
+        load_settings(None, ["--gt_corrupt.kind", "smear"])
+    with pytest.raises(EvalError, match="refine_settings: mode must be"):
+        load_settings(None, ["--refine_settings.mode", "xyz"])
