@@ -10,7 +10,9 @@ Rules (``fraction`` = area(partial) / area(full), known from the two meshes in t
   probable vertex (graph.grow_by_score);
 * ``area@f`` / ``grow@f``: the same with ``f * fraction``;
 * ``expected_iou``: the most probable vertices maximising the expected IoU (graph.expected_iou_cut);
-* ``zoomout``: the network's features + ZoomOut (fmaps.py), for reference.
+* ``zoomout``: the network's features + ZoomOut (fmaps.py), for reference;
+* ``zoomout|expected_iou``: the union of the ZoomOut region and the ``expected_iou`` mask (a hedge:
+  where the two disagree, both regions are kept).
 
 The rule is chosen by the mean IoU over the ``validation`` split (the leave-one-subject-out models on
 engine pairs of their seven training subjects and on procedural subjects); the ``test`` split (each
@@ -40,7 +42,8 @@ def rules(d) -> dict[str, np.ndarray]:
     out = {"threshold": thr if thr.any() else area_cut(prob, mass, frac),
            "area": area_cut(prob, mass, frac), "grow": grow_by_score(F, prob, mass, frac),
            "expected_iou": expected_iou_cut(prob, mass),
-           "zoomout": d["zoomout"], "all_ones": np.ones(prob.size, bool)}
+           "zoomout": d["zoomout"], "zoomout|expected_iou": d["zoomout"] | expected_iou_cut(prob, mass),
+           "all_ones": np.ones(prob.size, bool)}
     for f in FACTORS:
         out[f"area@{f}"] = area_cut(prob, mass, min(f * frac, 1.0))
         out[f"grow@{f}"] = grow_by_score(F, prob, mass, min(f * frac, 1.0))
@@ -78,17 +81,21 @@ def main() -> int:
         all_rows += rows
         keys = [k for k in rows[0] if k not in ("split", "model", "name", "subject", "kind", "fraction")]
         result["splits"][split] = means(rows, keys)
+        result["splits"][split]["pairs_per_model"] = {m: sum(r["model"] == m for r in rows)
+                                                      for m in sorted({r["model"] for r in rows})}
     val = result["splits"].get("validation")
     if val is None:
         raise SystemExit("no validation predictions: run dump_predictions.py validation first")
-    candidates = [k for k in val if k not in ("n", "per_kind", "zoomout", "all_ones", "random_region")]
+    candidates = [k for k, v in val.items() if isinstance(v, float)
+                  and k not in ("zoomout", "zoomout|expected_iou", "all_ones", "random_region")]
+    result["chosen_with_zoomout"] = max(candidates + ["zoomout", "zoomout|expected_iou"], key=lambda k: val[k])
     result["chosen"] = max(candidates, key=lambda k: val[k])
     result["chosen_on"] = "validation split only (training subjects' engine pairs + procedural subjects)"
     (OUT / "mask_rules.json").write_text(json.dumps(result, indent=1))
     (OUT / "mask_rules_per_shape.jsonl").write_text("".join(json.dumps(r) + "\n" for r in all_rows))
     for split, m in result["splits"].items():
         print(split, m["n"], {k: round(v, 3) for k, v in m.items() if isinstance(v, float)})
-    print("chosen:", result["chosen"])
+    print("chosen:", result["chosen"], "with ZoomOut:", result["chosen_with_zoomout"])
     return 0
 
 
