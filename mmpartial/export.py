@@ -16,6 +16,7 @@ initializer feeds only the inputs the graph declares. Loading and running models
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import json
 import os
 import time
@@ -30,7 +31,6 @@ from .inference import (FEATURE_OUTPUTS, LOGIT_OUTPUTS, ModelError, OnnxInitiali
 ONNX_OPSET = 17
 MIN_OPSET = 16  # ScatterElements with reduction="add"
 OUTPUT_NAMES = LOGIT_OUTPUTS + FEATURE_OUTPUTS
-REPO = Path(__file__).resolve().parents[1]
 
 
 class ExportError(ModelError):
@@ -52,13 +52,21 @@ def write_checkpoint(path, net, settings, extra: dict | None = None) -> Path:
     return path
 
 
-def untrained_net(seed: int = 0, **model_kwargs):
-    """A freshly initialised OverlapNet (default config's model section, ``model_kwargs`` win)."""
+def default_model_kwargs() -> dict:
+    """The OverlapNet keyword arguments of ``configs/train/default.yaml``'s model section: OverlapNet's
+    defaults with the match score on (``tests/test_export.py`` checks them against that file; the
+    package does not read the checkout)."""
     from .models.overlap import OverlapNet
-    from .models.training import load_config
 
-    kwargs = dict(load_config(REPO / "configs" / "train" / "default.yaml")["model"])
-    kwargs.update(model_kwargs)
+    params = inspect.signature(OverlapNet.__init__).parameters.values()
+    return {**{p.name: p.default for p in params if p.default is not inspect.Parameter.empty}, "match_score": True}
+
+
+def untrained_net(seed: int = 0, **model_kwargs):
+    """A freshly initialised OverlapNet (:func:`default_model_kwargs`, ``model_kwargs`` win)."""
+    from .models.overlap import OverlapNet
+
+    kwargs = {**default_model_kwargs(), **model_kwargs}
     torch.manual_seed(seed)
     net = OverlapNet(**kwargs).eval()
     net.init_kwargs = kwargs

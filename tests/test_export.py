@@ -1,5 +1,6 @@
 """ONNX export of the overlap network and the onnxruntime initializer against torch eager."""
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -7,11 +8,12 @@ import pytest
 pytest.importorskip("onnxruntime")
 
 from mmpartial.cli import main as cli_main
-from mmpartial.export import REPO, ExportError, export_onnx, untrained_net, write_checkpoint
+from mmpartial.export import ExportError, default_model_kwargs, export_onnx, untrained_net, write_checkpoint
 from mmpartial.inference import ModelError, OnnxInitializer, TorchInitializer, load_checkpoint, prepare_pair
 from mmpartial.models.dataset import DataSettings
 from mmpartial.models.toy import toy_samples
 
+REPO = Path(__file__).resolve().parents[1]
 SETTINGS = DataSettings(n_full=600, n_partial=400, k=32, n_samples=64)
 
 
@@ -49,6 +51,15 @@ def _gap_threshold(p):
     lo, hi = len(s) // 4, 3 * len(s) // 4
     i = lo + int(np.argmax(np.diff(s[lo:hi + 1])))
     return 0.5 * (s[i] + s[i + 1]), s[i + 1] - s[i]
+
+
+def test_untrained_net_is_the_default_config_model():
+    """The package's model defaults are configs/train/default.yaml's model section (without reading it)."""
+    import yaml
+
+    model = yaml.safe_load((REPO / "configs/train/default.yaml").read_text())["model"]
+    assert default_model_kwargs() == model and list(default_model_kwargs()) == list(model)
+    assert untrained_net(seed=0).init_kwargs == model
 
 
 def test_onnx_matches_torch_on_two_mesh_sizes(exported):
