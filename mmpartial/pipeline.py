@@ -20,7 +20,10 @@
    ``area_ratio`` of the full shape (:func:`mmpartial.graph.area_cut`), with a note;
 5. **refinement** (``config.refine``): ``dual`` / ``lbo`` / ``si`` (:func:`mmpartial.align.refine`,
    settings :class:`mmpartial.align.RefineConfig`), ``zoomout`` (the network's features + ZoomOut,
-   :mod:`mmpartial.fmaps`; an empty ZoomOut region keeps the initial mask, with a note) or ``off``.
+   :mod:`mmpartial.fmaps`; an empty ZoomOut region keeps the initial mask, with a note) or ``off``;
+6. **union** (``config.union``): the final region is the refined region together with the initial
+   mask: a hedge where the two disagree (a missed part of the true region costs IoU more than an
+   extra margin; measured in ``reports/generalisation/mask_rules.json``).
 
 No ground truth enters any step; scores are computed by the caller (:mod:`mmpartial.scores`).
 """
@@ -54,6 +57,7 @@ class PipelineConfig:
 
     init: "network" | "multistart" | "given"; refine: "dual" | "lbo" | "si" | "zoomout" | "off";
     mask_rule: "threshold" | "expected_iou" (how the network's probability becomes the initial mask);
+    union: the final region is the refined one together with the initial mask (step 6);
     threshold: network probability of the ``threshold`` rule; max_area_ratio: largest accepted
     ``area(partial) / area(full)``; refinement: :class:`mmpartial.align.RefineConfig` (None: its
     defaults; ``mode`` is set from ``refine``); zoomout: :class:`mmpartial.fmaps.ZoomOutConfig`
@@ -64,6 +68,7 @@ class PipelineConfig:
     init: str = "network"
     refine: str = "dual"
     mask_rule: str = "threshold"
+    union: bool = False
     threshold: float = 0.5
     max_area_ratio: float = 1.1
     refinement: object = None
@@ -240,5 +245,7 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
             refine(partial_n, full_n, start, rc, gt_mask=gt_mask)
         mask, quality = refined.mask, 1.0 - refined.u_full
     seconds["refine"] = time.perf_counter() - t0
+    if config.union and start is not None:
+        mask = np.asarray(mask, bool) | start
     return PairResult(mask=np.asarray(mask, bool), init_mask=first, start=start, prob=prob, quality=quality,
                       area_ratio=ratio, scale=c, init=res, refined=refined, notes=notes, seconds=seconds)

@@ -102,3 +102,11 @@ def test_expected_iou_rule_makes_the_mask(sample, ckpt):
     assert np.array_equal(r.mask, expected_iou_cut(r.prob, lumped_mass(sample.full.V, sample.full.F)))
     with pytest.raises(PipelineError, match="mask_rule"):
         PipelineConfig(mask_rule="otsu")
+
+
+def test_union_keeps_the_initial_mask(sample):
+    m = np.zeros(sample.full.n_vertices, bool)
+    m[: sample.full.n_vertices // 3] = True
+    cfg = PipelineConfig(init="given", refine="dual", refinement=FAST, union=True)
+    r = localize_pair(sample.partial, sample.full, cfg, init_mask=m)
+    assert (r.mask >= m).all() and np.array_equal(r.mask, r.refined.mask | m)
