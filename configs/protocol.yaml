@@ -1,4 +1,5 @@
-# SHREC'16 CUTS 3-fold protocol (read by mmpartial/data/folds.py; defined only here).
+# SHREC'16 CUTS 3-fold protocol: a copy of mmpartial.data.folds.Protocol for readers (the package does not
+# read this file; tests/test_data_shrec16.py keeps it equal).
 # cuts_<class>_shape_<i> is in fold (i - offset) mod n_folds: stratified by class (5 shapes of each
 # class per fold) and deterministic. Train on the other folds, test on one, for each fold.
 dataset: shrec16_cuts

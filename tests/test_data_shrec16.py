@@ -32,11 +32,9 @@ def test_fold_rule_and_split():
         fold_of("dog")
 
 
-def test_protocol_yaml_is_the_definition_and_matches_builtin_copy():
+def test_protocol_yaml_is_a_copy_of_the_definition():
     cfg = yaml.safe_load((REPO / "configs" / "protocol.yaml").read_text())
-    assert folds_mod.PROTOCOL_PATH == REPO / "configs" / "protocol.yaml"
-    for key, value in folds_mod._DEFAULT.items():
-        assert cfg[key] == value, key
+    assert cfg == folds_mod.protocol()
     assert re.match(cfg["name_pattern"], "cuts_dog_shape_12")
 
 

@@ -1,4 +1,5 @@
-"""The SHREC'16 3-fold protocol, read from ``configs/protocol.yaml`` (defined only there).
+"""The SHREC'16 3-fold protocol, defined by :class:`Protocol` (``configs/protocol.yaml`` is a copy for
+readers, kept equal by ``tests/test_data_shrec16.py``; the package does not read the checkout).
 
 ``cuts_<class>_shape_<i>`` is in fold ``(i - 1) mod 3``; each fold holds 5 shapes of each class.
 For fold ``k``: train on the other two folds, test on fold ``k``.
@@ -6,27 +7,33 @@ For fold ``k``: train on the other two folds, test on fold ``k``.
 from __future__ import annotations
 
 import re
-from functools import lru_cache
-from pathlib import Path
+from dataclasses import dataclass
 
-PROTOCOL_PATH = Path(__file__).resolve().parents[2] / "configs" / "protocol.yaml"
-# used when the package is installed without the repository's configs/ (kept equal by a test)
-_DEFAULT = {"n_folds": 3, "offset": 1, "name_pattern": r"^cuts_(?P<cls>[a-z]+)_shape_(?P<i>\d+)$",
-            "decimation_fractions": [0.5, 0.25, 0.1]}
+from ..settings import to_dict
 
 
-@lru_cache(maxsize=1)
+@dataclass(frozen=True)
+class Protocol:
+    """``cuts_<class>_shape_<i>`` is in fold ``(i - offset) mod n_folds``; ``decimation_fractions``: the
+    vertex fractions of the density study."""
+
+    dataset: str = "shrec16_cuts"
+    n_folds: int = 3
+    offset: int = 1
+    name_pattern: str = r"^cuts_(?P<cls>[a-z]+)_shape_(?P<i>\d+)$"
+    decimation_fractions: tuple = (0.5, 0.25, 0.1)
+
+
+PROTOCOL = Protocol()
+
+
 def protocol() -> dict:
-    """The protocol settings (``configs/protocol.yaml`` if present, else the built-in copy)."""
-    if PROTOCOL_PATH.is_file():
-        import yaml
-
-        return yaml.safe_load(PROTOCOL_PATH.read_text())
-    return dict(_DEFAULT)
+    """The protocol settings as a dict (:class:`Protocol`'s fields)."""
+    return to_dict(PROTOCOL)
 
 
 def n_folds() -> int:
-    return int(protocol()["n_folds"])
+    return PROTOCOL.n_folds
 
 
 def fold_of(name: str) -> int:
@@ -35,11 +42,11 @@ def fold_of(name: str) -> int:
     Raises:
         ValueError: a name that is not ``cuts_<class>_shape_<i>``.
     """
-    p = protocol()
-    m = re.match(p["name_pattern"], name)
+    p = PROTOCOL
+    m = re.match(p.name_pattern, name)
     if not m:
         raise ValueError(f"{name!r} is not a SHREC'16 cuts name (cuts_<class>_shape_<i>)")
-    return (int(m.group("i")) - int(p["offset"])) % int(p["n_folds"])
+    return (int(m.group("i")) - p.offset) % p.n_folds
 
 
 def split(names, test_fold: int) -> tuple[list[str], list[str]]:
