@@ -15,6 +15,8 @@ Settings (:class:`EvalSettings`, which holds the defaults; a YAML file such as `
   ``gt_corrupt`` says: ``dilate`` / ``erode`` by ``rings`` rings or ``blob``: ``fraction`` of its area
   moved to a random wrong blob) or ``none`` (the whole shape); ``checkpoint`` / ``onnx`` are path
   templates with ``{fold}``;
+* ``union``: the final region is the refined one together with the initial mask
+  (:class:`mmpartial.pipeline.PipelineConfig`);
 * ``mask_rule``: how the network's probability becomes the initial mask: ``threshold`` (``>=
   threshold``) or ``expected_iou`` (:func:`mmpartial.graph.expected_iou_cut`);
 * ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode;
@@ -119,6 +121,7 @@ class EvalSettings:
     onnx: str = "checkpoints/fold{fold}.onnx"
     threshold: float = 0.5
     mask_rule: str = "threshold"
+    union: bool = False
     normalize: str = "area"
     gt_corrupt: GtCorrupt = field(default_factory=GtCorrupt)
     refine_config: str | None = None
@@ -252,6 +255,8 @@ def settings_key(cfg: EvalSettings) -> str:
         keep["gt_corrupt"] = d["gt_corrupt"]
     if cfg.mask_rule != "threshold":  # absent for the historical rule: earlier records keep their key
         keep["mask_rule"] = cfg.mask_rule
+    if cfg.union:  # likewise
+        keep["union"] = True
     if cfg.refine == "zoomout":
         keep["zoomout"] = dataclasses.asdict(cfg.zoomout)
     elif cfg.refine != "off":
@@ -375,7 +380,7 @@ def pipeline_config(cfg: EvalSettings) -> PipelineConfig:
     """The :class:`mmpartial.pipeline.PipelineConfig` of evaluation settings."""
     try:
         return PipelineConfig(init=PIPELINE_INITS[cfg.init], refine=cfg.refine, mask_rule=cfg.mask_rule,
-                              threshold=float(cfg.threshold),
+                              union=bool(cfg.union), threshold=float(cfg.threshold),
                               refinement=refine_config(cfg) if cfg.refine in SPECTRAL else None,
                               zoomout=cfg.zoomout)
     except PipelineError as exc:

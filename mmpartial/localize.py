@@ -124,7 +124,7 @@ def load_gt(path, partial: Mesh, full: Mesh) -> np.ndarray:
 
 
 class Stages:
-    """Prints ``[i/n] name ... done in t s`` lines on stderr and records the times."""
+    """Logs ``[i/n] name ...`` and ``[i/n] done in t s`` (INFO, :mod:`logging`) and records the times."""
 
     def __init__(self, n: int, quiet: bool = False):
         self.n, self.i, self.quiet, self.seconds = n, 0, quiet, {}
@@ -132,12 +132,12 @@ class Stages:
     def run(self, name: str, fn, *args, **kwargs):
         self.i += 1
         if not self.quiet:
-            print(f"[{self.i}/{self.n}] {name} ...", end="", file=sys.stderr, flush=True)
+            log.info("[%d/%d] %s ...", self.i, self.n, name)
         t0 = time.perf_counter()
         out = fn(*args, **kwargs)
         self.seconds[name] = time.perf_counter() - t0
         if not self.quiet:
-            print(f" done in {self.seconds[name]:.1f} s", file=sys.stderr, flush=True)
+            log.info("[%d/%d] done in %.1f s", self.i, self.n, self.seconds[name])
         return out
 
 
@@ -265,7 +265,7 @@ def _remove_outputs(folder: Path) -> None:
             inputs.rmdir()
         folder.rmdir()
     except OSError:
-        print(f"mmpartial: warning: kept {folder}: it holds files mmpartial did not write", file=sys.stderr)
+        log.warning("mmpartial: warning: kept %s: it holds files mmpartial did not write", folder)
 
 
 def _commit(tmp: Path, out: Path, force: bool = False, reusable=None) -> None:
@@ -345,7 +345,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
              force: bool = False, quiet: bool = False, up: str = "z", max_area_ratio: float = 1.1,
              initializer=None, command: str = "localize", reusable=None, threads: int | None = None,
              init: str = "network", partial_scale: float = 1.0, extra_files: dict | None = None,
-             extra_summary: dict | None = None, mask_rule: str = "threshold") -> dict:
+             extra_summary: dict | None = None, mask_rule: str = "threshold", union: bool = False) -> dict:
     """Run the pipeline of the module docstring; returns the summary (also in ``out/summary.json``).
 
     Args:
@@ -359,7 +359,8 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         gt: ground-truth file (see :func:`load_gt`) or (n_full,) bool array; adds IoU to the summary.
         cache: OperatorCache folder, "default" ($MMPARTIAL_CACHE or ~/.cache/mmpartial) or None.
         initializer: an :class:`mmpartial.inference.Initializer` to use instead of ``model``.
-        mask_rule: "threshold" (``prob >= threshold``) or "expected_iou" (see :mod:`mmpartial.pipeline`).
+        mask_rule: "threshold" (``prob >= threshold``) or "expected_iou" (see :mod:`mmpartial.pipeline`);
+            union: the final region together with the initial mask.
         init: "network" (the overlap network's mask, refined) or "multistart" (no network: the
             axiomatic multi-start refinement of :func:`mmpartial.align.multistart`).
         partial_scale: multiply the partial's coordinates by this factor right after reading (a
@@ -412,7 +413,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
     try:
         refinement = None if refine not in ("dual", "lbo", "si") else \
             load(RefineConfig, refine_config, {**(refine_overrides or {}), "mode": refine})
-        config = PipelineConfig(init=init, refine=refine, mask_rule=mask_rule, threshold=threshold,
+        config = PipelineConfig(init=init, refine=refine, mask_rule=mask_rule, union=union, threshold=threshold,
                                 max_area_ratio=max_area_ratio, refinement=refinement)
     except ValueError as exc:
         raise LocalizeError(str(exc)) from exc
@@ -440,7 +441,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         "start_area_fraction": None if r.start is None else float(mass[r.start].sum() / mass.sum()),
         "area_fraction": float(mass[mask].sum() / mass.sum()),
         "model": _model_summary(getattr(initializer, "info", None)), "mask_rule": mask_rule,
-        "threshold": threshold, "refine": refine,
+        "union": union, "threshold": threshold, "refine": refine,
         "refine_config": None if ref is None else ref.config,
         "refine_cost": None if ref is None else ref.cost, "refine_iterations": None if ref is None else ref.n_iter,
         "init_operator_seconds": None if res is None else res.operator_seconds,
@@ -518,11 +519,11 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
     _prepare_out(out, force, _is_demo_dir)
     if init == "network" and model is None and initializer is None and shipped_model("onnx") is None \
             and shipped_model("torch") is None:
-        print("mmpartial demo: no shipped model found (mmpartial/models/shipped/default.onnx): running the axiomatic "
-              "multi-start refinement instead (no network); pass --model to use one", file=sys.stderr)
+        log.warning("mmpartial demo: no shipped model found (mmpartial/models/shipped/default.onnx): running the "
+                    "axiomatic multi-start refinement instead (no network); pass --model to use one")
         init = "multistart"
     if not quiet:
-        print(f"making a synthetic pair (seed {seed}, about {n_vertices} vertices) ...", file=sys.stderr)
+        log.info("making a synthetic pair (seed %s, about %s vertices) ...", seed, n_vertices)
     s = make_benchmark(seed=seed, n_classes=1, poses_per_class=1, partials_per_pose=1, n_vertices=n_vertices)[0]
     with tempfile.TemporaryDirectory(prefix="mmpartial-demo-") as tmp:
         pp, fp, gp = Path(tmp) / "partial.off", Path(tmp) / "full.off", Path(tmp) / "gt.npy"
@@ -567,7 +568,7 @@ def _localize_cmd(args) -> int:
                      cache=None if args.cache == "none" else args.cache, threshold=args.threshold,
                      force=args.force, quiet=args.quiet, up=args.up, max_area_ratio=args.max_area_ratio,
                      threads=args.threads, init=args.init, partial_scale=args.partial_scale,
-                     mask_rule=args.mask_rule)
+                     mask_rule=args.mask_rule, union=args.union)
     except _errors() as exc:
         print(f"mmpartial localize: error: {_message(exc)}", file=sys.stderr)
         return 2
@@ -661,6 +662,7 @@ def register(sub) -> None:
     p.add_argument("--threshold", type=float, default=0.5, help="network probability threshold (default 0.5)")
     p.add_argument("--mask-rule", choices=MASK_RULES, default="threshold",
                    help="network probability -> mask: threshold (>= --threshold) or expected_iou (default threshold)")
+    p.add_argument("--union", action="store_true", help="final region = refined region together with the initial mask")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--up", choices=["z", "y"], default="z", help="up axis for the picture")
     p.add_argument("--max-area-ratio", type=float, default=1.1,
