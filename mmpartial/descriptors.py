@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import os
 import platform
 import sys
@@ -46,6 +47,7 @@ from .mesh import Mesh
 from .operators import DEFAULT_ALPHA, DEFAULT_EPS, scale_invariant_factor
 from .spectra import generalized_eigs
 
+log = logging.getLogger(__name__)
 DEFAULT_K = 20
 DEFAULT_N_VERTICES = None  # full resolution: decimation measurably moves TOSCA descriptors (docs)
 PREVIEW_N_VERTICES = 5000  # the fast option: ~7x fewer vertices on TOSCA, different SI scores
@@ -522,8 +524,8 @@ def compute_collection(shapes, k: int = DEFAULT_K, alphas=(DEFAULT_ALPHA,), alph
         out["n_vertices"].append(mesh.n_vertices)
         out["n_vertices_full"].append(shape.mesh.n_vertices)
         if progress:
-            print(f"[{j + 1}/{len(shapes)}] {shape.name}: {shape.mesh.n_vertices} -> {mesh.n_vertices} vertices, "
-                  f"{t3 - t0:.2f} s", file=sys.stderr, flush=True)
+            log.info("[%d/%d] %s: %d -> %d vertices, %.2f s", j + 1, len(shapes), shape.name, shape.mesh.n_vertices,
+                     mesh.n_vertices, t3 - t0)
     out["labels"] = np.asarray(out["labels"])
     out["lbo"] = np.asarray(out["lbo"])
     out["si"] = {a: np.asarray(v) for a, v in out["si"].items()}
