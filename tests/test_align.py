@@ -1,5 +1,4 @@
 """DualSpectralAlignment and the refinement pipeline on small synthetic shapes."""
-import json
 
 import numpy as np
 import pytest
@@ -10,40 +9,12 @@ from mmpartial.align import (
     refine, saturation, x_from_mask,
 )
 from mmpartial.cache import operator_bundle
-from mmpartial.mesh import Mesh
 from mmpartial.operators import lumped_mass, vertex_adjacency
-from mmpartial.primitives import disk, grid
-
-
-def bumpy_disk(n_rings=12, scale=10.0):
-    """Bumpy disk of radius ``scale``; large, so its curvature is small and the SI factor
-    s = |K|^0.33 well below 1: the SI spectrum is several times the LBO one, as on SHREC'16."""
-    V, F = disk(n_rings)
-    V = V.copy()
-    V[:, 2] = 0.15 * np.sin(2.5 * V[:, 0]) * np.cos(2.0 * V[:, 1]) + 0.1 * V[:, 0] ** 2
-    return V * scale, F
-
-
-def submesh(V, F, keep):
-    """Faces with all vertices in ``keep``, re-indexed: (V_sub, F_sub, region mask on the full)."""
-    faces = F[keep[F].all(axis=1)]
-    used = np.unique(faces)
-    new = -np.ones(len(V), np.int64)
-    new[used] = np.arange(used.size)
-    region = np.zeros(len(V), bool)
-    region[used] = True
-    return V[used], new[faces], region
+from mmpartial.primitives import grid
 
 
 def iou(a, b, m):
     return float((m * (a & b)).sum() / (m * (a | b)).sum())
-
-
-@pytest.fixture(scope="module")
-def pair():
-    V, F = bumpy_disk()
-    Vp, Fp, region = submesh(V, F, V[:, 0] < 2.5)
-    return Mesh.from_arrays(V, F, name="full"), Mesh.from_arrays(Vp, Fp, name="partial"), region
 
 
 def shrink(F, mask, rings):

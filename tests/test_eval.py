@@ -4,40 +4,17 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
-
-from mmpartial.export import export_onnx, untrained_net, write_checkpoint
-from mmpartial.models.dataset import DataSettings
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 import eval as eval_script  # noqa: E402
 
-SMALL = dict(width=16, n_blocks=2, head_blocks=1, n_attention=1, heads=2, n_hks=8)
-TINY = ["--synthetic.n_classes", "2", "--synthetic.partials_per_pose", "3", "--synthetic.n_vertices", "700",
-        "--refine_settings.max_iter", "8", "--no-progress"]
 
-
-@pytest.fixture(scope="module")
-def models(tmp_path_factory):
-    d = tmp_path_factory.mktemp("models")
-    st = DataSettings(n_full=500, n_partial=300, k=24, n_samples=48)
-    for fold in range(3):
-        path = write_checkpoint(d / f"fold{fold}.ckpt", untrained_net(seed=fold, **SMALL), st)
-        export_onnx(path, d / f"fold{fold}.onnx", check=False)
-    return d
-
-
-def run(out, *args):
-    argv = ["--config", str(REPO / "configs/eval/synthetic.yaml"), "--out", str(out), *TINY, *args]
-    return eval_script.main(argv)
-
-
-def test_learned_init_end_to_end(models, tmp_path, capsys):
+def test_learned_init_end_to_end(eval_run, fold_models, tmp_path, capsys):
     out = tmp_path / "learned"
-    assert run(out, "--fold", "0", "--init", "learned", "--refine", "dual",
-               "--checkpoint", str(models / "fold{fold}.ckpt")) == 0
+    assert eval_run(out, "--fold", "0", "--init", "learned", "--refine", "dual",
+               "--checkpoint", str(fold_models / "fold{fold}.ckpt")) == 0
     brief = json.loads(capsys.readouterr().out)
     files = sorted(p.name for p in (out / "per_shape").glob("*.json"))
     assert files == ["syn_biped_0.json", "syn_quadruped_0.json"]  # fold 0 = i % 3 == 0
@@ -53,22 +30,22 @@ def test_learned_init_end_to_end(models, tmp_path, capsys):
     assert "| **all** | 2 |" in (out / "per_class.md").read_text()
     # resume: nothing recomputed
     before = {p.name: p.stat().st_mtime_ns for p in (out / "per_shape").glob("*.json")}
-    assert run(out, "--fold", "0", "--init", "learned", "--checkpoint", str(models / "fold{fold}.ckpt")) == 0
+    assert eval_run(out, "--fold", "0", "--init", "learned", "--checkpoint", str(fold_models / "fold{fold}.ckpt")) == 0
     assert "0 to do" in capsys.readouterr().err
     assert before == {p.name: p.stat().st_mtime_ns for p in (out / "per_shape").glob("*.json")}
     # other settings into the same folder: refused; --force recomputes
-    assert run(out, "--fold", "0", "--init", "none", "--refine", "off") == 2
+    assert eval_run(out, "--fold", "0", "--init", "none", "--refine", "off") == 2
     assert "other settings" in capsys.readouterr().err
-    assert run(out, "--fold", "0", "--init", "learned", "--checkpoint", str(models / "fold{fold}.ckpt"), "--force") == 0
+    assert eval_run(out, "--fold", "0", "--init", "learned", "--checkpoint", str(fold_models / "fold{fold}.ckpt"), "--force") == 0
     assert all(before[p.name] != p.stat().st_mtime_ns for p in (out / "per_shape").glob("*.json"))
 
 
-def test_trivial_settings_reproduce_independent_truths(tmp_path):
+def test_trivial_settings_reproduce_independent_truths(eval_run, tmp_path):
     from mmpartial.data.synthetic import make_benchmark
     from mmpartial.operators import lumped_mass
 
     out = tmp_path / "none"
-    assert run(out, "--init", "none", "--refine", "off") == 0
+    assert eval_run(out, "--init", "none", "--refine", "off") == 0
     samples = {s.name: s for s in make_benchmark(seed=0, n_classes=2, poses_per_class=1, partials_per_pose=3,
                                                   n_vertices=700)}
     recs = [json.loads(p.read_text()) for p in (out / "per_shape").glob("*.json")]
@@ -80,18 +57,18 @@ def test_trivial_settings_reproduce_independent_truths(tmp_path):
         assert r["iou"] == pytest.approx(truth, abs=1e-9) and r["all_ones_iou"] == pytest.approx(truth, abs=1e-9)
         assert r["recall"] == pytest.approx(1.0)
     out = tmp_path / "dilate"
-    assert run(out, "--init", "gt-corrupt", "--refine", "off", "--gt_corrupt.kind", "dilate") == 0
+    assert eval_run(out, "--init", "gt-corrupt", "--refine", "off", "--gt_corrupt.kind", "dilate") == 0
     for p in (out / "per_shape").glob("*.json"):
         r = json.loads(p.read_text())
         assert r["recall"] == pytest.approx(1.0) and r["precision"] < 1.0  # a dilation contains the truth
 
 
-def test_shards_and_jobs_merge_to_the_whole(tmp_path, capsys):
+def test_shards_and_jobs_merge_to_the_whole(eval_run, tmp_path, capsys):
     whole, a, b = tmp_path / "whole", tmp_path / "a", tmp_path / "b"
     common = ["--init", "gt-corrupt", "--gt_corrupt.kind", "blob", "--refine", "dual"]
-    assert run(whole, *common) == 0
-    assert run(a, *common, "--shard", "0/2", "--jobs", "2") == 0
-    assert run(b, *common, "--shard", "1/2") == 0
+    assert eval_run(whole, *common) == 0
+    assert eval_run(a, *common, "--shard", "0/2", "--jobs", "2") == 0
+    assert eval_run(b, *common, "--shard", "1/2") == 0
     assert "shard done" in capsys.readouterr().out
     na, nb = len(list((a / "per_shape").glob("*.json"))), len(list((b / "per_shape").glob("*.json")))
     assert (na, nb) == (3, 3) and not (a / "summary.json").exists()
@@ -118,25 +95,25 @@ def test_shards_and_jobs_merge_to_the_whole(tmp_path, capsys):
                              "--out", str(tmp_path / "report3")]) == 2
 
 
-def test_onnx_init_and_bad_settings(models, tmp_path, capsys):
+def test_onnx_init_and_bad_settings(eval_run, fold_models, tmp_path, capsys):
     out = tmp_path / "onnx"
-    assert run(out, "--fold", "1", "--init", "onnx", "--refine", "off", "--onnx", str(models / "fold{fold}.onnx")) == 0
+    assert eval_run(out, "--fold", "1", "--init", "onnx", "--refine", "off", "--onnx", str(fold_models / "fold{fold}.onnx")) == 0
     r = json.loads((out / "summary.json").read_text())
     assert r["n_shapes"] == 2 and r["mean"]["iou"] == pytest.approx(r["mean"]["init_iou"])
-    assert run(tmp_path / "x", "--init", "learned", "--checkpoint", str(tmp_path / "none{fold}.ckpt")) == 2
+    assert eval_run(tmp_path / "x", "--init", "learned", "--checkpoint", str(tmp_path / "none{fold}.ckpt")) == 2
     assert "no such model file" in capsys.readouterr().err
-    assert run(tmp_path / "x", "--init", "multistart", "--refine", "off") == 2
-    assert run(tmp_path / "x", "--fold", "5") == 2
-    assert run(tmp_path / "x", "--no_such_key", "1") == 2
+    assert eval_run(tmp_path / "x", "--init", "multistart", "--refine", "off") == 2
+    assert eval_run(tmp_path / "x", "--fold", "5") == 2
+    assert eval_run(tmp_path / "x", "--no_such_key", "1") == 2
     assert "unknown setting" in capsys.readouterr().err
 
 
-def test_folds_can_be_added_to_a_folder(models, tmp_path, capsys):
+def test_folds_can_be_added_to_a_folder(eval_run, fold_models, tmp_path, capsys):
     out = tmp_path / "grow"
-    ck = ["--init", "learned", "--refine", "off", "--checkpoint", str(models / "fold{fold}.ckpt")]
-    assert run(out, "--fold", "0", *ck) == 0
+    ck = ["--init", "learned", "--refine", "off", "--checkpoint", str(fold_models / "fold{fold}.ckpt")]
+    assert eval_run(out, "--fold", "0", *ck) == 0
     capsys.readouterr()
-    assert run(out, "--fold", "all", *ck) == 0
+    assert eval_run(out, "--fold", "all", *ck) == 0
     assert "2 already done, 4 to do" in capsys.readouterr().err
     s = json.loads((out / "summary.json").read_text())
     assert s["n_shapes"] == 6 and sorted(s["per_fold"]) == ["0", "1", "2"] and s["missing"] == []
@@ -146,21 +123,21 @@ def test_folds_can_be_added_to_a_folder(models, tmp_path, capsys):
     other = tmp_path / "m"
     other.mkdir()
     for f in range(3):
-        shutil.copyfile(models / f"fold{f}.ckpt", other / f"fold{f}.ckpt")
-    shutil.copyfile(models / "fold2.ckpt", other / "fold1.ckpt")
-    assert run(out, "--fold", "all", "--init", "learned", "--refine", "off",
+        shutil.copyfile(fold_models / f"fold{f}.ckpt", other / f"fold{f}.ckpt")
+    shutil.copyfile(fold_models / "fold2.ckpt", other / "fold1.ckpt")
+    assert eval_run(out, "--fold", "all", "--init", "learned", "--refine", "off",
                "--checkpoint", str(other / "fold{fold}.ckpt")) == 0
     assert "4 already done, 2 to do" in capsys.readouterr().err
 
 
-def test_dask_cluster_gives_the_same_records(models, tmp_path):
+def test_dask_cluster_gives_the_same_records(eval_run, fold_models, tmp_path):
     """backend dask on a local 2-worker cluster (processes): per-shape records equal the serial run's."""
     pytest.importorskip("dask.distributed")
     serial, dask = tmp_path / "serial", tmp_path / "dask"
-    common = ["--init", "learned", "--checkpoint", str(models / "fold{fold}.ckpt"), "--refine", "off",
+    common = ["--init", "learned", "--checkpoint", str(fold_models / "fold{fold}.ckpt"), "--refine", "off",
               "--fold", "all"]
-    assert run(serial, *common) == 0
-    assert run(dask, *common, "--backend", "dask", "--scheduler", "local:2") == 0
+    assert eval_run(serial, *common) == 0
+    assert eval_run(dask, *common, "--backend", "dask", "--scheduler", "local:2") == 0
     skip = {"init_s", "refine_s", "total_s", "init_operator_s", "init_network_s"}
     a = {p.name: json.loads(p.read_text()) for p in (serial / "per_shape").glob("*.json")}
     b = {p.name: json.loads(p.read_text()) for p in (dask / "per_shape").glob("*.json")}
@@ -168,4 +145,4 @@ def test_dask_cluster_gives_the_same_records(models, tmp_path):
     for name in a:
         assert {k: v for k, v in a[name].items() if k not in skip} == {k: v for k, v in b[name].items()
                                                                       if k not in skip}, name
-    assert run(tmp_path / "x", *common, "--backend", "ray") == 2  # unknown backend: a clear error
+    assert eval_run(tmp_path / "x", *common, "--backend", "ray") == 2  # unknown backend: a clear error

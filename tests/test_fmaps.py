@@ -10,7 +10,6 @@ from mmpartial.operators import lumped_mass, stiffness
 from mmpartial.primitives import icosphere
 from mmpartial.spectra import generalized_eigs
 
-from test_eval import models, run  # noqa: F401  (fixture: tiny untrained fold checkpoints)
 
 
 @pytest.fixture(scope="module")
@@ -77,23 +76,23 @@ def test_pieces():
         ZoomOutConfig(k_full=70, k_full_max=64)
 
 
-def test_eval_zoomout_end_to_end(models, tmp_path, capsys):  # noqa: F811
+def test_eval_zoomout_end_to_end(eval_run, fold_models, tmp_path, capsys):
     out = tmp_path / "zo"
     zo = ["--zoomout.k_full", "8", "--zoomout.k_full_max", "24", "--zoomout.step", "4"]
-    assert run(out, "--fold", "0", "--init", "learned", "--refine", "zoomout",
-               "--checkpoint", str(models / "fold{fold}.ckpt"), *zo) == 0
+    assert eval_run(out, "--fold", "0", "--init", "learned", "--refine", "zoomout",
+               "--checkpoint", str(fold_models / "fold{fold}.ckpt"), *zo) == 0
     recs = [json.loads(p.read_text()) for p in sorted((out / "per_shape").glob("*.json"))]
     assert len(recs) == 2
     for r in recs:
         assert r["refine"] == "zoomout" and 0.0 <= r["iou"] <= 1.0 and 0.0 <= r["init_iou"] <= 1.0
     # the ONNX graph has the features too: the same records
-    assert run(tmp_path / "zo2", "--fold", "0", "--init", "onnx", "--refine", "zoomout",
-               "--onnx", str(models / "fold{fold}.onnx"), *zo) == 0
+    assert eval_run(tmp_path / "zo2", "--fold", "0", "--init", "onnx", "--refine", "zoomout",
+               "--onnx", str(fold_models / "fold{fold}.onnx"), *zo) == 0
     recs2 = [json.loads(p.read_text()) for p in sorted((tmp_path / "zo2" / "per_shape").glob("*.json"))]
     assert [r["name"] for r in recs2] == [r["name"] for r in recs]
     for a, b in zip(recs, recs2):
         assert abs(a["iou"] - b["iou"]) <= 0.01
     # a basis larger than the network's: a clear refusal, not a crash
-    assert run(tmp_path / "zo3", "--fold", "0", "--init", "learned", "--refine", "zoomout",
-               "--checkpoint", str(models / "fold{fold}.ckpt")) == 2
+    assert eval_run(tmp_path / "zo3", "--fold", "0", "--init", "learned", "--refine", "zoomout",
+               "--checkpoint", str(fold_models / "fold{fold}.ckpt")) == 2
     assert "exceeds the network's eigenbasis" in capsys.readouterr().err

@@ -9,7 +9,6 @@ from mmpartial.operators import lumped_mass, stiffness
 from mmpartial.primitives import grid
 from mmpartial.spectra import eigs_free
 
-from test_align import pair  # noqa: F401  (fixture: bumpy disk and its exact sub-region)
 
 
 def test_boundary_band_matches_distance_on_a_grid():
@@ -30,7 +29,7 @@ def test_boundary_band_of_a_full_mask_is_empty():
     assert not boundary_band(Mesh.from_arrays(V, F, name="g"), np.ones(len(V), bool), 1.0).any()
 
 
-def test_band_freezes_the_potential_outside_it(pair):  # noqa: F811
+def test_band_freezes_the_potential_outside_it(pair):
     full, partial, region = pair
     cfg = RefineConfig(n_work=None, max_iter=15, band=0.05)
     r = Refiner(partial, full, cfg)
@@ -45,7 +44,7 @@ def test_band_freezes_the_potential_outside_it(pair):  # noqa: F811
     assert np.abs(res.x[free] - x0[free]).max() > 1e-6
 
 
-def test_binary_cost_prefers_the_true_region_over_displaced_ones(pair):  # noqa: F811
+def test_binary_cost_prefers_the_true_region_over_displaced_ones(pair):
     """A truth from outside the optimiser: the exact region's Dirichlet spectra are the partial's
     spectra (up to discretisation), so its step potential costs less than clearly displaced regions'.
     (A finite barrier lets eigenfunctions leak out, which lowers the eigenvalues, so a slightly
@@ -59,7 +58,7 @@ def test_binary_cost_prefers_the_true_region_over_displaced_ones(pair):  # noqa:
 
 
 @pytest.mark.parametrize("safeguard", [False, True])
-def test_safeguard_contract(pair, safeguard):  # noqa: F811
+def test_safeguard_contract(pair, safeguard):
     full, partial, region = pair
     init = full.V[:, 0] < 1.5  # too small: the refinement should grow it and lower the cost
     res = refine(partial, full, init, RefineConfig(n_work=None, max_iter=40, safeguard=safeguard),
@@ -80,7 +79,7 @@ def test_eigs_free_does_not_depend_on_earlier_solves():
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
 
 
-def test_refine_with_band_freezes_decided_vertices_saturated(pair):  # noqa: F811
+def test_refine_with_band_freezes_decided_vertices_saturated(pair):
     from mmpartial.align import BAND_SATURATION
 
     full, partial, region = pair
