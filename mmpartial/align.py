@@ -32,11 +32,14 @@ minimise the cost (trust-region, L-BFGS or Adam), map the saturated potential
 from __future__ import annotations
 
 import dataclasses
+import json
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import scipy.optimize as so
 import scipy.sparse as sp
 import torch
 from scipy.sparse.csgraph import dijkstra
@@ -47,8 +50,11 @@ from .decimate import decimate
 from .graph import adjacency, components, dilate, edge_graph, erode, farthest_points
 from .graph import boundary_band as _boundary_band  # align's boundary_band takes a Mesh
 from .hamiltonian import HamiltonianEigs, HamiltonianSpectrum
+from .io import read_mesh
 from .mesh import Mesh
+from .operators import face_areas, lumped_mass
 from .settings import load
+from .shot import mesh_shot
 
 
 # ----------------------------------------------------------------------------- shapes and targets
@@ -91,7 +97,6 @@ def partial_targets(partial: Mesh, counts: dict, full_work: WorkShape | None = N
     """
     mesh = partial
     if partial_work == "density" and full_work is not None and full_work.decimation is not None:
-        from .operators import face_areas
 
         density = full_work.mesh.n_vertices / face_areas(full_work.mesh.V, full_work.mesh.F).sum()
         target = int(round(density * face_areas(partial.V, partial.F).sum()))
@@ -210,7 +215,6 @@ def optimize(module: DualSpectralAlignment, x0: np.ndarray, method: str = "lbfgs
     ``free`` (n,) bool: only these entries of x move (the gradient is zero elsewhere); None: all.
     ``stall_window`` / ``stall_rtol``: stop early when the best cost stalls (see :func:`_stalled`).
     """
-    import scipy.optimize as so
 
     t0 = time.perf_counter()
     e0 = module.eigen_seconds()
@@ -361,7 +365,6 @@ class Refiner:
         self.work = work if work is not None else work_shape(full, self.cfg.n_work, self.cfg.alpha, self.cfg.eps)
         self.targets, self.partial_work, self.partial_bundle = partial_targets(
             partial, self.cfg.metric_counts(), self.work, self.cfg.partial_work, self.cfg.alpha, self.cfg.eps)
-        from .operators import face_areas
 
         self.partial_area = float(face_areas(partial.V, partial.F).sum())
         self.module = DualSpectralAlignment(self.work.bundle, self.targets, self.cfg.c, self.cfg.eig_tol,
@@ -387,7 +390,6 @@ class Refiner:
         c = self.cfg
         u_full = self.work.values_to_full(saturation(x))
         if self.full_mass is None:
-            from .operators import lumped_mass
 
             self.full_mass = lumped_mass(self.work.full.V, self.work.full.F)
         raw = u_full < (c.threshold if threshold is None else threshold)
@@ -539,8 +541,6 @@ def multistart(partial: Mesh, full: Mesh, config: RefineConfig | None = None, re
     lowest cost. Starts run in ``cfg.n_jobs`` processes (joblib) when n_jobs > 1. ``gt_mask``
     (n_full,) bool, for evaluation only: its binary-mask cost is reported (``gt_mask_cost``).
     """
-    from .operators import face_areas
-    from .shot import mesh_shot
 
     t0 = time.perf_counter()
     r = refiner or Refiner(partial, full, config)
@@ -615,10 +615,7 @@ def load_mask_file(path, n: int) -> np.ndarray:
 
 
 def _cli_refine(args) -> int:
-    import json
-    import sys
 
-    from .io import read_mesh
 
     try:
         cfg = load(RefineConfig, args.config, list(args.set or ()) + ([f"mode={args.mode}"] if args.mode else []))

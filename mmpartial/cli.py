@@ -8,6 +8,11 @@ import json
 import logging
 import sys
 
+from .cache import operator_bundle
+from .io import read_mesh
+from .mesh import MeshError
+from .spectra import SpectralError
+
 # modules with a register(subparsers) function; add one line per new module
 SUBCOMMAND_MODULES = [
     "mmpartial.cli",
@@ -21,12 +26,6 @@ SUBCOMMAND_MODULES = [
 
 
 def _spectrum(args) -> int:
-    from .cache import operator_bundle
-    from .io import read_mesh
-
-    from .mesh import MeshError
-    from .spectra import SpectralError
-
     if args.k < 1:
         raise MeshError(f"--k must be at least 1, got {args.k}")
     mesh = read_mesh(args.mesh)
@@ -105,9 +104,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from .mesh import MeshError
-    from .spectra import SpectralError
-
     args = build_parser().parse_args(argv)
     configure_logging()
     try:

@@ -52,9 +52,16 @@ from pathlib import Path
 import numpy as np
 
 from .align_settings import RefineConfig
+from .cache import OperatorCache
 from .data.corrupt import corrupt_gt
+from .data.decimated import decimated_samples
+from .data.folds import fold_of
+from .data.pairs import PairFormatError, load_pairs
+from .data.shrec16 import list_cuts, load_shrec16, parse_name
+from .data.synthetic import make_benchmark
 from .fmaps import ZoomOutConfig
 from .pipeline import MASK_RULES, SPECTRAL, PipelineConfig, PipelineError, localize_pair
+from .scores import full_mass, plot_cumulative_iou, score_sample, trivial_baselines
 from .settings import build, gather, load
 
 log = logging.getLogger(__name__)
@@ -272,8 +279,6 @@ def load_samples(cfg: EvalSettings):
     kind = cfg.dataset
     dec = None if cfg.decimate in (None, 1, 1.0) else float(cfg.decimate)
     if kind == "shrec16":
-        from .data.folds import fold_of
-        from .data.shrec16 import list_cuts, load_shrec16, parse_name
 
         root = _repo_path(cfg.root)
         names = list_cuts(root)
@@ -281,11 +286,9 @@ def load_samples(cfg: EvalSettings):
         samples = load_shrec16(root, names, progress=bool(cfg.progress), decimate=dec)
     else:
         if kind == "synthetic":
-            from .data.synthetic import make_benchmark
 
             samples = make_benchmark(**(cfg.synthetic or {}))
         else:
-            from .data.pairs import PairFormatError, load_pairs
 
             if not cfg.root:
                 raise EvalError("dataset pairs needs root: the folder holding shapes/ and maps/ (--root PATH)")
@@ -297,7 +300,6 @@ def load_samples(cfg: EvalSettings):
         names = _subset(sorted(by_name), cfg, lambda n: by_name[n].cls, lambda n: by_name[n].fold)
         samples = [by_name[n] for n in names]
         if dec is not None:
-            from .data.decimated import decimated_samples
 
             samples = decimated_samples(samples, dec)
     return sorted(samples, key=lambda s: s.name)
@@ -336,7 +338,6 @@ _INITIALIZERS: dict = {}
 
 def initializer_for(path, cfg: EvalSettings):
     """One initializer per model file per process."""
-    from .cache import OperatorCache
     from .inference import make_initializer
 
     key = str(path)
@@ -388,7 +389,6 @@ def pipeline_config(cfg: EvalSettings) -> PipelineConfig:
 
 
 def _refine_record(r, start, sample, mass) -> dict:
-    from .scores import score_sample
 
     rec = {"refine_cost": r.cost, "refine_iterations": r.n_iter, "refine_eigen_s": r.eigen_seconds,
            # gt_mask_cost is a diagnostic only: does the cost prefer the true region?
@@ -406,7 +406,6 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
     returns its record (JSON-ready)."""
     import torch
 
-    from .scores import full_mass, score_sample, trivial_baselines
 
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
@@ -630,7 +629,6 @@ def summarize(out) -> dict:
     }
     _write_json(out / "summary.json", summary)
     (out / "per_class.md").write_text(per_class_table(summary))
-    from .scores import plot_cumulative_iou
 
     curves = {f"{st['settings']['init']} + {st['settings']['refine']}": [r["iou"] for r in rows]}
     if st["settings"]["refine"] != "off" and all(r.get("init_iou") is not None for r in rows):
@@ -694,7 +692,6 @@ def collect(sources, out, labels=None, panels=None) -> dict:
     sub-folder per setting with its ``per_class.md`` and ``cumulative_iou.png``, and
     ``out/cumulative_iou.png`` with every setting's final IoU curve (plus the baselines once);
     ``panels``: lists of labels drawn in separate panels of that PNG."""
-    from .scores import plot_cumulative_iou
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
