@@ -274,5 +274,6 @@ def expected_iou_cut(prob: np.ndarray, mass: np.ndarray) -> np.ndarray:
     union = np.cumsum(m[order]) + (mp.sum() - inter)
     j = int(np.argmax(inter / np.maximum(union, 1e-300)))
     mask = np.zeros(p.size, bool)
-    mask[order[: j + 1]] = True
+    if inter[j] > 0:  # all probabilities zero: nothing is expected anywhere, the mask is empty
+        mask[order[: j + 1]] = True
     return mask

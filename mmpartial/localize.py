@@ -33,6 +33,7 @@ writing (permissions, a full disk, ...) are one-line :class:`LocalizeError` mess
 """
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import logging
 import json
@@ -340,12 +341,15 @@ def _initializer(initializer, model, cache, threshold, threads):
     return make_initializer(m, cache=c, threshold=threshold, threads=threads)
 
 
-def localize(partial_path, full_path, out, model=None, refine: str = "dual", refine_config=None,
+DEFAULT = PipelineConfig()  # the default pipeline (its settings are chosen and documented there)
+
+
+def localize(partial_path, full_path, out, model=None, refine: str | None = None, refine_config=None,
              refine_overrides: dict | None = None, gt=None, cache="default", threshold: float = 0.5,
              force: bool = False, quiet: bool = False, up: str = "z", max_area_ratio: float = 1.1,
              initializer=None, command: str = "localize", reusable=None, threads: int | None = None,
              init: str = "network", partial_scale: float = 1.0, extra_files: dict | None = None,
-             extra_summary: dict | None = None, mask_rule: str = "threshold", union: bool = False) -> dict:
+             extra_summary: dict | None = None, mask_rule: str = DEFAULT.mask_rule, union: bool = DEFAULT.union) -> dict:
     """Run the pipeline of the module docstring; returns the summary (also in ``out/summary.json``).
 
     Args:
@@ -353,7 +357,9 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
         out: output folder (must be absent or empty unless ``force``).
         model: ONNX file or checkpoint (default: :func:`mmpartial.inference.shipped_model`).
         refine: "dual", "lbo", "si" (refinement mode), "zoomout" (the network's features refined by
-            ZoomOut, :mod:`mmpartial.fmaps`; a checkpoint or an ONNX file exported with features) or "off".
+            ZoomOut, :mod:`mmpartial.fmaps`; a checkpoint or an ONNX file exported with features) or "off";
+            None: the default pipeline's (:class:`mmpartial.pipeline.PipelineConfig`; "dual" with
+            ``init="multistart"``).
         refine_config: YAML of :class:`mmpartial.align.RefineConfig` (default its default file);
             refine_overrides: {setting: value} on top.
         gt: ground-truth file (see :func:`load_gt`) or (n_full,) bool array; adds IoU to the summary.
@@ -371,6 +377,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
     from .io import read_mesh, write_ply
     from .viz import MASK_COLORS
 
+    refine = PipelineConfig.default_refine(init) if refine is None else refine
     if refine not in REFINE_CHOICES:
         raise LocalizeError(f"refine must be one of {REFINE_CHOICES}, got {refine!r}")
     if init not in INIT_CHOICES:
@@ -497,7 +504,7 @@ def localize(partial_path, full_path, out, model=None, refine: str = "dual", ref
 
 # ----------------------------------------------------------------------------- demo
 
-def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000, refine: str = "dual",
+def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000, refine: str | None = None,
          refine_overrides: dict | None = None, quiet: bool = False, cache="default", initializer=None,
          init: str = "network", force: bool = False) -> dict:
     """Make a synthetic pair (:mod:`mmpartial.data.synthetic`), localize it, and score it beside the
@@ -522,6 +529,7 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
         log.warning("mmpartial demo: no shipped model found (mmpartial/models/shipped/default.onnx): running the "
                     "axiomatic multi-start refinement instead (no network); pass --model to use one")
         init = "multistart"
+        refine = None if refine == DEFAULT.refine else refine
     if not quiet:
         log.info("making a synthetic pair (seed %s, about %s vertices) ...", seed, n_vertices)
     s = make_benchmark(seed=seed, n_classes=1, poses_per_class=1, partials_per_pose=1, n_vertices=n_vertices)[0]
@@ -639,7 +647,8 @@ def _common(p) -> None:
     p.add_argument("--init", choices=INIT_CHOICES, default="network",
                    help="network (default) or multistart (axiomatic, no network)")
     p.add_argument("--model", default=None, help="ONNX file or checkpoint (default: the shipped model)")
-    p.add_argument("--refine", choices=REFINE_CHOICES, default="dual", help="refinement mode (default dual)")
+    p.add_argument("--refine", choices=REFINE_CHOICES, default=None,
+                   help=f"refinement (default {DEFAULT.refine}; dual with --init multistart)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="refinement setting override, e.g. --set max_iter=50 (repeatable)")
     p.add_argument("--cache", default="default", help="operator cache folder, or 'none'")
@@ -660,9 +669,11 @@ def register(sub) -> None:
                    help="YAML file of RefineConfig fields (default: RefineConfig's defaults)")
     p.add_argument("--gt", default=None, help="ground truth (.npy/.txt 0/1 per full vertex, .map, .baryc_gt)")
     p.add_argument("--threshold", type=float, default=0.5, help="network probability threshold (default 0.5)")
-    p.add_argument("--mask-rule", choices=MASK_RULES, default="threshold",
-                   help="network probability -> mask: threshold (>= --threshold) or expected_iou (default threshold)")
-    p.add_argument("--union", action="store_true", help="final region = refined region together with the initial mask")
+    p.add_argument("--mask-rule", choices=MASK_RULES, default=DEFAULT.mask_rule,
+                   help=f"network probability -> mask: threshold (>= --threshold) or expected_iou (default "
+                        f"{DEFAULT.mask_rule})")
+    p.add_argument("--union", action=argparse.BooleanOptionalAction, default=DEFAULT.union,
+                   help=f"final region = refined region together with the initial mask (default {DEFAULT.union})")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--up", choices=["z", "y"], default="z", help="up axis for the picture")
     p.add_argument("--max-area-ratio", type=float, default=1.1,

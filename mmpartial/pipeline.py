@@ -55,6 +55,12 @@ class PipelineError(ValueError):
 class PipelineConfig:
     """Settings of :func:`localize_pair` (one settings group; unknown keys refused by :meth:`from_dict`).
 
+    The defaults are the default pipeline of ``mmpartial localize``: network probability -> expected-IoU
+    mask, ZoomOut on the network's features, union of the two. Chosen on training-side validation
+    only (``reports/generalisation/mask_rules.json``, ``refine_choice.json``: leave-one-subject-out
+    models on engine pairs of their training subjects and on procedural subjects); the spectral
+    refinements (``dual`` / ``lbo`` / ``si``) and ``threshold`` stay available.
+
     init: "network" | "multistart" | "given"; refine: "dual" | "lbo" | "si" | "zoomout" | "off";
     mask_rule: "threshold" | "expected_iou" (how the network's probability becomes the initial mask);
     union: the final region is the refined one together with the initial mask (step 6);
@@ -66,9 +72,9 @@ class PipelineConfig:
     """
 
     init: str = "network"
-    refine: str = "dual"
-    mask_rule: str = "threshold"
-    union: bool = False
+    refine: str = "zoomout"
+    mask_rule: str = "expected_iou"
+    union: bool = True
     threshold: float = 0.5
     max_area_ratio: float = 1.1
     refinement: object = None
@@ -95,6 +101,11 @@ class PipelineConfig:
         if unknown:
             raise PipelineError(f"unknown pipeline settings {sorted(unknown)} (known: {sorted(names)})")
         return cls(**d)
+
+    @classmethod
+    def default_refine(cls, init: str) -> str:
+        """The refinement when none is named: the default's, or ``dual`` for the multi-start search."""
+        return "dual" if init == "multistart" else cls.refine
 
     def refine_config(self):
         """The :class:`RefineConfig` of a spectral refinement, its mode set from ``refine``."""

@@ -249,3 +249,4 @@ def test_expected_iou_cut():
 
     best = max(range(1, 41), key=ratio)
     assert got.sum() == best and ratio(got.sum()) >= max(ratio(j) for j in range(1, 41)) - 1e-12
+    assert not expected_iou_cut(np.zeros(40), m).any()

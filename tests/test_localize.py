@@ -58,7 +58,7 @@ def test_localize_writes_all_outputs(model, pair, tmp_path, capsys):
     assert summ["iou"] == pytest.approx(iou(m, s.gt_full, lumped_mass(s.full.V, s.full.F)), abs=1e-9)
     assert summ["scale"] == pytest.approx(1 / np.sqrt(summ["full"]["area"]))
     assert set(summ["stage_seconds"]) >= {"load the network", "write outputs"}
-    assert any(k.startswith("localise: network initialisation, dual") for k in summ["stage_seconds"])
+    assert any(k.startswith("localise: network initialisation, zoomout") for k in summ["stage_seconds"])
     assert set(summ["pipeline_seconds"]) == {"init", "refine"}
     assert (out / "view.png").stat().st_size > 10_000
     assert leftovers(tmp_path) == []

@@ -59,8 +59,8 @@ def test_partial_larger_than_whole_is_refused(sample):
 
 def test_empty_network_mask_falls_back_to_the_area_cut(sample, ckpt):
     init = TorchInitializer(ckpt)
-    r = localize_pair(sample.partial, sample.full, PipelineConfig(threshold=1.0, refine="dual", refinement=FAST),
-                      initializer=init)
+    cfg = PipelineConfig(mask_rule="threshold", threshold=1.0, refine="dual", refinement=FAST)
+    r = localize_pair(sample.partial, sample.full, cfg, initializer=init)
     assert not r.init_mask.any() and r.start.any() and r.notes and "empty" in r.notes[0]
     from mmpartial.operators import lumped_mass
 
@@ -68,7 +68,8 @@ def test_empty_network_mask_falls_back_to_the_area_cut(sample, ckpt):
     assert mass[r.start].sum() / mass.sum() == pytest.approx(min(r.area_ratio, 1.0), abs=0.02)
     assert r.refined is not None and r.mask.shape == (sample.full.n_vertices,) and r.quality is not None
     # without a refinement the empty mask stays what the network said
-    r = localize_pair(sample.partial, sample.full, PipelineConfig(threshold=1.0, refine="off"), initializer=init)
+    r = localize_pair(sample.partial, sample.full, PipelineConfig(mask_rule="threshold", threshold=1.0, refine="off"),
+                      initializer=init)
     assert not r.mask.any() and not r.notes
 
 
@@ -80,8 +81,8 @@ def test_network_needs_an_initializer(sample):
 def test_localize_and_evaluation_get_the_same_mask(sample, ckpt, tmp_path):
     """Both callers go through localize_pair: same pair, same settings -> same mask and IoU."""
     overrides = {"max_iter": 6, "n_work": 400, "k": 8}
-    summ = localize(sample.partial, sample.full, tmp_path / "loc", model=ckpt, refine="dual",
-                    refine_overrides=overrides, gt=sample.gt_full, cache=None, quiet=True)
+    summ = localize(sample.partial, sample.full, tmp_path / "loc", model=ckpt, refine="dual", mask_rule="threshold",
+                    union=False, refine_overrides=overrides, gt=sample.gt_full, cache=None, quiet=True)
     argv = ["--init", "learned", "--refine", "dual", "--cache", "none", "--baselines.n_draws", "0"]
     for k, v in overrides.items():
         argv += [f"--refine_settings.{k}", str(v)]
@@ -102,6 +103,15 @@ def test_expected_iou_rule_makes_the_mask(sample, ckpt):
     assert np.array_equal(r.mask, expected_iou_cut(r.prob, lumped_mass(sample.full.V, sample.full.F)))
     with pytest.raises(PipelineError, match="mask_rule"):
         PipelineConfig(mask_rule="otsu")
+
+
+def test_default_pipeline(sample, ckpt):
+    """The default: expected-IoU network mask, ZoomOut, union; multistart defaults to dual."""
+    cfg = PipelineConfig()
+    assert (cfg.refine, cfg.mask_rule, cfg.union) == ("zoomout", "expected_iou", True)
+    assert PipelineConfig.default_refine("multistart") == "dual"
+    r = localize_pair(sample.partial, sample.full, cfg, initializer=TorchInitializer(ckpt))
+    assert (r.mask >= r.init_mask).all() and (r.mask >= r.refined.mask).all()
 
 
 def test_union_keeps_the_initial_mask(sample):

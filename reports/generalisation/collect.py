@@ -29,6 +29,11 @@ SETTINGS = {
     "loso_network": ("loso/{subject}/learned-off", "leave-one-subject-out model, network alone"),
     "loso_zoomout": ("loso/{subject}/learned-zoomout", "leave-one-subject-out model + ZoomOut"),
     "loso_dual": ("loso/{subject}/learned-dual", "leave-one-subject-out model + dual refinement"),
+    "loso_network_eiou": ("loso/{subject}/learned-off-eiou",
+                          "leave-one-subject-out model, network alone, expected-IoU mask rule"),
+    "loso_zoomout_eiou_union": ("loso/{subject}/learned-zoomout-eiou-union",
+                                "leave-one-subject-out model + ZoomOut, together with the expected-IoU "
+                                "network mask (the new default pipeline)"),
     "old_all_network": ("ood-old/{subject}/learned-off",
                         "previous shipped model (all.ckpt, CUTS only; it trained on every subject's CUTS "
                         "partials, so this is not leave-one-subject-out), network alone"),
