@@ -30,7 +30,9 @@ def _load(rel: str) -> dict:
 GEN_LABELS = {  # setting of reports/generalisation/summary.json -> README label
     "loso_network": "leave-one-subject-out model, network alone",
     "loso_zoomout": "leave-one-subject-out model + ZoomOut",
-    "loso_dual": "leave-one-subject-out model + dual refinement (the default pipeline)",
+    "loso_dual": "leave-one-subject-out model + dual refinement (the previous default pipeline)",
+    "loso_network_eiou": "leave-one-subject-out model, network alone, expected-IoU mask rule",
+    "loso_zoomout_eiou_union": "leave-one-subject-out model, **the default pipeline** (expected-IoU mask ∪ ZoomOut)",
     "old_all_network": "previous default (`all.ckpt`, CUTS of all subjects), network alone",
     "shipped_network": "new default (all subjects' other draws and poses: not held out), network alone",
 }
@@ -58,7 +60,8 @@ def synthetic() -> str:
             f"| all-ones mask (baseline) | {_f(first['all_ones_iou'])} |",
             f"| random region (baseline) | {_f(first['random_region_iou'])} |"]
     for name, label in (("network", "network alone"), ("zoomout", "network features + ZoomOut"),
-                        ("dual", "network + dual refinement (the default pipeline)")):
+                        ("dual", "network + dual refinement (the previous default pipeline)"),
+                        ("default", "**the default pipeline** (expected-IoU mask ∪ ZoomOut)")):
         if name in s:
             rows.append(f"| {label} | {_f(s[name]['mean']['iou'])} |")
     return "\n".join(rows)
@@ -66,7 +69,7 @@ def synthetic() -> str:
 
 def generalisation_subjects() -> str:
     s = _load("reports/generalisation/summary.json")["settings"]
-    names = [n for n in ("loso_network", "loso_zoomout", "loso_dual") if n in s]
+    names = [n for n in ("loso_network", "loso_zoomout", "loso_dual", "loso_zoomout_eiou_union") if n in s]
     subjects = sorted(s[names[0]]["per_subject"]) if names else []
     rows = ["| subject | " + " | ".join(names) + " | all-ones | random region |",
             "| --- | " + " | ".join("---" for _ in names) + " | --- | --- |"]

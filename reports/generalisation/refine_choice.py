@@ -10,6 +10,8 @@ subjects; nothing of subject ``s``, no test draw), through :func:`mmpartial.pipe
 * ``zoomout``: the network's features + ZoomOut;
 * ``dual``: the dual-spectra refinement of the network mask (the shipped default until now);
 * ``zoomout+dual``: the dual-spectra refinement started from the ZoomOut mask (issue 13, item 4);
+* ``default``: the default pipeline (expected-IoU mask ∪ ZoomOut, from dump_predictions.py) on the
+  same pairs, for the comparison that chose it;
 * ``min_cost``: of these four masks, the one of lowest dual-spectra cost (``Refiner.mask_cost``: the
   binary masks as step potentials against the same partial targets; no ground truth), and
   ``oracle``: the best of the four per pair (an upper bound, not a method).
@@ -63,8 +65,28 @@ def run_pair(s, init) -> dict:
     return row
 
 
+def add_default(rows) -> list[dict]:
+    """Each row with ``default``: the default pipeline's region (expected-IoU mask ∪ ZoomOut) on the
+    same pair, from the network probabilities and ZoomOut masks of dump_predictions.py (same model,
+    same pair), when that dump exists."""
+    from mmpartial.graph import expected_iou_cut
+
+    out = []
+    for r in rows:
+        f = REPO / "runs" / "mask_rules" / "validation" / r["model"].removeprefix("loso_") / f"{r['name']}.npz"
+        if f.is_file():
+            d = np.load(f)
+            r = {**r, "default": iou(d["zoomout"] | expected_iou_cut(d["prob"], d["mass"]), d["gt"], d["mass"])}
+        out.append(r)
+    return out
+
+
 def summarize(rows) -> dict:
     keys = list(SETTINGS) + ["all_ones", "random_region"]
+    with_default = [r for r in rows if "default" in r]
+    if with_default:  # on the pairs that have it (all, once the dumps cover the models)
+        sub = {k: float(np.mean([r[k] for r in with_default])) for k in keys + ["default"]}
+        sub["n"] = len(with_default)
     out = {k: float(np.mean([r[k] for r in rows])) for k in keys}
     out["median_seconds"] = {k: float(np.median([r[f"{k}_s"] for r in rows])) for k in SETTINGS}
     out["n"] = len(rows)
@@ -76,6 +98,8 @@ def summarize(rows) -> dict:
     out["min_cost_of_network_zoomout"] = float(np.mean(
         [r["network"] if r["cost"]["network"] <= r["cost"]["zoomout"] else r["zoomout"] for r in rows]))
     out["oracle"] = float(np.mean([max(r[k] for k in SETTINGS) for r in rows]))
+    if with_default:
+        out["with_default_pipeline"] = sub
     return out
 
 
@@ -107,7 +131,7 @@ def main(argv=None) -> int:
             with log.open("a") as fh:
                 fh.write(json.dumps(row) + "\n")
         print(model, "done", flush=True)
-    rows = [r for r in map(json.loads, log.open())]
+    rows = add_default([r for r in map(json.loads, log.open())])
     result = {"command": "python reports/generalisation/refine_choice.py " + " ".join(argv or sys.argv[1:]),
               "split": a.split, "chosen_on": "training-side validation pairs only (no test draw, no held-out subject)",
               "summary": summarize(rows)}

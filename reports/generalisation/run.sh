@@ -24,6 +24,20 @@ for s in $SUBJECTS; do
     --checkpoint mmpartial/models/shipped/default.ckpt --name shipped_$s --out runs/eval/ood-shipped/$s/learned-off \
     --progress false
 done
+# 3b. the mask rule and the default pipeline, chosen on training-side validation (issue 12, session 4):
+# network probabilities + ZoomOut masks of the LOSO models on validation pairs (no held-out subject)
+# and on their test sets, the rule study, the refinement study, then the chosen pipeline on the test sets
+$PY reports/generalisation/dump_predictions.py test
+$PY reports/generalisation/dump_predictions.py validation --subjects cat,centaur,david  # the models the study used
+$PY reports/generalisation/mask_rules.py
+$PY reports/generalisation/refine_choice.py --models cat,david --per-model 20
+for s in $SUBJECTS; do
+  $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine off --mask_rule expected_iou \
+    --checkpoint runs/loso/ckpt/loso_$s.ckpt --name loso_$s --out runs/eval/loso/$s/learned-off-eiou --progress false
+  $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine zoomout \
+    --mask_rule expected_iou --union true --checkpoint runs/loso/ckpt/loso_$s.ckpt --name loso_$s \
+    --out runs/eval/loso/$s/learned-zoomout-eiou-union --progress false
+done
 # 4. the synthetic benchmark with the default model (network alone and + ZoomOut)
 for refine in off zoomout; do
   # make_benchmark(seed=0) with its defaults: 3 classes x 2 poses x 2 partials, 2000 vertices
@@ -38,8 +52,14 @@ $PY eval.py --config configs/eval/synthetic.yaml --init learned --refine dual \
   --synthetic "{seed: 0, n_classes: 3, poses_per_class: 2, partials_per_pose: 2, n_vertices: 2000}" \
   --baselines.n_draws 10 --checkpoint mmpartial/models/shipped/default.ckpt --refine_settings "{}" \
   --out runs/eval/synthetic-default/learned-dual --progress false
+# the default pipeline (expected-IoU mask + ZoomOut + union)
+$PY eval.py --config configs/eval/synthetic.yaml --init learned --refine zoomout --mask_rule expected_iou --union true \
+  --synthetic "{seed: 0, n_classes: 3, poses_per_class: 2, partials_per_pose: 2, n_vertices: 2000}" \
+  --baselines.n_draws 10 --checkpoint mmpartial/models/shipped/default.ckpt \
+  --out runs/eval/synthetic-default/learned-default --progress false
 $PY eval.py --collect runs/eval/synthetic-default/learned-off runs/eval/synthetic-default/learned-zoomout \
-  runs/eval/synthetic-default/learned-dual --labels network zoomout dual --out reports/generalisation/synthetic
+  runs/eval/synthetic-default/learned-dual runs/eval/synthetic-default/learned-default \
+  --labels network zoomout dual default --out reports/generalisation/synthetic
 # 5. tables
 $PY reports/generalisation/collect.py
 $PY reports/generalisation/pictures.py
@@ -49,7 +69,7 @@ $PY reports/tables.py
 $PY - <<'PY'
 import glob, json
 rows = []
-for setting, name in (("off", "network"), ("zoomout", "zoomout"), ("dual", "dual")):
+for setting, name in (("off", "network"), ("zoomout", "zoomout"), ("dual", "dual"), ("default", "default")):
     for f in sorted(glob.glob(f"runs/eval/synthetic-default/learned-{setting}/per_shape/*.json")):
         r = json.load(open(f))
         rows.append(json.dumps({"setting": name, **{k: r.get(k) for k in ("name", "cls", "iou", "init_iou", "precision",
