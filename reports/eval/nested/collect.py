@@ -12,7 +12,10 @@ train.py (``<train>/fold<k>/report.json``); writes, beside this file,
   reports (validation set, chosen epoch, times) and, under ``previous_protocol``, the numbers of
   ``reports/eval/summary.json`` (checkpoints chosen on the test fold) and ``same_code_rerun``: the
   historical ``checkpoints/fold<k>.ckpt`` through the same settings and code as the nested rows
-  (lines with ``"protocol": "test_fold"``), so that a difference is the checkpoint's alone.
+  (lines with ``"protocol": "test_fold"``), so that a difference is the checkpoint's alone;
+  ``selection``: per fold, the network's test IoU of the chosen and of the final epoch (the final
+  weights are scored in memory by train.py and not saved: Lightning's ``last.ckpt`` is only written
+  when the monitored checkpoint improves), nested and historical.
 
 Every number in summary.json is recomputed from per_shape.jsonl by :func:`summarise`, so a count
 quoted elsewhere can be checked with ``python reports/eval/nested/collect.py --check``.
@@ -79,7 +82,9 @@ def summarise(rows: list[dict], protocol: str = "nested") -> dict:
             d = [r["iou"] - r["init_iou"] for r in mine]
             s["counts"] = {"better_than_init": int(sum(x > TIE for x in d)),
                            "worse_than_init": int(sum(x < -TIE for x in d)),
-                           "unchanged": int(sum(abs(x) <= TIE for x in d)), "tie_tolerance": TIE}
+                           "unchanged": int(sum(abs(x) <= TIE for x in d)), "tie_tolerance": TIE,
+                           "better_by_more_than_0.01": int(sum(x > 0.01 for x in d)),
+                           "worse_by_more_than_0.01": int(sum(x < -0.01 for x in d))}
             if all(r.get("gt_mask_cost") is not None and r.get("mask_cost") is not None for r in mine):
                 s["counts"]["truth_cheaper_than_result"] = int(sum(r["gt_mask_cost"] < r["mask_cost"] for r in mine))
         out[setting] = s
@@ -115,6 +120,30 @@ def training(train: Path) -> dict:
         out[str(k)]["exported_checkpoint"] = (Path(rep["exported_checkpoint"]).relative_to(REPO).as_posix()
                                               if rep.get("exported_checkpoint") else None)
         out[str(k)]["recipe"] = (rep.get("config") or {}).get("recipe")
+        metrics = train / f"fold{k}" / "version_0" / "metrics.csv"
+        if metrics.is_file():  # validation IoU (engine cuts) per validated epoch
+            import csv
+
+            out[str(k)]["val_iou_by_epoch"] = {r["epoch"]: float(r["val_iou"]) for r in csv.DictReader(metrics.open())
+                                               if r.get("val_iou")}
+    return out
+
+
+def selection(train: dict) -> dict:
+    """Per fold: network test IoU of the chosen epoch and of the last one, nested and historical."""
+    old = json.loads((REPO / "reports" / "training" / "summary.json").read_text())["folds"]
+    out = {}
+    for k, t in train.items():
+        o = old.get(k, {})
+        out[k] = {"nested_chosen": t["best_checkpoint"], "nested_best_val_iou": t["best_val_iou"],
+                  "nested_test_iou_chosen": t["mean_iou"], "nested_test_iou_last_epoch": t["mean_iou_last_epoch"],
+                  "historical_test_iou_chosen": o.get("mean_iou_at_training"),
+                  "historical_test_iou_last_epoch": o.get("mean_iou_last_epoch"),
+                  "historical_best_val_iou_is_test_iou": o.get("best_val_iou")}
+    if out:
+        out["mean"] = {key: float(np.mean([v[key] for v in out.values()])) for key in (
+            "nested_test_iou_chosen", "nested_test_iou_last_epoch", "historical_test_iou_chosen",
+            "historical_test_iou_last_epoch") if all(v[key] is not None for v in out.values())}
     return out
 
 
@@ -157,6 +186,7 @@ def main(argv=None) -> int:
                              "delta": summary["settings"][s]["mean"]["iou"] - summary["previous_protocol"][s]["iou"]}
                          for s in SETTINGS if s in summary["settings"] and summary["settings"][s]["n"] == 120}
     summary["previous_protocol"]["same_code_rerun"] = summarise(rows, "test_fold")
+    summary["selection"] = selection(summary["training"])
     summary["eval_commits"] = {f"{proto}/{s}": json.loads(f.read_text()).get("commit")
                                for proto, base in (("nested", args.runs), ("test_fold", args.baseline_runs))
                                for s in SETTINGS for f in [Path(base) / s / "summary.json"] if f.is_file()}
