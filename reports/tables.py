@@ -198,7 +198,47 @@ def stopping() -> str:
     return "\n".join(rows)
 
 
-TABLES = {"stopping": stopping, "synthetic": synthetic, "cuts": cuts, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects}
+def _records(rel: str) -> list[dict]:
+    return [json.loads(line) for line in (REPO / rel).read_text().splitlines() if line.strip()]
+
+
+def cuts_nested() -> str:
+    """The CUTS table under the nested protocol beside the historical checkpoints (same code), with
+    the counts of shapes a refinement moved by more than 0.01, all from the per-shape records."""
+    rows = _records("reports/eval/nested/per_shape.jsonl")
+    by = {}
+    for r in rows:
+        by.setdefault((r["protocol"], r["setting"]), {})[r["shape"]] = r
+    out = ["| setting (120 shapes) | nested: mean IoU | fold 0 | fold 1 | fold 2 | historical checkpoints (test-fold "
+           "selection), same code | better / worse than the network mask by > 0.01 (nested; historical) |",
+           "| --- | --- | --- | --- | --- | --- | --- |"]
+    first = by[("nested", "network-alone")]
+    for key, label in (("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)")):
+        vals = [r[key] for r in first.values()]
+        folds = [_f(sum(r[key] for r in first.values() if r["fold"] == k) /
+                    sum(1 for r in first.values() if r["fold"] == k)) for k in (0, 1, 2)]
+        out.append(f"| {label} | {_f(sum(vals) / len(vals))} | " + " | ".join(folds) + " | | |")
+
+    def counts(protocol, setting):
+        net, ref = by[(protocol, "network-alone")], by[(protocol, setting)]
+        better = sum(ref[n]["iou"] > net[n]["iou"] + 0.01 for n in ref)
+        worse = sum(ref[n]["iou"] < net[n]["iou"] - 0.01 for n in ref)
+        return f"{better} / {worse}"
+
+    for setting, label in (("network-alone", "network mask alone"), ("learned-zoomout", "network features + ZoomOut"),
+                           ("learned-dual", "network + dual-spectra refinement")):
+        nested, hist = by[("nested", setting)], by[("test_fold", setting)]
+        folds = [_f(sum(r["iou"] for r in nested.values() if r["fold"] == k) /
+                    sum(1 for r in nested.values() if r["fold"] == k)) for k in (0, 1, 2)]
+        cnt = "" if setting == "network-alone" else \
+            f"{counts('nested', setting)}; {counts('test_fold', setting)}"
+        out.append(f"| {label} | {_f(sum(r['iou'] for r in nested.values()) / len(nested))} | " + " | ".join(folds)
+                   + f" | {_f(sum(r['iou'] for r in hist.values()) / len(hist))} | {cnt} |")
+    return "\n".join(out)
+
+
+TABLES = {"stopping": stopping, "synthetic": synthetic, "cuts": cuts, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+          "cuts_nested": cuts_nested}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
