@@ -92,6 +92,8 @@ def _merge(cls, data: dict, raw, where: str, prefix: str, error) -> None:
         raise error(f"{where}: {prefix[:-1] or 'the settings'} must be a mapping of settings, got {raw!r}")
     fields = _fields(cls)
     for key, val in raw.items():
+        if key is None:
+            raise error(f"{where}: a key {prefix}null is YAML's null, not a name: quote it (\"null\": ...)")
         key = str(key).replace("-", "_")
         if key not in fields:
             raise _unknown(cls, key, where, prefix, error)
@@ -131,14 +133,29 @@ def _set(cls, data: dict, parts: list, value, where: str, prefix: str, error) ->
         raise error(f"{where}: {prefix + key!r} is a value, not a section")
 
 
-def _build(cls, data: dict, prefix: str, error):
+def _section_base(field, sub):
+    """A section field's own default when it differs from its class's defaults (e.g. a
+    ``default_factory`` giving ``Partiality(rotate=False)``), so that settings given for a part of the
+    section change that default rather than the class's; else None."""
+    base = _default(field)
+    if not isinstance(base, sub):
+        return None
+    try:
+        return None if base == sub() else base
+    except (TypeError, ValueError):
+        return base
+
+
+def _build(cls, data: dict, prefix: str, error, base=None):
     fields = _fields(cls)
     kwargs = {}
     for key, val in data.items():
-        sub = _section(fields[key][1])
-        kwargs[key] = _build(sub, val, f"{prefix}{key}.", error) if sub is not None else val
+        field, tp = fields[key]
+        sub = _section(tp)
+        kwargs[key] = _build(sub, val, f"{prefix}{key}.", error, _section_base(field, sub)) if sub is not None \
+            else val
     try:
-        return cls(**kwargs)
+        return cls(**kwargs) if base is None else dataclasses.replace(base, **kwargs)
     except error:
         raise
     except (ValueError, TypeError) as exc:

@@ -7,7 +7,6 @@ from pathlib import Path
 import pytest
 import yaml
 
-from mmpartial.config import parse_overrides as training_overrides
 from mmpartial.settings import SettingsError, load, parse_overrides, to_dict
 
 REPO = Path(__file__).resolve().parents[1]
@@ -77,7 +76,7 @@ def test_flag_syntax():
     with pytest.raises(SettingsError, match="unexpected argument"):
         parse_overrides(["a"])
     with pytest.raises(KeyError, match="unexpected argument"):  # train.py's flags: no bare key=value
-        training_overrides(["a=1"], KeyError)
+        parse_overrides(["a=1"], KeyError, bare=False)
 
 
 def test_refine_defaults_live_in_the_dataclass():
@@ -115,3 +114,23 @@ def test_evaluation_settings_keep_their_key_and_settings_json(tmp_path):
         load_settings(None, ["--gt_corrupt.kind", "smear"])
     with pytest.raises(EvalError, match="refine_settings: mode must be"):
         load_settings(None, ["--refine_settings.mode", "xyz"])
+
+
+@dataclass
+class WithOwnDefault:
+    inner: Inner = field(default_factory=lambda: Inner(k=9, band=0.25))
+    plain: Inner = field(default_factory=Inner)
+
+
+def test_a_section_given_in_part_keeps_its_field_default(tmp_path):
+    """A section whose field default differs from its class's (``default_factory=lambda: Inner(k=9)``):
+    the keys given change that default, the others keep it; a bare YAML ``null:`` key is named."""
+    s = load(WithOwnDefault, None, ["--inner.band", "0.5", "--plain.k", "4"])
+    assert s.inner == Inner(k=9, band=0.5) and s.plain == Inner(k=4)
+    assert load(WithOwnDefault).inner == Inner(k=9, band=0.25)
+    with pytest.raises(SettingsError, match=r"^inner: need k >= 1"):  # validation still runs
+        load(WithOwnDefault, None, ["--inner.k", "0"])
+    p = tmp_path / "n.yaml"
+    p.write_text("inner: {null: 3}\n")
+    with pytest.raises(SettingsError, match=r"n\.yaml: a key inner\.null is YAML's null"):
+        load(WithOwnDefault, p)
