@@ -63,10 +63,10 @@ def main(argv=None) -> int:
         net, settings, _ = load_checkpoint(ckpt)
         model_note = str(ckpt.relative_to(REPO)) if ckpt.is_relative_to(REPO) else str(ckpt)
     else:
-        from mmpartial.models.training import load_config
+        from mmpartial.models.training import load_settings
 
-        d = load_config(REPO / "configs" / "train" / "default.yaml")["data"]
-        settings = DataSettings(n_full=d["n_full"], n_partial=d["n_partial"], k=d["k"], n_samples=d["n_samples"])
+        d = load_settings(REPO / "configs" / "train" / "default.yaml").data
+        settings = DataSettings(n_full=d.n_full, n_partial=d.n_partial, k=d.k, n_samples=d.n_samples)
         net = untrained_net(seed=0)
         ckpt = write_checkpoint(tmp / "untrained.ckpt", net, settings)
         model_note = "untrained model of configs/train/default.yaml (no shipped checkpoint)"

@@ -27,7 +27,7 @@ sys.path.insert(0, str(REPO))
 
 from mmpartial.models.dataset import DataSettings, PairDataset  # noqa: E402
 from mmpartial.models.lightning import OverlapModule  # noqa: E402
-from mmpartial.models.training import REPO as _R, load_config, machine, operator_cache  # noqa: E402,F401
+from mmpartial.models.training import load_settings, machine, operator_cache, repo_path  # noqa: E402
 
 
 def time_training(module, ds, steps: int, warmup: int = 2) -> list[float]:
@@ -70,13 +70,12 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--out", default=str(REPO / "bench/results/train_speed.json"))
     args = p.parse_args(argv)
-    cfg = load_config(args.config)
-    if cfg.get("threads"):
-        torch.set_num_threads(int(cfg["threads"]))
+    cfg = load_settings(args.config)
+    if cfg.threads:
+        torch.set_num_threads(int(cfg.threads))
     torch.manual_seed(0)
-    data_cfg = cfg["data"]
-    root = Path(data_cfg["root"])
-    root = root if root.is_absolute() else REPO / root
+    data_cfg = cfg.data
+    root = repo_path(data_cfg.root)
     if root.is_dir():
         from mmpartial.data.shrec16 import list_cuts, load_shrec16
         from mmpartial.data.folds import fold_of
@@ -88,15 +87,14 @@ def main(argv=None) -> int:
 
         samples, source = toy_samples(args.pairs), "toy pairs (SHREC'16 not found)"
     cache = operator_cache(data_cfg)
-    settings = DataSettings(int(data_cfg["n_full"]), int(data_cfg["n_partial"]), int(data_cfg["k"]),
-                            int(data_cfg["n_samples"]))
+    settings = DataSettings(int(data_cfg.n_full), int(data_cfg.n_partial), int(data_cfg.k), int(data_cfg.n_samples))
     full_res = DataSettings(10**9, 10**9, settings.k, settings.n_samples)
     results = {}
     for label, st in (("working_resolution", settings), ("full_resolution_baseline", full_res)):
         t0 = time.perf_counter()
         ds = PairDataset(samples, st, cache)
         pre = time.perf_counter() - t0
-        module = OverlapModule(cfg["model"], cfg["loss"], cfg["optim"], cfg["augment"])
+        module = OverlapModule(cfg.model, cfg.loss, cfg.optim, cfg.augment)
         step = time_training(module, ds, args.steps)
         inf = time_inference(module, ds)
         results[label] = {
@@ -104,7 +102,7 @@ def main(argv=None) -> int:
             "n_partial_vertices": [int(d["xyz_p"].shape[0]) for d in ds.items],
             "precompute_s_incl_cache": pre, "train_step": stats(step), "inference_per_pair": stats(inf),
         }
-    tr = cfg["trainer"]
+    tr = cfg.trainer.kwargs()
     n_train, n_test = 80, 40
     for r in results.values():
         val = r["inference_per_pair"]["median_s"] * n_test / int(tr.get("check_val_every_n_epoch", 1))

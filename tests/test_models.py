@@ -15,7 +15,7 @@ from mmpartial.models.toy import toy_samples
 from mmpartial.primitives import grid, icosphere, torus
 
 SMALL = dict(width=16, n_blocks=2, head_blocks=1, n_attention=1, heads=2, n_hks=8)
-LOSS = {"bce": 1.0, "dice": 1.0, "partial_weight": 0.5}
+LOSS = {"bce": 1.0, "dice": 1.0, "partial_weight": 0.5, "correspondence": 0.0}  # mappings of LossSettings fields
 OPTIM = {"lr": 1e-2, "weight_decay": 0.0, "scheduler": "none"}
 
 

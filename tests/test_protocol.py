@@ -5,11 +5,11 @@ import json
 from pathlib import Path
 
 import pytest
-import yaml
 
 from mmpartial.data.sources import SUBJECTS
-from mmpartial.models import training
-from mmpartial.models.training import ConfigError, load_config, split_roles, validation_mode
+from mmpartial.models import datamodule
+from mmpartial.models.datamodule import split_roles, validation_mode
+from mmpartial.models.train_settings import ConfigError, DataConfig, load_settings
 
 REPO = Path(__file__).resolve().parents[1]
 NESTED = REPO / "configs" / "train" / "nested.yaml"
@@ -17,21 +17,22 @@ DEFAULT = REPO / "configs" / "train" / "default.yaml"
 
 
 def test_configs_name_their_protocol():
-    assert validation_mode(load_config(NESTED)["data"]) == "engine"
-    assert validation_mode(load_config(DEFAULT)["data"]) == "test_fold"  # historical, kept (see its comment)
-    assert validation_mode({"dataset": "shrec16"}) == "engine"  # a new config without the key is nested
-    assert validation_mode({"dataset": "synthetic", "validation": "engine"}) == "test_fold"
-    with pytest.raises(ConfigError, match="data.validation"):
-        validation_mode({"dataset": "shrec16", "validation": "fold"})
+    assert validation_mode(load_settings(NESTED).data) == "engine"
+    assert validation_mode(load_settings(DEFAULT).data) == "test_fold"  # historical, kept (see its comment)
+    assert validation_mode(DataConfig(dataset="shrec16")) == "engine"  # a new config without the key is nested
+    assert validation_mode(DataConfig(dataset="synthetic", validation="engine")) == "test_fold"
+    with pytest.raises(ConfigError, match="data: validation must be one of"):
+        load_settings(None, ["--data.validation", "fold"])
 
 
 def test_nested_seed_is_used_by_no_other_draw():
-    seed = load_config(NESTED)["data"]["nested"]["seed"]
+    seed = load_settings(NESTED).data.nested.seed
     used = set()
-    for path in (REPO / "configs").rglob("*.yaml"):
-        src = ((yaml.safe_load(path.read_text()) or {}).get("data") or {}).get("sources") or {}
-        if "seed" in src:
-            used |= {int(src["seed"]), int(src["seed"]) + 1000}  # engine training and validation draws
+    for path in (REPO / "configs" / "train").glob("*.yaml"):
+        cfg = load_settings(path)
+        if cfg.data.dataset == "sources":
+            src = cfg.data.sources
+            used |= {int(src.seed), int(src.seed) + 1000}  # engine training and validation draws
     assert used and seed not in used
 
 
@@ -45,15 +46,15 @@ def _hash(mesh):
                                      pytest.param(None, id="all-classes", marks=pytest.mark.slow)])
 def test_nested_validation_never_touches_a_test_partial(shrec_root, monkeypatch, classes):
     """Default suite: two classes (30 cuts, about 15 s); slow: all 120 cuts (about 1 min)."""
-    cfg = load_config(NESTED, ["--data.root", str(shrec_root), "--data.classes", json.dumps(classes)])
+    cfg = load_settings(NESTED, ["--data.root", str(shrec_root), "--data.classes", json.dumps(classes)])
     n_cls = len(classes or SUBJECTS)
-    original = training.load_samples
-    loaded = functools.lru_cache(maxsize=1)(lambda: original(cfg["data"], progress=False))
-    monkeypatch.setattr(training, "load_samples", lambda data_cfg, progress=True: loaded())
+    original = datamodule.load_samples
+    loaded = functools.lru_cache(maxsize=1)(lambda: original(cfg.data, progress=False))
+    monkeypatch.setattr(datamodule, "load_samples", lambda data, progress=True: loaded())
     all_cuts = {_hash(s.partial) for s in loaded()}
     assert len(all_cuts) == 15 * n_cls
     for fold in (0, 1, 2):
-        train, val, test = split_roles(cfg["data"], fold, progress=False)
+        train, val, test = split_roles(cfg.data, fold, progress=False)
         assert val is not test and len(test) == 5 * n_cls and len(train) == 10 * n_cls
         assert {s.fold for s in test} == {fold} and fold not in {s.fold for s in train}
         assert len(val) == 4 * n_cls and sorted({s.cls for s in val}) == sorted({s.cls for s in test})

@@ -9,13 +9,14 @@ import yaml
 from mmpartial.models.dataset import DataSettings, PairDataset
 from mmpartial.models.lightning import OverlapModule
 from mmpartial.models.toy import toy_samples
-from mmpartial.models.training import ConfigError, evaluate, export_checkpoint, load_config, make_loader
+from mmpartial.models.train_settings import AugmentSettings, LossSettings, OptimSettings
+from mmpartial.models.training import ConfigError, evaluate, export_checkpoint, load_settings, make_loader
 
 REPO = Path(__file__).resolve().parents[1]
-MODEL = dict(features="hks", width=16, n_blocks=2, head_blocks=1, n_attention=1, heads=2, n_hks=8)
-LOSS = {"bce": 1.0, "dice": 1.0, "partial_weight": 0.5}
-OPTIM = {"lr": 1e-2, "weight_decay": 0.0, "scheduler": "none"}
-AUG = {"rotation": "none", "independent": True}
+MODEL = dict(features="hks", width=16, n_blocks=2, head_blocks=1, n_attention=1, heads=2, n_hks=8)  # OverlapNet kwargs
+LOSS = LossSettings(bce=1.0, dice=1.0, partial_weight=0.5, correspondence=0.0)
+OPTIM = OptimSettings(lr=1e-2, weight_decay=0.0, scheduler="none")
+AUG = AugmentSettings(rotation="none", independent=True)
 
 
 @pytest.fixture(scope="module")
@@ -88,25 +89,26 @@ def test_resume_continues_the_step_count(data, tmp_path):
 
 
 def test_default_config_has_every_section_and_overrides_apply():
-    cfg = load_config(REPO / "configs/train/default.yaml", ["--trainer.max_epochs", "3", "--model.width=32"])
-    assert cfg["trainer"]["max_epochs"] == 3 and cfg["model"]["width"] == 32
-    OverlapModule(cfg["model"], cfg["loss"], cfg["optim"], cfg["augment"])  # every model key is accepted
-    assert {"data", "model", "loss", "optim", "augment", "trainer", "checkpoint", "output"} <= set(cfg)
+    cfg = load_settings(REPO / "configs/train/default.yaml", ["--trainer.max_epochs", "3", "--model.width=32"])
+    assert cfg.trainer.max_epochs == 3 and cfg.model.width == 32
+    OverlapModule(cfg.model, cfg.loss, cfg.optim, cfg.augment)  # every model key is accepted
 
 
 def test_bad_config_and_overrides_are_rejected(tmp_path):
     with pytest.raises(ConfigError, match="no such config"):
-        load_config(tmp_path / "missing.yaml")
+        load_settings(tmp_path / "missing.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({"modle": {}}))
-    with pytest.raises(ConfigError, match="unknown sections"):
-        load_config(bad)
-    with pytest.raises(ConfigError, match="unknown section"):
-        load_config(REPO / "configs/train/default.yaml", ["--nope.x", "1"])
+    with pytest.raises(ConfigError, match="bad.yaml: unknown setting 'modle'"):
+        load_settings(bad)
+    with pytest.raises(ConfigError, match="--nope.x: unknown setting 'nope'"):
+        load_settings(REPO / "configs/train/default.yaml", ["--nope.x", "1"])
     with pytest.raises(ConfigError, match="no value"):
-        load_config(REPO / "configs/train/default.yaml", ["--trainer.max_epochs"])
+        load_settings(REPO / "configs/train/default.yaml", ["--trainer.max_epochs"])
     with pytest.raises(ValueError, match="features"):
         OverlapModule({**MODEL, "features": "shot"}, LOSS, OPTIM, AUG)
+    with pytest.raises(ConfigError, match="unknown setting 'lrr'"):  # a mapping goes through the loader
+        OverlapModule(MODEL, LOSS, {"lrr": 1.0}, AUG)
 
 
 @pytest.mark.slow

@@ -1,13 +1,16 @@
 """The Lightning module: losses, rotation augmentation, validation by area-weighted IoU."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytorch_lightning as pl
 import torch
 
+from ..settings import to_dict
 from .dataset import to_fine
 from .overlap import OverlapNet
+from .train_settings import AugmentSettings, LossSettings, OptimSettings, section
 
 
 def balanced_bce(logits, target, mass):
@@ -77,34 +80,43 @@ def area_iou(pred, gt, mass) -> float:
 class OverlapModule(pl.LightningModule):
     """Trains :class:`OverlapNet` on pairs from :class:`mmpartial.models.dataset.PairDataset`.
 
-    Args:
-        model: keyword arguments of :class:`OverlapNet`.
-        loss: ``bce``, ``dice`` weights, ``partial_weight`` (weight of the partial shape's mask loss),
-            ``correspondence`` (weight of :func:`correspondence_loss` on the extractor features, 0 = off)
-            and its ``temperature``.
-        optim: ``lr``, ``weight_decay``, ``scheduler`` ("cosine" or "none"), ``warmup_epochs``.
-        augment: ``rotation`` ("so3", "z" or "none", only used with xyz features) and
-            ``independent`` (rotate the two shapes independently).
+    Args (the typed sections of :class:`~mmpartial.models.train_settings.TrainConfig`):
+        model: :class:`~mmpartial.models.train_settings.ModelSettings`, or a mapping of
+            :class:`OverlapNet` keyword arguments used as is (the checkpoint form: a key it lacks takes
+            OverlapNet's default).
+        loss: :class:`~mmpartial.models.train_settings.LossSettings` (``bce``, ``dice``,
+            ``partial_weight``, ``correspondence``, ``temperature``).
+        optim: :class:`~mmpartial.models.train_settings.OptimSettings` (``lr``, ``weight_decay``,
+            ``scheduler``, ``warmup_epochs``, ``min_lr_ratio``).
+        augment: :class:`~mmpartial.models.train_settings.AugmentSettings` (``rotation``, ``independent``).
+
+    ``loss``, ``optim`` and ``augment`` may be mappings too (read with the settings loader: unknown
+    keys refused, absent keys the settings' defaults). The hyper-parameters saved in a checkpoint are
+    the four as plain dicts (``hyper_parameters["model"]``: the OverlapNet keyword arguments), so
+    that :func:`mmpartial.inference.load_checkpoint` and ``load_from_checkpoint`` read them without
+    this package's classes.
     """
 
-    def __init__(self, model: dict, loss: dict, optim: dict, augment: dict):
+    def __init__(self, model, loss, optim, augment):
         super().__init__()
-        self.save_hyperparameters()
+        model = to_dict(model) if dataclasses.is_dataclass(model) else dict(model)
+        self.loss_cfg = section(LossSettings, loss)
+        self.optim_cfg = section(OptimSettings, optim)
+        self.augment_cfg = section(AugmentSettings, augment)
+        self.save_hyperparameters({"model": model, "loss": to_dict(self.loss_cfg), "optim": to_dict(self.optim_cfg),
+                                   "augment": to_dict(self.augment_cfg)})
         self.net = OverlapNet(**model)
-        self.loss_cfg = dict(loss)
-        self.optim_cfg = dict(optim)
-        self.augment_cfg = dict(augment)
 
     def forward(self, pair: dict):
         return self.net.forward_pair(pair)
 
     def _augment(self, pair: dict) -> dict:
-        axis = self.augment_cfg.get("rotation", "none")
+        axis = self.augment_cfg.rotation
         if axis == "none" or "xyz" not in self.net.features:
             return pair
         pair = dict(pair)
         R = random_rotation(axis=axis).to(pair["xyz_f"])
-        Rp = random_rotation(axis=axis).to(pair["xyz_f"]) if self.augment_cfg.get("independent", True) else R
+        Rp = random_rotation(axis=axis).to(pair["xyz_f"]) if self.augment_cfg.independent else R
         pair["xyz_f"] = pair["xyz_f"] @ R.T
         pair["xyz_p"] = pair["xyz_p"] @ Rp.T
         return pair
@@ -112,12 +124,12 @@ class OverlapModule(pl.LightningModule):
     def pair_loss(self, pair: dict):
         c = self.loss_cfg
         fp, ff, lp, lf = self.net.forward_pair(pair, features=True)
-        loss_f = mask_loss(lf, pair["target_f"], pair["mass_f"], c["bce"], c["dice"])
-        loss_p = mask_loss(lp, pair["target_p"], pair["mass_p"], c["bce"], c["dice"])
-        loss = loss_f + c["partial_weight"] * loss_p
-        if c.get("correspondence", 0.0) and "corr" in pair:
-            loss = loss + c["correspondence"] * correspondence_loss(fp, ff, pair["samples_p"], pair["corr"],
-                                                                    c.get("temperature", 0.07))
+        loss_f = mask_loss(lf, pair["target_f"], pair["mass_f"], c.bce, c.dice)
+        loss_p = mask_loss(lp, pair["target_p"], pair["mass_p"], c.bce, c.dice)
+        loss = loss_f + c.partial_weight * loss_p
+        if c.correspondence and "corr" in pair:
+            loss = loss + c.correspondence * correspondence_loss(fp, ff, pair["samples_p"], pair["corr"],
+                                                                 c.temperature)
         return loss, lf
 
     def training_step(self, pair, batch_idx):
@@ -139,17 +151,17 @@ class OverlapModule(pl.LightningModule):
 
     def configure_optimizers(self):
         c = self.optim_cfg
-        opt = torch.optim.AdamW(self.parameters(), lr=c["lr"], weight_decay=c["weight_decay"])
-        if c.get("scheduler", "none") == "none":
+        opt = torch.optim.AdamW(self.parameters(), lr=c.lr, weight_decay=c.weight_decay)
+        if c.scheduler == "none":
             return opt
         total = max(1, int(self.trainer.max_epochs))
-        warm = int(c.get("warmup_epochs", 0))
+        warm = int(c.warmup_epochs)
 
         def factor(epoch):
             if epoch < warm:
                 return (epoch + 1) / warm
             t = (epoch - warm) / max(1, total - warm)
-            return c.get("min_lr_ratio", 0.05) + (1 - c.get("min_lr_ratio", 0.05)) * 0.5 * (1 + math.cos(math.pi * t))
+            return c.min_lr_ratio + (1 - c.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * t))
 
         sched = torch.optim.lr_scheduler.LambdaLR(opt, factor)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "epoch"}}
