@@ -54,10 +54,13 @@ def _gap_threshold(p):
 
 
 def test_untrained_net_is_the_default_config_model():
-    """The package's model defaults are configs/train/default.yaml's model section (without reading it)."""
-    import yaml
+    """The package's model defaults are the training defaults (ModelSettings, which
+    configs/train/default.yaml does not change), without reading the checkout."""
+    from mmpartial.models.train_settings import ModelSettings, load_settings
+    from mmpartial.settings import to_dict
 
-    model = yaml.safe_load((REPO / "configs/train/default.yaml").read_text())["model"]
+    model = to_dict(ModelSettings())
+    assert to_dict(load_settings(REPO / "configs/train/default.yaml").model) == model
     assert default_model_kwargs() == model and list(default_model_kwargs()) == list(model)
     assert untrained_net(seed=0).init_kwargs == model
 
