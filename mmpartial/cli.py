@@ -1,72 +1,18 @@
-"""The ``mmpartial`` command. Each subcommand lives beside the code it drives and registers itself
-through a ``register(subparsers)`` function listed in :data:`SUBCOMMAND_MODULES`."""
+"""The ``mmpartial`` command: one subcommand per module of :mod:`mmpartial.commands`.
+
+Each command module has ``register(subparsers)``; :func:`build_parser` calls them in the order of
+:data:`mmpartial.commands.COMMANDS`. :func:`main` also sets up the commands' logging and turns a
+:class:`~mmpartial.mesh.MeshError` or :class:`~mmpartial.spectra.SpectralError` into one line and exit 2."""
 from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import logging
 import sys
 
-from .cache import operator_bundle
-from .io import read_mesh
+from .commands import COMMANDS
 from .mesh import MeshError
 from .spectra import SpectralError
-
-# modules with a register(subparsers) function; add one line per new module
-SUBCOMMAND_MODULES = [
-    "mmpartial.cli",
-    "mmpartial.descriptors",
-    "mmpartial.data.inspect",
-    "mmpartial.data.make_partials",
-    "mmpartial.export",
-    "mmpartial.localize",
-    "mmpartial.align",
-]
-
-
-def _spectrum(args) -> int:
-    if args.k < 1:
-        raise MeshError(f"--k must be at least 1, got {args.k}")
-    mesh = read_mesh(args.mesh)
-    bundle = operator_bundle(mesh, alpha=args.alpha, eps=args.eps, cache=args.cache)
-    # the eigen-solver needs more free vertices (positive mass, not pinned by the boundary condition)
-    # than eigenpairs; say so here, naming the file, rather than fail inside the solver
-    for metric in ("lbo", "si"):
-        free = int(((bundle.metric_mass(metric) > 0) & ~bundle.pinned(args.bc)).sum())
-        if free <= args.k:
-            hint = (f"; {int(bundle.boundary.sum())} of its {mesh.n_vertices} vertices are on the boundary, pinned "
-                    "by --bc dirichlet (try --bc neumann)" if args.bc == "dirichlet" and bundle.boundary.any() else "")
-            raise MeshError(f"{mesh.path}: {free} free vertices, too few for {args.k} eigenvalues (ask for fewer "
-                            f"with --k){hint}")
-    try:
-        ev, _ = bundle.spectrum(args.k, "lbo", args.bc)
-        ev_si, _ = bundle.spectrum(args.k, "si", args.bc)
-    except SpectralError as exc:
-        raise SpectralError(f"{mesh.path}: {exc}") from exc
-    if args.json:
-        print(json.dumps({"mesh": str(args.mesh), "n_vertices": mesh.n_vertices, "bc": args.bc,
-                          "alpha": args.alpha, "lbo": ev.tolist(), "si": ev_si.tolist()}))
-        return 0
-    print(f"{mesh.path}: {mesh.n_vertices} vertices, {mesh.n_faces} faces, "
-          f"{int(bundle.boundary.sum())} boundary vertices, bc={args.bc}, alpha={args.alpha}")
-    print(f"{'i':>3} {'LBO':>14} {'SI-LBO':>14}")
-    for i, (a, b) in enumerate(zip(ev, ev_si)):
-        print(f"{i:>3} {a:>14.6g} {b:>14.6g}")
-    return 0
-
-
-def register(sub) -> None:
-    p = sub.add_parser("spectrum", help="print the LBO and SI-LBO spectra of a mesh file")
-    p.add_argument("mesh", help="OFF/PLY/OBJ/STL file")
-    p.add_argument("--k", type=int, default=20, help="number of eigenvalues (default 20)")
-    p.add_argument("--alpha", type=float, default=0.33, help="SI metric exponent in [0, 1]")
-    p.add_argument("--eps", type=float, default=1e-8, help="SI metric regulariser")
-    p.add_argument("--bc", choices=["dirichlet", "neumann"], default="dirichlet",
-                   help="boundary condition on boundary vertices (default dirichlet)")
-    p.add_argument("--cache", default=None, help="operator cache folder (default: no cache)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=_spectrum)
 
 
 class _StderrHandler(logging.StreamHandler):
@@ -98,8 +44,8 @@ def configure_logging(level=logging.INFO) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mmpartial", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in SUBCOMMAND_MODULES:
-        importlib.import_module(name).register(sub)
+    for name in COMMANDS:
+        importlib.import_module(f"{__package__}.commands.{name}").register(sub)
     return parser
 
 

@@ -1,4 +1,5 @@
-"""ONNX export of the overlap network (``mmpartial export-onnx``) and checkpoint writing for tests.
+"""ONNX export of the overlap network and checkpoint writing for tests (the command,
+``mmpartial export-onnx``, is :mod:`mmpartial.commands.export_onnx`).
 
 :func:`export_onnx`: the :class:`OverlapNet` forward with every operator as a plain tensor input
 (the :data:`~mmpartial.models.overlap.SHAPE_INPUTS` of the partial, suffix ``_p``, then of the full
@@ -25,11 +26,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .export_settings import MIN_OPSET, ONNX_OPSET
 from .inference import (FEATURE_OUTPUTS, LOGIT_OUTPUTS, ModelError, OnnxInitializer, PreparedPair,
                         TorchInitializer, input_names, load_checkpoint, prepare_pair, sha256, sigmoid)
 
-ONNX_OPSET = 17
-MIN_OPSET = 16  # ScatterElements with reduction="add"
 OUTPUT_NAMES = LOGIT_OUTPUTS + FEATURE_OUTPUTS
 
 
@@ -222,29 +222,3 @@ def parity(net, onnx_path, pairs) -> dict:
             dp = max(dp, float(np.abs(sigmoid(a) - sigmoid(b)).max()))
     return {"max_abs_logit_diff": dl, "max_abs_prob_diff": dp, "n_pairs": len(pairs),
             "vertex_counts": [[int(p.tensors["mass_p"].shape[0]), int(p.tensors["mass_f"].shape[0])] for p in pairs]}
-
-
-# ----------------------------------------------------------------------------- CLI
-
-def _export_cmd(args) -> int:
-    import sys
-
-    try:
-        res = export_onnx(args.checkpoint, args.out, opset=args.opset, check=not args.no_check)
-    except ModelError as exc:
-        print(f"mmpartial export-onnx: error: {exc}", file=sys.stderr)
-        return 2
-    brief = {k: res[k] for k in ("onnx", "sha256", "bytes", "opset", "export_s")}
-    if "parity" in res:
-        brief["parity"] = res["parity"]
-    print(json.dumps(brief, indent=1))
-    return 0
-
-
-def register(sub) -> None:
-    p = sub.add_parser("export-onnx", help="export an overlap-network checkpoint to ONNX")
-    p.add_argument("--checkpoint", required=True, help="checkpoint (checkpoints/fold<k>.ckpt)")
-    p.add_argument("--out", required=True, help="ONNX file to write")
-    p.add_argument("--opset", type=int, default=ONNX_OPSET, help=f"ONNX opset (default {ONNX_OPSET}, >= {MIN_OPSET})")
-    p.add_argument("--no-check", action="store_true", help="skip the torch vs onnxruntime parity check")
-    p.set_defaults(func=_export_cmd)

@@ -1,5 +1,9 @@
 """``mmpartial localize PARTIAL FULL --out DIR``: find the region of a full shape that a partial is.
 
+The library side of ``mmpartial localize`` and ``mmpartial demo`` (:func:`localize`, :func:`demo`); the
+commands (options, printed lines, exit status) are :mod:`mmpartial.commands.localize` and
+:mod:`mmpartial.commands.demo`.
+
 Stages (each reported on stderr with its time):
 
 1. **read** both meshes (OFF/PLY/OBJ/STL) and validate them (:func:`mmpartial.io.read_mesh`);
@@ -33,13 +37,11 @@ writing (permissions, a full disk, ...) are one-line :class:`LocalizeError` mess
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import logging
 import json
 import os
 import shutil
-import sys
 import time
 import warnings
 from pathlib import Path
@@ -50,7 +52,7 @@ from .mesh import Mesh
 from .operators import lumped_mass
 from .pipeline import (MASK_RULES, PipelineConfig, PipelineError, area_ratio, fallback_mask,  # noqa: F401
                        localize_pair, mesh_area)
-from .settings import load, parse_overrides
+from .settings import load
 
 log = logging.getLogger(__name__)
 REFINE_CHOICES = ("dual", "lbo", "si", "zoomout", "off")
@@ -549,64 +551,6 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
     return summary
 
 
-# ----------------------------------------------------------------------------- CLI
-
-def parse_settings(items) -> dict:
-    """``["max_iter=20", "n_work=800"]`` -> {"max_iter": 20, "n_work": 800} (values parsed as YAML)."""
-    return dict(parse_overrides(items or (), LocalizeError, "--set expects KEY=VALUE"))
-
-
-def _errors():
-    from .inference import ModelError
-    from .mesh import MeshError
-
-    return (LocalizeError, MeshError, ModelError, PipelineError, OSError)
-
-
-def _message(exc) -> str:
-    if isinstance(exc, OSError) and exc.strerror:
-        return f"{exc.filename + ': ' if exc.filename else ''}{exc.strerror}"
-    return str(exc)
-
-
-def _localize_cmd(args) -> int:
-    try:
-        s = localize(args.partial, args.full, args.out, model=args.model, refine=args.refine,
-                     refine_config=args.refine_config, refine_overrides=parse_settings(args.set), gt=args.gt,
-                     cache=None if args.cache == "none" else args.cache, threshold=args.threshold,
-                     force=args.force, quiet=args.quiet, up=args.up, max_area_ratio=args.max_area_ratio,
-                     threads=args.threads, init=args.init, partial_scale=args.partial_scale,
-                     mask_rule=args.mask_rule, union=args.union)
-    except _errors() as exc:
-        print(f"mmpartial localize: error: {_message(exc)}", file=sys.stderr)
-        return 2
-    line = f"region: {100 * s['area_fraction']:.1f} % of the full shape's area"
-    if "iou" in s:
-        b = s["baselines"]
-        line += (f"; IoU {s['iou']:.3f}" + _alone(s) + f"; baselines on this pair: all-ones "
-                 f"{b['all_ones_iou']:.3f}, random region {b['random_region_iou']:.3f}")
-    for w in s.get("warnings") or ():
-        if "trained on this partial" in w:
-            print(f"mmpartial localize: warning: {w}", file=sys.stderr)
-    print(f"{line}; wrote {args.out}/mask.ply, mask.npy, summary.json, view.png")
-    return 0
-
-
-def _demo_cmd(args) -> int:
-    try:
-        s = demo(args.out, model=args.model, seed=args.seed, n_vertices=args.n_vertices, refine=args.refine,
-                 refine_overrides=parse_settings(args.set), quiet=args.quiet,
-                 cache=None if args.cache == "none" else args.cache, init=args.init, force=args.force)
-    except _errors() as exc:
-        print(f"mmpartial demo: error: {_message(exc)}", file=sys.stderr)
-        return 2
-    b = s["baselines"]
-    print(f"demo pair {s['sample']}: IoU {s['iou']:.3f}{_alone(s)}; baselines on this pair: "
-          f"all-ones {b['all_ones_iou']:.3f}, random region {b['random_region_iou']:.3f}; "
-          f"{s['total_seconds']:.0f} s; picture: {args.out}/view.png")
-    return 0
-
-
 def training_set_notes(info: dict, partial: Mesh, full: Mesh) -> list[str]:
     """Warnings when the model's training set (16-digit mesh hashes in its metadata) holds the input.
 
@@ -635,59 +579,3 @@ def _model_summary(info) -> dict | None:
     if info.get("training_set"):
         out["training_set_size"] = len(info["training_set"])
     return out
-
-
-def _alone(s) -> str:
-    if s.get("init_scores") is None or s.get("refine") == "off":
-        return ""
-    return f" (network alone {s['init_scores']['iou']:.3f})"
-
-
-def _common(p) -> None:
-    p.add_argument("--init", choices=INIT_CHOICES, default="network",
-                   help="network (default) or multistart (axiomatic, no network)")
-    p.add_argument("--model", default=None, help="ONNX file or checkpoint (default: the shipped model)")
-    p.add_argument("--refine", choices=REFINE_CHOICES, default=None,
-                   help=f"refinement (default {DEFAULT.refine}; dual with --init multistart)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="refinement setting override, e.g. --set max_iter=50 (repeatable)")
-    p.add_argument("--cache", default="default", help="operator cache folder, or 'none'")
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
-
-
-FORCE_HELP = ("write into an existing non-empty output folder: an earlier run's outputs are replaced; in a folder "
-              "with other files only the output files are replaced, the other files are kept")
-
-
-def register(sub) -> None:
-    p = sub.add_parser("localize", help="find the region of FULL that PARTIAL covers (mask.ply, view.png, ...)")
-    p.add_argument("partial", help="partial shape (OFF/PLY/OBJ/STL)")
-    p.add_argument("full", help="full shape (OFF/PLY/OBJ/STL)")
-    p.add_argument("--out", required=True, help="output folder (absent or empty, or use --force)")
-    _common(p)
-    p.add_argument("--refine-config", default=None,
-                   help="YAML file of RefineConfig fields (default: RefineConfig's defaults)")
-    p.add_argument("--gt", default=None, help="ground truth (.npy/.txt 0/1 per full vertex, .map, .baryc_gt)")
-    p.add_argument("--threshold", type=float, default=0.5, help="network probability threshold (default 0.5)")
-    p.add_argument("--mask-rule", choices=MASK_RULES, default=DEFAULT.mask_rule,
-                   help=f"network probability -> mask: threshold (>= --threshold) or expected_iou (default "
-                        f"{DEFAULT.mask_rule})")
-    p.add_argument("--union", action=argparse.BooleanOptionalAction, default=DEFAULT.union,
-                   help=f"final region = refined region together with the initial mask (default {DEFAULT.union})")
-    p.add_argument("--force", action="store_true", help=FORCE_HELP)
-    p.add_argument("--up", choices=["z", "y"], default="z", help="up axis for the picture")
-    p.add_argument("--max-area-ratio", type=float, default=1.1,
-                   help="refuse a partial whose area exceeds this multiple of the full shape's (default 1.1)")
-    p.add_argument("--threads", type=int, default=None, help="onnxruntime intra-op threads")
-    p.add_argument("--partial-scale", type=float, default=1.0, metavar="FACTOR",
-                   help="multiply the partial's coordinates by FACTOR before everything else (a partial in other "
-                        "units, e.g. 0.001 for millimetres against metres; the file is not changed)")
-    p.set_defaults(func=_localize_cmd)
-    d = sub.add_parser("demo", help="localize a synthetic pair with the shipped model; print IoU, write a PNG")
-    d.add_argument("--out", default="mmpartial-demo",
-                   help="output folder (default ./mmpartial-demo); absent, empty or an earlier demo's, or use --force")
-    d.add_argument("--seed", type=int, default=0)
-    d.add_argument("--n-vertices", type=int, default=2000, help="about how many vertices the full shape has")
-    d.add_argument("--force", action="store_true", help=FORCE_HELP)
-    _common(d)
-    d.set_defaults(func=_demo_cmd)

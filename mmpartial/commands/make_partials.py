@@ -16,6 +16,10 @@ import json
 import sys
 from pathlib import Path
 
+from ..data.pairs import write_pairs
+from ..data.partiality import KINDS, PartialityError, PartialitySettings, make_partial
+from ..io import read_mesh
+
 
 def _pair(text: str, cast=float):
     parts = [cast(x) for x in text.split(",")]
@@ -24,11 +28,7 @@ def _pair(text: str, cast=float):
     return tuple(parts)
 
 
-def _run(args) -> int:
-    from ..io import read_mesh
-    from .pairs import write_pairs
-    from .partiality import KINDS, PartialityError, PartialitySettings, make_partial
-
+def run(args) -> int:
     out = Path(args.out)
     if out.exists() and any(out.iterdir()) and not args.force:
         print(f"mmpartial make-partials: error: {out}: already exists and is not empty (use --force to add "
@@ -78,4 +78,4 @@ def register(sub) -> None:
     p.add_argument("--n-vertices", default="500,3000", help="LOW,HIGH vertex count of each partial")
     p.add_argument("--scale", default=None, help="LOW,HIGH log-uniform rescale of each partial (default none)")
     p.add_argument("--force", action="store_true", help="write into a non-empty folder")
-    p.set_defaults(func=_run)
+    p.set_defaults(func=run)
