@@ -133,6 +133,16 @@ def test_train_py_runs_a_fold_end_to_end_on_the_synthetic_benchmark(tmp_path):
                    capture_output=True, timeout=900)
     report = json.loads((tmp_path / "runs/fold0/report.json").read_text())
     assert report["global_step"] == 3 * report["n_train"] and report["resumed_from"].endswith("last.ckpt")
+    # the exported checkpoint carries the recipe, plain-dict data settings and the training-set stamp
+    from mmpartial.inference import load_checkpoint
+    from mmpartial.models.training import load_settings, summarize
+
+    _, settings, info = load_checkpoint(tmp_path / "ck/fold0.ckpt")
+    assert (settings.n_full, settings.k) == (500, 24) and info["recipe"].startswith("python train.py --config")
+    assert info["training_set"] and report["config"]["recipe"] == info["recipe"]
+    summary = summarize(load_settings(cmd[3], cmd[cmd.index("--no-progress") + 1:]), folds=(0,),
+                        out_path=tmp_path / "summary.json", baseline_draws=1)
+    assert summary["folds"]["0"]["mean_iou"] == pytest.approx(report["mean_iou"], abs=1e-6)
 
 
 def test_fold_split_all_trains_on_everything():
