@@ -28,9 +28,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "reports" / "refinement"))
 
-from experiments import corrupt, default_root, select_names  # noqa: E402
+from experiments.refinement import corrupt, default_root, select_names  # noqa: E402
 from mmpartial import scores  # noqa: E402
 from mmpartial.align import RefineConfig, Refiner, multistart, x_from_mask  # noqa: E402
 from mmpartial.data.shrec16 import load_sample  # noqa: E402

@@ -11,7 +11,7 @@ bool:
   geodesic-like balls (edge-length Dijkstra, :func:`mmpartial.graph.grow_ball`) around a vertex
   drawn by mass, the first inside the region, the second outside it (paths stay on their side).
 
-Used by ``mmpartial.evaluation`` (``--init gt-corrupt``) and ``reports/refinement/experiments.py``.
+Used by ``mmpartial.evaluation`` (``--init gt-corrupt``) and ``experiments/refinement.py``.
 """
 from __future__ import annotations
 

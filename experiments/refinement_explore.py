@@ -1,7 +1,7 @@
 """Exploratory comparison of refinement settings on a few SHREC'16 shapes (used to pick defaults
 before the committed experiments; see docs/refinement.md, "How the defaults were chosen").
 
-    python reports/refinement/explore.py cuts_cat_shape_4,cuts_david_shape_7,cuts_dog_shape_1 '{"area_weight": 0}' erode3,dilate3
+    python experiments/refinement_explore.py cuts_cat_shape_4,cuts_david_shape_7,cuts_dog_shape_1 '{"area_weight": 0}' erode3,dilate3
 
 Args: comma-separated names, a JSON dict of RefineConfig overrides, comma-separated inits
 (gt, erode3, dilate3). Prints initial -> refined IoU, region area / GT area, cost, time and the
@@ -14,17 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from mmpartial.align import RefineConfig, Refiner, x_from_mask  # noqa: E402
+from mmpartial.data.corrupt import corrupt_gt  # noqa: E402
 from mmpartial.data.shrec16 import load_sample  # noqa: E402
-from mmpartial.operators import lumped_mass, vertex_adjacency  # noqa: E402
+from mmpartial.operators import lumped_mass  # noqa: E402
+from mmpartial.scores import iou  # noqa: E402
 
-DATA = os.environ.get("MMPARTIAL_DATA", str(Path(__file__).resolve().parents[3] / "shared" / "data"))
+DATA = os.environ.get("MMPARTIAL_DATA", str(Path(__file__).resolve().parents[2] / "shared" / "data"))
 ROOT = os.path.join(DATA, "shrec16")
-
-
-def iou(a, b, m):
-    return (m * (a & b)).sum() / (m * (a | b)).sum()
 
 
 def main():
@@ -35,21 +33,10 @@ def main():
     for name in names:
         s = load_sample(ROOT, name)
         mass = lumped_mass(s.full.V, s.full.F)
-        adj = vertex_adjacency(s.full.F, s.full.n_vertices)
-
-        def erode(m, r):
-            for _ in range(r):
-                m = m & ~((adj @ (~m).astype(float)) > 0)
-            return m
-
-        def dilate(m, r):
-            for _ in range(r):
-                m = m | ((adj @ m.astype(float)) > 0)
-            return m
-
         cfg = RefineConfig(**over)
         r = Refiner(s.partial, s.full, cfg)
-        inits = {"gt": s.gt_full, "erode3": erode(s.gt_full, 3), "dilate3": dilate(s.gt_full, 3)}
+        inits = {"gt": s.gt_full, **{f"{kind}3": corrupt_gt(s.gt_full, s.full.V, s.full.F, mass, kind, rings=3)
+                                     for kind in ("erode", "dilate")}}
         for label in labels:
             init = inits[label]
             x0 = x_from_mask(r.work.mask_to_work(init), cfg.x_in, cfg.x_out)

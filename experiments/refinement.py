@@ -1,17 +1,18 @@
 """Refinement experiments on SHREC'16 CUTS: corrupted ground truth (acceptance 2), axiomatic
-multi-start (acceptance 3), mask-rule tuning on training folds, summary and pictures.
+multi-start (acceptance 3), mask-rule tuning on training folds, summary and pictures
+(``summary`` writes ``reports/refinement/summary.json``, ``pictures`` ``reports/refinement/*.png``).
 
 Every run appends one JSON line to ``<out>/runs.jsonl`` and stores the saturated potential mapped
 to full resolution (``u_full``) in ``<out>/u/<tag>.npz``, so the potential -> mask rule can be tuned
 afterwards (on training folds only) and applied to test-fold runs without re-optimising.
 
-    python reports/refinement/experiments.py corrupt --fold 0 --out /tmp/refine_runs
-    python reports/refinement/experiments.py corrupt --train-of 0 --per-class 2 --out /tmp/refine_runs
-    python reports/refinement/experiments.py multistart --fold 0 --mode dual --out /tmp/refine_runs
-    python reports/refinement/experiments.py tune --objective min_improvement --grid fine \
+    python experiments/refinement.py corrupt --fold 0 --out /tmp/refine_runs
+    python experiments/refinement.py corrupt --train-of 0 --per-class 2 --out /tmp/refine_runs
+    python experiments/refinement.py multistart --fold 0 --mode dual --out /tmp/refine_runs
+    python experiments/refinement.py tune --objective min_improvement --grid fine \
         --rule-file rule_min_improvement.json --out /tmp/refine_runs
-    python reports/refinement/experiments.py summary --rule-file rule_min_improvement.json --out /tmp/refine_runs
-    python reports/refinement/experiments.py pictures --out /tmp/refine_runs
+    python experiments/refinement.py summary --rule-file rule_min_improvement.json --out /tmp/refine_runs
+    python experiments/refinement.py pictures --out /tmp/refine_runs
 
 (root: ``--root``, default ``$MMPARTIAL_DATA/shrec16`` or ``../shared/data/shrec16``.)
 """
@@ -27,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from mmpartial.align import RefineConfig, Refiner, cleanup_mask, multistart, x_from_mask  # noqa: E402
@@ -37,7 +38,7 @@ from mmpartial.data.shrec16 import list_cuts, load_sample  # noqa: E402
 from mmpartial import scores  # noqa: E402
 from mmpartial.settings import load  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
+REPORT = REPO / "reports" / "refinement"  # summary.json and the PNGs (the runs go to --out)
 CORRUPTIONS = ("erode3", "dilate3", "blob20")
 _CORRUPTION_ARGS = {"erode3": {"kind": "erode", "rings": 3}, "dilate3": {"kind": "dilate", "rings": 3},
                     "blob20": {"kind": "blob", "fraction": 0.2}}
@@ -261,7 +262,7 @@ def cmd_summary(args):
     tuned = (best["threshold"], best["min_component"], best["rings"])
     cfg = load(RefineConfig, args.config)
     untuned = UNTUNED_RULE
-    summary = {"command": "python reports/refinement/experiments.py {corrupt,multistart,tune,summary} "
+    summary = {"command": "python experiments/refinement.py {corrupt,multistart,tune,summary} "
                           "(see docs/refinement.md)",
                "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count()},
                "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(cfg).items()},
@@ -340,7 +341,7 @@ def cmd_summary(args):
                                   "all_ones_mean_iou": _mean([r["all_ones_iou"] for r in rs]),
                                   "random_region_mean_iou": _mean([r["random_region_iou"] for r in rs])}
     summary["multistart"] = ms
-    dest = HERE / "summary.json"
+    dest = REPORT / "summary.json"
     dest.write_text(json.dumps(summary, indent=1))
     print(json.dumps({k: summary[k] for k in ("corrupted_ground_truth", "multistart")}, indent=1))
 
@@ -370,7 +371,7 @@ def cmd_pictures(args):
         th, mc, rings = ((rule["threshold"], rule["min_component"], rule["rings"]) if rule else (0.5, 0.1, 0))
         refined = cleanup_mask(u < th, s.full.F, mass, mc, rings)
         V, F = s.full.V, s.full.F
-        path = HERE / f"{name}_{kind}.png"
+        path = REPORT / f"{name}_{kind}.png"
         render_masks(path, [
             (V, F, init, f"initial ({kind}) IoU {scores.iou(init, s.gt_full, mass):.2f}"),
             (V, F, refined, f"refined IoU {scores.iou(refined, s.gt_full, mass):.2f}"),
