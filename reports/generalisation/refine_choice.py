@@ -136,7 +136,12 @@ def main(argv=None) -> int:
               "split": a.split, "chosen_on": "training-side validation pairs only (no test draw, no held-out subject)",
               "summary": summarize(rows)}
     m = result["summary"]
-    result["chosen"] = max(list(SETTINGS) + ["min_cost", "min_cost_of_network_zoomout"], key=lambda k: m[k])
+    scores = {k: m[k] for k in list(SETTINGS) + ["min_cost", "min_cost_of_network_zoomout"]}
+    if m.get("with_default_pipeline", {}).get("n") == m["n"]:  # the default on every pair: it competes too
+        scores["default"] = m["with_default_pipeline"]["default"]
+    result["chosen"] = max(scores, key=scores.get)
+    result["note"] = ("all-ones is higher than every method on this subset (baselines are reported, not chosen); "
+                      "the default pipeline was adopted on the larger mask-rule validation (mask_rules.json)")
     (OUT / "refine_choice.json").write_text(json.dumps(result, indent=1))
     (OUT / "refine_choice_per_shape.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
     print({k: round(v, 3) for k, v in m.items() if isinstance(v, float)}, "chosen:", result["chosen"])
