@@ -230,17 +230,6 @@ def spectra(mesh, k: int = DEFAULT_K, alpha: float = DEFAULT_ALPHA, eps: float =
     return shape.eigenvalues(k, "lbo", alpha, bc), shape.eigenvalues(k, "si", alpha, bc)
 
 
-def lbo_spectrum(mesh, k: int = DEFAULT_K, bc: str = "neumann", cache=None) -> np.ndarray:
-    """(k,) normalised LBO spectrum (single-metric ShapeDNA descriptor)."""
-    return SpectralShape(_mesh_of(mesh), cache=cache).descriptor(k, "lbo", 0.0, bc)
-
-
-def si_spectrum(mesh, k: int = DEFAULT_K, alpha: float = DEFAULT_ALPHA, eps: float = DEFAULT_EPS,
-                bc: str = "neumann", cache=None) -> np.ndarray:
-    """(k,) normalised SI-LBO spectrum (single-metric descriptor)."""
-    return SpectralShape(_mesh_of(mesh), eps, cache).descriptor(k, "si", alpha, bc)
-
-
 def dual_spectrum(mesh, k: int = DEFAULT_K, alpha: float = DEFAULT_ALPHA, eps: float = DEFAULT_EPS,
                   bc: str = "neumann", cache=None) -> np.ndarray:
     """(2k,) normalised LBO spectrum followed by normalised SI-LBO spectrum (paper §4.1)."""

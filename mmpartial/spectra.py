@@ -667,8 +667,3 @@ class HamiltonianSolver:
             return eigs_free(Hff, self.mff, self.k, sigma, self.tol, "cholespy")
         order = np.argsort(evals)
         return evals[order], X[:, order]
-
-
-def hamiltonian_spectrum(W, mass, v, k: int, pinned=None, tol: float = 1e-8):
-    """One-shot Hamiltonian solve: evals (k,), evecs (n, k)."""
-    return generalized_eigs(W, mass, k, pinned=pinned, potential=v, tol=tol)
