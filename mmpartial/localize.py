@@ -376,10 +376,46 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
         extra_files: {relative name: source file} copied into the output folder with the outputs.
         extra_summary: entries added to ``summary.json``.
     """
-    from .io import read_mesh, write_ply
-    from .viz import MASK_COLORS
-
     refine = PipelineConfig.default_refine(init) if refine is None else refine
+    partial_scale = _check_options(refine, init, partial_scale)
+    out = resolve_out(out)
+    _prepare_out(out, force, reusable)
+    stages = Stages(4 if init == "network" or refine == "zoomout" else 3, quiet)
+    caught = []
+    partial, full, original = stages.run("read and validate meshes", _read_pair, partial_path, full_path,
+                                         partial_scale, caught)
+    ratio = check_pair(partial, full, max_area_ratio)
+    gt_mask = None if gt is None else _ground_truth(gt, partial, full)
+    if init == "network" or refine == "zoomout":
+        initializer = stages.run("load the network", _initializer, initializer, model, cache, threshold, threads)
+        caught.extend(training_set_notes(getattr(initializer, "info", None) or {}, original, full))
+    config = _pipeline_config(init, refine, mask_rule, union, threshold, max_area_ratio, refine_config,
+                              refine_overrides)
+    what = f"localise: {init} initialisation, {'no refinement' if refine == 'off' else refine + ' refinement'}"
+    r = stages.run(what, localize_pair, partial, full, config, initializer)
+    caught.extend(r.notes)
+    if not r.mask.any():
+        raise LocalizeError(f"empty result: no vertex of {full.path or full.name} was assigned to the region "
+                            f"(refine={refine}, threshold={threshold}); nothing written")
+    summary = _summary(command, partial, full, r, config, initializer, partial_scale, ratio, caught)
+    summary.update(extra_summary or {})
+    if gt_mask is not None:
+        scores = _gt_summary(r, full, gt_mask)
+        summary.setdefault("baselines", scores.pop("baselines"))  # the demo gives its own (more draws)
+        summary.update(scores)
+    try:
+        stages.run("write outputs", _write_outputs, out, partial, full, r, gt_mask, summary, stages, up, extra_files,
+                   force, reusable)
+        summary["stage_seconds"] = dict(stages.seconds)
+        summary["total_seconds"] = float(sum(stages.seconds.values()))
+        write_json(out / "summary.json", summary)
+    except OSError as exc:
+        raise _os_error(exc, "write the outputs", out) from exc
+    return summary
+
+
+def _check_options(refine: str, init: str, partial_scale) -> float:
+    """Refuse unknown or incompatible options; returns ``partial_scale`` as a float."""
     if refine not in REFINE_CHOICES:
         raise LocalizeError(f"refine must be one of {REFINE_CHOICES}, got {refine!r}")
     if init not in INIT_CHOICES:
@@ -392,116 +428,112 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
         raise LocalizeError(f"--partial-scale must be a number, got {partial_scale!r}") from None
     if not (np.isfinite(partial_scale) and partial_scale > 0):
         raise LocalizeError(f"--partial-scale must be a positive finite number, got {partial_scale!r}")
-    out = resolve_out(out)
-    _prepare_out(out, force, reusable)
-    stages = Stages(4 if init == "network" or refine == "zoomout" else 3, quiet)
-    caught, originals = [], {}
+    return partial_scale
 
-    def read_both():
-        with warnings.catch_warnings(record=True) as w:
-            warnings.simplefilter("always")
-            meshes = [p if isinstance(p, Mesh) else read_mesh(p) for p in (partial_path, full_path)]
-        caught.extend(str(x.message) for x in w)
-        originals["partial"] = meshes[0]  # as read: what a model's training-set hash would match
-        if partial_scale != 1.0:  # before everything else; the file itself is not rewritten
-            meshes[0] = dataclasses.replace(meshes[0], V=meshes[0].V * partial_scale)
-        return meshes
 
-    partial, full = stages.run("read and validate meshes", read_both)
-    ratio = check_pair(partial, full, max_area_ratio)
-    gt_mask = None
-    if gt is not None:
-        gt_mask = np.asarray(gt, bool) if isinstance(gt, np.ndarray) else load_gt(gt, partial, full)
-        if gt_mask.shape != (full.n_vertices,):
-            raise LocalizeError(f"ground truth has shape {gt_mask.shape}, expected ({full.n_vertices},)")
-    if init == "network" or refine == "zoomout":
-        initializer = stages.run("load the network", _initializer, initializer, model, cache, threshold, threads)
-        caught.extend(training_set_notes(getattr(initializer, "info", None) or {}, originals["partial"], full))
+def _read_pair(partial_path, full_path, partial_scale: float, caught: list):
+    """(partial, full, partial as read): meshes (or Mesh objects) read and validated, their warnings
+    appended to ``caught``; the partial multiplied by ``partial_scale`` (the file is not rewritten).
+    The partial as read is what a model's training-set hash would match."""
+    from .io import read_mesh
+
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        partial, full = [p if isinstance(p, Mesh) else read_mesh(p) for p in (partial_path, full_path)]
+    caught.extend(str(x.message) for x in w)
+    scaled = partial if partial_scale == 1.0 else dataclasses.replace(partial, V=partial.V * partial_scale)
+    return scaled, full, partial
+
+
+def _ground_truth(gt, partial: Mesh, full: Mesh) -> np.ndarray:
+    gt_mask = np.asarray(gt, bool) if isinstance(gt, np.ndarray) else load_gt(gt, partial, full)
+    if gt_mask.shape != (full.n_vertices,):
+        raise LocalizeError(f"ground truth has shape {gt_mask.shape}, expected ({full.n_vertices},)")
+    return gt_mask
+
+
+def _pipeline_config(init, refine, mask_rule, union, threshold, max_area_ratio, refine_config,
+                     refine_overrides) -> PipelineConfig:
     from .align import RefineConfig  # torch: imported only when localizing
 
     try:
         refinement = None if refine not in ("dual", "lbo", "si") else \
             load(RefineConfig, refine_config, {**(refine_overrides or {}), "mode": refine})
-        config = PipelineConfig(init=init, refine=refine, mask_rule=mask_rule, union=union, threshold=threshold,
-                                max_area_ratio=max_area_ratio, refinement=refinement)
+        return PipelineConfig(init=init, refine=refine, mask_rule=mask_rule, union=union, threshold=threshold,
+                              max_area_ratio=max_area_ratio, refinement=refinement)
     except ValueError as exc:
         raise LocalizeError(str(exc)) from exc
-    what = f"localise: {init} initialisation, {'no refinement' if refine == 'off' else refine + ' refinement'}"
-    r = stages.run(what, localize_pair, partial, full, config, initializer)
-    caught.extend(r.notes)
-    res, init_mask, mask, quality = r.init, r.init_mask, r.mask, r.quality
-    ref = r.refined if refine in ("dual", "lbo", "si") else None
-    mass = lumped_mass(full.V, full.F)
-    scale = r.scale
-    if not mask.any():
-        raise LocalizeError(f"empty result: no vertex of {full.path or full.name} was assigned to the region "
-                            f"(refine={refine}, threshold={threshold}); nothing written")
 
-    summary = {
+
+def _fraction(mask, mass) -> float | None:
+    return None if mask is None else float(mass[mask].sum() / mass.sum())
+
+
+def _summary(command, partial, full, r, config, initializer, partial_scale, ratio, caught) -> dict:
+    """summary.json's entries for one localisation (before ground truth and output files)."""
+    mass = lumped_mass(full.V, full.F)
+    res, ref = r.init, (r.refined if config.refine in ("dual", "lbo", "si") else None)
+    return {
         "command": command, "partial": {"path": str(partial.path or partial.name), "n_vertices": partial.n_vertices,
                                         "n_faces": partial.n_faces, "area": mesh_area(partial)},
         "full": {"path": str(full.path or full.name), "n_vertices": full.n_vertices, "n_faces": full.n_faces,
                  "area": mesh_area(full)},
-        "normalisation": "both shapes scaled by c = 1/sqrt(area(full)) (full shape of unit area)", "scale": scale,
-        "partial_scale": partial_scale,
-        "partial_area_fraction": ratio,
-        "init": init,
-        "init_area_fraction": None if init_mask is None else float(mass[init_mask].sum() / mass.sum()),
-        "start_area_fraction": None if r.start is None else float(mass[r.start].sum() / mass.sum()),
-        "area_fraction": float(mass[mask].sum() / mass.sum()),
-        "model": _model_summary(getattr(initializer, "info", None)), "mask_rule": mask_rule,
-        "union": union, "threshold": threshold, "refine": refine,
+        "normalisation": "both shapes scaled by c = 1/sqrt(area(full)) (full shape of unit area)", "scale": r.scale,
+        "partial_scale": partial_scale, "partial_area_fraction": ratio, "init": config.init,
+        "init_area_fraction": _fraction(r.init_mask, mass), "start_area_fraction": _fraction(r.start, mass),
+        "area_fraction": _fraction(r.mask, mass),
+        "model": _model_summary(getattr(initializer, "info", None)), "mask_rule": config.mask_rule,
+        "union": config.union, "threshold": config.threshold, "refine": config.refine,
         "refine_config": None if ref is None else ref.config,
         "refine_cost": None if ref is None else ref.cost, "refine_iterations": None if ref is None else ref.n_iter,
         "init_operator_seconds": None if res is None else res.operator_seconds,
         "init_network_seconds": None if res is None else res.network_seconds,
-        "pipeline_seconds": r.seconds,
-        "warnings": caught,
+        "pipeline_seconds": r.seconds, "warnings": caught,
     }
-    summary.update(extra_summary or {})
-    if gt_mask is not None:
-        summary["gt_area_fraction"] = float(mass[gt_mask].sum() / mass.sum())
-        summary["init_scores"] = None if res is None else _scores(res.mask, gt_mask, mass)
-        summary.update(_scores(mask, gt_mask, mass))
-        from .scores import trivial_baselines
 
-        b = trivial_baselines(gt_mask, mass=mass, F=full.F, V=full.V)
-        summary.setdefault("baselines", {"all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"]})
 
-    def write():
-        tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
-        if tmp.exists():  # our own leftover (same process id)
-            shutil.rmtree(tmp)
-        tmp.mkdir(parents=True)
-        try:
-            colors = np.where(mask[:, None], np.array(MASK_COLORS[True]), np.array(MASK_COLORS[False]))
-            write_ply(tmp / "mask.ply", full.V, full.F, colors=colors, quality=quality)
-            np.save(tmp / "mask.npy", mask)
-            title = f"{Path(str(partial.path or partial.name)).name} in {Path(str(full.path or full.name)).name}"
-            if gt_mask is not None:
-                title += f"  (IoU {summary['iou']:.3f})"
-            render_view(tmp / "view.png", partial, full, mask, gt_mask, up=up, title=title)
-            files = list(OUTPUT_FILES)
-            for name, src in (extra_files or {}).items():
-                (tmp / name).parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(src, tmp / name)
-                files.append(str(name))
-            summary["stage_seconds"] = dict(stages.seconds)
-            summary["files"] = files
-            (tmp / "summary.json").write_text(json.dumps(summary, indent=1))
-            _commit(tmp, out, force, reusable)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
+def _gt_summary(r, full: Mesh, gt_mask: np.ndarray) -> dict:
+    """Scores of the final and initial masks against the ground truth, and the trivial baselines."""
+    from .scores import trivial_baselines
 
+    mass = lumped_mass(full.V, full.F)
+    b = trivial_baselines(gt_mask, mass=mass, F=full.F, V=full.V)
+    return {"gt_area_fraction": _fraction(gt_mask, mass),
+            "init_scores": None if r.init is None else _scores(r.init.mask, gt_mask, mass),
+            **_scores(r.mask, gt_mask, mass),
+            "baselines": {"all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"]}}
+
+
+def _write_outputs(out: Path, partial, full, r, gt_mask, summary, stages, up, extra_files, force, reusable) -> None:
+    """mask.ply, mask.npy, view.png, summary.json (+ extra files) into a hidden folder beside ``out``,
+    then moved in (:func:`_commit`)."""
+    from .io import write_ply
+    from .viz import MASK_COLORS
+
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    if tmp.exists():  # our own leftover (same process id)
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
     try:
-        stages.run("write outputs", write)
+        colors = np.where(r.mask[:, None], np.array(MASK_COLORS[True]), np.array(MASK_COLORS[False]))
+        write_ply(tmp / "mask.ply", full.V, full.F, colors=colors, quality=r.quality)
+        np.save(tmp / "mask.npy", r.mask)
+        title = f"{Path(str(partial.path or partial.name)).name} in {Path(str(full.path or full.name)).name}"
+        if gt_mask is not None:
+            title += f"  (IoU {summary['iou']:.3f})"
+        render_view(tmp / "view.png", partial, full, r.mask, gt_mask, up=up, title=title)
+        files = list(OUTPUT_FILES)
+        for name, src in (extra_files or {}).items():
+            (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, tmp / name)
+            files.append(str(name))
         summary["stage_seconds"] = dict(stages.seconds)
-        summary["total_seconds"] = float(sum(stages.seconds.values()))
-        write_json(out / "summary.json", summary)
-    except OSError as exc:
-        raise _os_error(exc, "write the outputs", out) from exc
-    return summary
+        summary["files"] = files
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=1))
+        _commit(tmp, out, force, reusable)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
 # ----------------------------------------------------------------------------- demo
