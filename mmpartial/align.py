@@ -68,6 +68,10 @@ class WorkShape:
     def mask_to_work(self, mask: np.ndarray) -> np.ndarray:
         return mask.copy() if self.decimation is None else self.decimation.mask_to_coarse(mask)
 
+    def values_to_work(self, values: np.ndarray) -> np.ndarray:
+        """(n_full,) values on the original vertices -> (n_work,) (barycentric interpolation)."""
+        return values.copy() if self.decimation is None else self.decimation.to_fine.interpolate(values)
+
     def values_to_full(self, values: np.ndarray) -> np.ndarray:
         return values.copy() if self.decimation is None else self.decimation.to_coarse.interpolate(values)
 
@@ -120,6 +124,7 @@ class DualSpectralAlignment(torch.nn.Module):
         super().__init__()
         self.area_weight = float(area_weight)
         self.area = area
+        self.prior_weight, self.prior_u = 0.0, None  # set_prior
         if self.area_weight > 0 and not (area and area > 0):
             raise ValueError("area_weight > 0 needs the partial's area")
         self.register_buffer("mass", torch.tensor(bundle.mass, dtype=dtype, device=device))
@@ -164,7 +169,20 @@ class DualSpectralAlignment(torch.nn.Module):
             x = self.x if x is None else x
             region_area = torch.sum(self.mass * 0.5 * (1.0 - torch.tanh(x)))
             cost = cost + self.area_weight * (region_area / self.area - 1.0) ** 2
+        if self.prior_weight > 0:
+            x = self.x if x is None else x
+            u = 0.5 * (torch.tanh(x) + 1.0)
+            cost = cost + self.prior_weight * torch.sum(self.mass * (u - self.prior_u) ** 2) / torch.sum(self.mass)
         return cost
+
+    def set_prior(self, u0: np.ndarray, weight: float) -> None:
+        """Add ``weight * mean_A (u - u0)^2`` to the cost: u0 (n,) in [0, 1] the saturated potential
+        to stay near (``1 - p`` for a network probability ``p``; 0 inside the region)."""
+        u0 = np.asarray(u0, dtype=np.float64)
+        if u0.shape != tuple(self.x.shape):
+            raise ValueError(f"prior has shape {u0.shape}, expected {tuple(self.x.shape)}")
+        self.prior_u = torch.tensor(np.clip(u0, 0.0, 1.0), dtype=self.x.dtype, device=self.x.device)
+        self.prior_weight = float(weight)
 
     def eigen_seconds(self) -> float:
         return sum(s.seconds for s in self.solvers.values())
@@ -417,12 +435,14 @@ class Refiner:
 
 
 def refine(partial: Mesh, full: Mesh, init_mask: np.ndarray, config: RefineConfig | None = None,
-           gt_mask: np.ndarray | None = None) -> RefineResult:
+           gt_mask: np.ndarray | None = None, prob: np.ndarray | None = None) -> RefineResult:
     """Refine an initial mask (n_full,) bool on ``full`` into the region that ``partial`` is.
 
-    The mask is moved to the working resolution, x starts at ``x_in`` on it and ``x_out`` off it.
-    ``gt_mask`` (n_full,) bool, for evaluation only: its cost is reported as ``gt_mask_cost`` and
-    never used by the refinement.
+    The mask is moved to the working resolution, x starts at ``x_in`` on it and ``x_out`` off it
+    (``start="probability"``: a blend by ``prob``). ``prob`` (n_full,) in [0, 1]: the network's
+    probability, for ``start="probability"`` and the prior (``prior_weight``). ``gt_mask`` (n_full,)
+    bool, for evaluation only: its cost is reported as ``gt_mask_cost`` and never used by the
+    refinement.
     """
     init_mask = np.asarray(init_mask, dtype=bool)
     if init_mask.shape != (full.n_vertices,):
@@ -432,7 +452,15 @@ def refine(partial: Mesh, full: Mesh, init_mask: np.ndarray, config: RefineConfi
         raise ValueError("init mask is empty")
     r = Refiner(partial, full, config)
     work_mask = r.work.mask_to_work(init_mask)
-    x0 = x_from_mask(work_mask, r.cfg.x_in, r.cfg.x_out)
+    soft = None
+    if r.cfg.start == "probability" or r.cfg.prior_weight > 0:
+        if prob is None or np.shape(prob) != (full.n_vertices,):
+            raise ValueError(f"start={r.cfg.start!r} / prior_weight={r.cfg.prior_weight} need the network's "
+                             f"probability, one per vertex of {full.name}")
+        soft = np.clip(r.work.values_to_work(np.asarray(prob, dtype=np.float64)), 0.0, 1.0)
+    x0 = x_from_mask(work_mask, r.cfg.x_in, r.cfg.x_out, soft=soft if r.cfg.start == "probability" else None)
+    if r.cfg.prior_weight > 0:
+        r.module.set_prior(1.0 - soft, r.cfg.prior_weight)
     free = r.band(work_mask)
     if free is not None:
         # frozen means decided: fully inside (potential ~0) or fully outside (the whole barrier)

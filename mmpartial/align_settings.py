@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 MODES = ("dual", "lbo", "si")
 OPTIMIZERS = ("trust-krylov", "trust-ncg", "lbfgs", "adam")
+STARTS = ("mask", "probability")
 
 
 @dataclass
@@ -45,6 +46,10 @@ class RefineConfig:
     band: when set, only the potential within ``band * sqrt(partial area)`` (edge-path length) of
         the initial mask's boundary moves; the rest keeps its initial value (a trust region around a
         learned mask; None: everything moves).
+    start: "mask" (x at ``x_in`` / ``x_out`` on / off the initial mask) or "probability" (a blend by
+        the network's probability, :func:`mmpartial.align.x_from_mask` with ``soft``; needs one).
+    prior_weight: weight of the optional prior ``w * mean_A (u - (1 - p))^2`` that keeps the
+        saturated potential near the network's probability ``p`` (0 disables it; needs ``p``).
     alpha, eps: SI metric.
     """
 
@@ -77,6 +82,8 @@ class RefineConfig:
     area_weight: float = 1.0
     safeguard: bool = False
     band: float | None = None
+    start: str = "mask"
+    prior_weight: float = 0.0
     alpha: float = 0.33
     eps: float = 1e-8
     n_jobs: int = 1
@@ -95,6 +102,10 @@ class RefineConfig:
         if self.stall_window is not None and (int(self.stall_window) < 1 or not self.stall_rtol >= 0):
             raise ValueError(f"need stall_window >= 1 (or None) and stall_rtol >= 0, got {self.stall_window}, "
                              f"{self.stall_rtol}")
+        if self.start not in STARTS:
+            raise ValueError(f"start must be one of {STARTS}, got {self.start!r}")
+        if not self.prior_weight >= 0:
+            raise ValueError(f"prior_weight must be >= 0, got {self.prior_weight!r}")
         self.widths = tuple(self.widths)
 
     def metric_counts(self) -> dict:

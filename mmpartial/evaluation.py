@@ -73,6 +73,10 @@ BACKENDS = ("loky", "dask")
 CORRUPTIONS = ("dilate", "erode", "blob")
 
 
+# RefineConfig fields added after records were first written; absent from the settings key at their default
+LATER_REFINE_DEFAULTS = {"start": "mask", "prior_weight": 0.0}
+
+
 class EvalError(ValueError):
     """A setting or input the evaluation cannot use (says which and why)."""
 
@@ -268,7 +272,11 @@ def settings_key(cfg: EvalSettings) -> str:
         keep["zoomout"] = dataclasses.asdict(cfg.zoomout)
     elif cfg.refine != "off":
         # the resolved settings, so that an edited refine_config file is not taken for the old one
-        keep["refine_resolved"] = dataclasses.asdict(refine_config(cfg))
+        resolved = dataclasses.asdict(refine_config(cfg))
+        for k, v in LATER_REFINE_DEFAULTS.items():  # settings added later, at their default: keys unchanged
+            if resolved.get(k) == v:
+                resolved.pop(k)
+        keep["refine_resolved"] = resolved
     return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 

@@ -253,7 +253,7 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
 
         rc = config.refine_config()
         refined = multistart(partial_n, full_n, rc, gt_mask=gt_mask) if config.init == "multistart" else \
-            refine(partial_n, full_n, start, rc, gt_mask=gt_mask)
+            refine(partial_n, full_n, start, rc, gt_mask=gt_mask, prob=prob)
         mask, quality = refined.mask, 1.0 - refined.u_full
     seconds["refine"] = time.perf_counter() - t0
     if config.union and start is not None:

@@ -120,3 +120,23 @@ def test_union_keeps_the_initial_mask(sample):
     cfg = PipelineConfig(init="given", refine="dual", refinement=FAST, union=True)
     r = localize_pair(sample.partial, sample.full, cfg, init_mask=m)
     assert (r.mask >= m).all() and np.array_equal(r.mask, r.refined.mask | m)
+
+
+def test_probability_start_and_prior(sample):
+    """start="probability" with a 0/1 probability is about the mask start (the probability is
+    interpolated to the working mesh, so the boundary blurs); the prior needs a probability and
+    pulls the potential towards it."""
+    import dataclasses
+
+    from mmpartial.align import refine
+
+    m = sample.gt_full.copy()
+    a = refine(sample.partial, sample.full, m, FAST)
+    b = refine(sample.partial, sample.full, m, dataclasses.replace(FAST, start="probability"), prob=m.astype(float))
+    assert np.mean(a.mask == b.mask) > 0.98 and a.cost == pytest.approx(b.cost, rel=0.2)
+    with pytest.raises(ValueError, match="probability"):
+        refine(sample.partial, sample.full, m, dataclasses.replace(FAST, prior_weight=1.0))
+    c = refine(sample.partial, sample.full, m, dataclasses.replace(FAST, prior_weight=100.0), prob=m.astype(float))
+    assert np.mean(c.mask == m) >= np.mean(a.mask == m) - 1e-9  # a strong prior keeps the given region
+    with pytest.raises(ValueError, match="start"):
+        RefineConfig(start="blob")

@@ -34,3 +34,5 @@ eps: 1.0e-8
 n_jobs: 1
 safeguard: false      # keep the initial mask when the refined one does not lower the binary-mask cost (measured: docs/end_to_end.md)
 band: null            # trust region: only the potential within band * sqrt(partial area) of the initial boundary moves (null: off)
+start: mask           # mask | probability: x starts from the binary initial mask or a blend by the network's probability
+prior_weight: 0.0     # w * mean_A (u - (1 - p))^2 keeps the potential near the network's probability (0: off)
