@@ -10,6 +10,8 @@ subjects; nothing of subject ``s``, no test draw), through :func:`mmpartial.pipe
 * ``zoomout``: the network's features + ZoomOut;
 * ``dual``: the dual-spectra refinement of the network mask (the shipped default until now);
 * ``zoomout+dual``: the dual-spectra refinement started from the ZoomOut mask (issue 13, item 4);
+* with ``--extra``: ``dual_soft`` (the dual refinement started from the network's probability) and
+  ``dual_prior`` (from the threshold mask, with the prior ``prior_weight`` 1 towards the probability);
 * ``default``: the default pipeline (expected-IoU mask ∪ ZoomOut, from dump_predictions.py) on the
   same pairs, for the comparison that chose it;
 * ``min_cost``: of these four masks, the one of lowest dual-spectra cost (``Refiner.mask_cost``: the
@@ -65,6 +67,27 @@ def run_pair(s, init) -> dict:
     return row
 
 
+EXTRA = ("dual_soft", "dual_prior")  # the network's probability as start / as a prior (weight 1, fixed beforehand)
+
+
+def run_extra(s, init) -> dict:
+    """The dual refinement from the network's probability: as the start (``start="probability"``)
+    and as a prior (``prior_weight`` 1, fixed before measuring; the threshold mask as start)."""
+    import dataclasses
+
+    from mmpartial.align import RefineConfig
+
+    mass = lumped_mass(s.full.V, s.full.F)
+    out = {}
+    for name, rc in (("dual_soft", RefineConfig(start="probability")), ("dual_prior", RefineConfig(prior_weight=1.0))):
+        t0 = time.perf_counter()
+        r = localize_pair(s.partial, s.full, PipelineConfig(refine="dual", mask_rule="threshold", union=False,
+                                                            refinement=dataclasses.replace(rc, mode="dual")),
+                          initializer=init)
+        out[name], out[f"{name}_s"] = iou(r.mask, s.gt_full, mass), time.perf_counter() - t0
+    return out
+
+
 def add_default(rows) -> list[dict]:
     """Each row with ``default``: the default pipeline's region (expected-IoU mask ∪ ZoomOut) on the
     same pair, from the network probabilities and ZoomOut masks of dump_predictions.py (same model,
@@ -100,6 +123,11 @@ def summarize(rows) -> dict:
     out["oracle"] = float(np.mean([max(r[k] for k in SETTINGS) for r in rows]))
     if with_default:
         out["with_default_pipeline"] = sub
+    with_extra = [r for r in rows if all(k in r for k in EXTRA)]
+    if with_extra:
+        out["with_probability_refinements"] = {
+            "n": len(with_extra), **{k: float(np.mean([r[k] for r in with_extra]))
+                                     for k in ("network", "dual", *EXTRA, "all_ones")}}
     return out
 
 
@@ -108,6 +136,7 @@ def main(argv=None) -> int:
     p.add_argument("--models", default="cat,david,horse,wolf")
     p.add_argument("--split", default="validation", choices=["validation"])
     p.add_argument("--per-model", type=int, default=None, help="at most this many pairs per model")
+    p.add_argument("--extra", action="store_true", help="also the dual refinement from the probability (EXTRA)")
     p.add_argument("--data", default=str(REPO.parent / "shared" / "data"))
     a = p.parse_args(argv)
     from validate import validation_sets
@@ -130,8 +159,20 @@ def main(argv=None) -> int:
             row = {"model": model, "name": s.name, "subject": s.cls, "kind": s.meta["kind"], **run_pair(s, init)}
             with log.open("a") as fh:
                 fh.write(json.dumps(row) + "\n")
+        if a.extra:
+            extra_log = runs / f"{a.split}_extra.jsonl"
+            have = {(r["model"], r["name"]) for r in map(json.loads, extra_log.open())} if extra_log.is_file() else set()
+            for s in samples:
+                if (model, s.name) in have:
+                    continue
+                with extra_log.open("a") as fh:
+                    fh.write(json.dumps({"model": model, "name": s.name, **run_extra(s, init)}) + "\n")
         print(model, "done", flush=True)
     rows = add_default([r for r in map(json.loads, log.open())])
+    extra_log = runs / f"{a.split}_extra.jsonl"
+    if extra_log.is_file():
+        extra = {(r["model"], r["name"]): r for r in map(json.loads, extra_log.open())}
+        rows = [{**r, **{k: v for k, v in extra.get((r["model"], r["name"]), {}).items() if k not in r}} for r in rows]
     result = {"command": "python reports/generalisation/refine_choice.py " + " ".join(argv or sys.argv[1:]),
               "split": a.split, "chosen_on": "training-side validation pairs only (no test draw, no held-out subject)",
               "summary": summarize(rows)}
