@@ -120,7 +120,8 @@ class _ScatterND:
 
 class _WithFeatures(torch.nn.Module):
     """The exported graph: logits first (what :meth:`OnnxInitializer.logits` asks for), then the
-    extractor features (for ZoomOut); onnxruntime computes only the outputs it is asked for."""
+    extractor features (for ZoomOut): intermediate values of the logits' computation, so exposing
+    them adds no work."""
 
     def __init__(self, net):
         super().__init__()
