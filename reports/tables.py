@@ -33,6 +33,8 @@ GEN_LABELS = {  # setting of reports/generalisation/summary.json -> README label
     "loso_dual": "leave-one-subject-out model + dual refinement (the previous default pipeline)",
     "loso_network_eiou": "leave-one-subject-out model, network alone, expected-IoU mask rule",
     "loso_zoomout_eiou_union": "leave-one-subject-out model, **the default pipeline** (expected-IoU mask ∪ ZoomOut)",
+    "loso_v2_network": "second recipe (WKS, 48 pairs/subject, 3 epochs), leave-one-subject-out, network alone",
+    "loso_v2_default": "second recipe, leave-one-subject-out, the default pipeline",
     "old_all_network": "previous default (`all.ckpt`, CUTS of all subjects), network alone",
     "shipped_network": "new default (all subjects' other draws and poses: not held out), network alone",
 }

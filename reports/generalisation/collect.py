@@ -34,6 +34,10 @@ SETTINGS = {
     "loso_zoomout_eiou_union": ("loso/{subject}/learned-zoomout-eiou-union",
                                 "leave-one-subject-out model + ZoomOut, together with the expected-IoU "
                                 "network mask (the new default pipeline)"),
+    "loso_v2_network": ("loso_v2/{subject}/learned-off",
+                        "leave-one-subject-out model, second recipe (WKS, 48 pairs, 3 epochs), network alone"),
+    "loso_v2_default": ("loso_v2/{subject}/learned-zoomout-eiou-union",
+                        "leave-one-subject-out model, second recipe, the default pipeline"),
     "old_all_network": ("ood-old/{subject}/learned-off",
                         "previous shipped model (all.ckpt, CUTS only; it trained on every subject's CUTS "
                         "partials, so this is not leave-one-subject-out), network alone"),
@@ -91,7 +95,7 @@ def validation_curves(runs_root: Path) -> dict:
     for metrics in sorted(runs_root.glob("**/foldall/version_0/metrics.csv")):
         rows = [r for r in csv.DictReader(metrics.open()) if r.get("val_iou")]
         name = str(metrics.relative_to(runs_root).parent.parent.parent)
-        if not name.startswith(("design/", "loso/train/", "train-engine")):
+        if not name.startswith(("design/", "loso/train/", "loso_v2/train/", "train-engine")):
             continue
         out[name] = [{"epoch": int(r["epoch"]), "val_iou": float(r["val_iou"])} for r in rows]
     return out
