@@ -134,9 +134,16 @@ def main(argv=None) -> int:
     (out / "per_shape.jsonl").write_text("\n".join(lines) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     curves_v = validation_curves(runs.parent)
+    best = {name: max(r["val_iou"] for r in rows) for name, rows in curves_v.items() if rows}
+    recipes = {}
+    for name, v in best.items():
+        if name.startswith(("loso/train/", "loso_v2/train/")):
+            recipes.setdefault(name.split("/")[0], []).append(v)
     (out / "validation_curves.json").write_text(json.dumps(
         {"note": "val_iou per epoch; design/*: procedural validation subjects (validation: synthetic); "
-                 "train-engine and loso/*: engine validation pairs of the training subjects (seed 1000)",
+                 "train-engine and loso*/*: engine validation pairs of the training subjects (seed 1000)",
+         "best_val_iou": best,
+         "mean_best_val_iou_per_recipe": {k: {"mean": float(np.mean(v)), "n": len(v)} for k, v in recipes.items()},
          "curves": curves_v}, indent=1))
     if curves:
         from mmpartial.scores import plot_cumulative_iou
