@@ -38,6 +38,8 @@ for s in $SUBJECTS; do
     --mask_rule expected_iou --union true --checkpoint runs/loso/ckpt/loso_$s.ckpt --name loso_$s \
     --out runs/eval/loso/$s/learned-zoomout-eiou-union --progress false
 done
+# 3c. the second leave-one-subject-out recipe (WKS, 48 pairs, 3 epochs), its network and default pipeline
+bash reports/generalisation/loso_v2.sh $SUBJECTS
 # 4. the synthetic benchmark with the default model (network alone and + ZoomOut)
 for refine in off zoomout; do
   # make_benchmark(seed=0) with its defaults: 3 classes x 2 poses x 2 partials, 2000 vertices
