@@ -133,20 +133,18 @@ class ZoomOutRefiner:
         if self.cfg.k_full_max > self.init.settings.k:
             raise ValueError(f"k_full_max {self.cfg.k_full_max} exceeds the network's eigenbasis ({self.init.settings.k})")
 
-    def features(self, tensors: dict):
-        """(feat_p (n_p, W), feat_f (n_f, W), prob_p (n_p,), prob_f (n_f,)) at working resolution."""
+    def run(self, partial: Mesh, full: Mesh, pair=None, features=None) -> ZoomOutResult:
+        """The ZoomOut region of ``partial`` on ``full``. ``pair``: the pair already prepared by the
+        initializer (:meth:`~mmpartial.inference.Initializer.prepare`), ``features``: its
+        ``features(pair.tensors)``, when the caller has them (the pipeline: one network pass)."""
+        from .data.groundtruth import region_from_image
         from .inference import sigmoid
 
-        fp, ff, lp, lf = self.init.features(tensors)
-        return fp, ff, sigmoid(lp), sigmoid(lf)
-
-    def run(self, partial: Mesh, full: Mesh) -> ZoomOutResult:
-        from .data.groundtruth import region_from_image
-
         t0 = time.perf_counter()
-        pair = self.init.prepare(partial, full)
+        pair = self.init.prepare(partial, full) if pair is None else pair
         dec_f, dec_p = pair.coarse_f, pair.coarse_p
-        fp, ff, _, pf = self.features(pair.tensors)
+        fp, ff, _, lf = self.init.features(pair.tensors) if features is None else features
+        pf = sigmoid(lf)
         t = pair.tensors
         evecs_f, evecs_p = t["evecs_f"].double().numpy(), t["evecs_p"].double().numpy()
         evals_f, evals_p = t["evals_f"].double().numpy(), t["evals_p"].double().numpy()

@@ -169,13 +169,22 @@ class Initializer:
             raise ModelError("this initializer has no working-resolution settings; give settings=")
         return prepare_pair(partial, full, self.settings, self.cache)
 
+    def _result(self, pair: PreparedPair, lp, lf, network_seconds: float) -> InitResult:
+        pf = (sigmoid(lf)[pair.fine_idx_f] * pair.fine_w_f).sum(axis=1)
+        pp = (sigmoid(lp)[pair.fine_idx_p] * pair.fine_w_p).sum(axis=1)
+        return InitResult(pf, pp, pf >= self.threshold, pair.seconds, network_seconds)
+
     def predict_prepared(self, pair: PreparedPair) -> InitResult:
         t0 = time.perf_counter()
         lp, lf = self.logits(pair.tensors)
-        dt = time.perf_counter() - t0
-        pf = (sigmoid(lf)[pair.fine_idx_f] * pair.fine_w_f).sum(axis=1)
-        pp = (sigmoid(lp)[pair.fine_idx_p] * pair.fine_w_p).sum(axis=1)
-        return InitResult(pf, pp, pf >= self.threshold, pair.seconds, dt)
+        return self._result(pair, lp, lf, time.perf_counter() - t0)
+
+    def predict_with_features(self, pair: PreparedPair):
+        """(InitResult, features) from one network pass: :meth:`predict_prepared` and :meth:`features`
+        together, for ZoomOut after the initial mask."""
+        t0 = time.perf_counter()
+        feats = self.features(pair.tensors)
+        return self._result(pair, feats[2], feats[3], time.perf_counter() - t0), feats
 
     def predict(self, partial: Mesh, full: Mesh) -> InitResult:
         """Probabilities on the original vertices of ``full`` (and ``partial``)."""

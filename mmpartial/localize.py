@@ -50,8 +50,7 @@ import numpy as np
 
 from .mesh import Mesh
 from .operators import lumped_mass
-from .pipeline import (MASK_RULES, PipelineConfig, PipelineError, area_ratio, fallback_mask,  # noqa: F401
-                       localize_pair, mesh_area)
+from .pipeline import PipelineConfig, PipelineError, area_ratio, localize_pair, mesh_area
 from .settings import load
 
 log = logging.getLogger(__name__)

@@ -167,12 +167,8 @@ def normalize_pair(partial: Mesh, full: Mesh):
     return dataclasses.replace(partial, V=partial.V * c), dataclasses.replace(full, V=full.V * c), float(c)
 
 
-def fallback_mask(prob: np.ndarray, mass: np.ndarray, fraction: float) -> np.ndarray:
-    """The highest-probability vertices holding ``fraction`` of the total mass (at least one)."""
-    return area_cut(prob, mass, fraction)
-
-
-def _initial(partial, full, config, initializer, init_mask):
+def _initial(partial, full, config, initializer, init_mask, mass):
+    """(InitResult or None, initial mask or None, (prepared pair, features) for ZoomOut or None)."""
     if config.init == "given":
         if init_mask is None:
             raise PipelineError("init 'given' needs init_mask")
@@ -180,13 +176,17 @@ def _initial(partial, full, config, initializer, init_mask):
         if m.shape != (full.n_vertices,):
             raise PipelineError(f"init_mask has shape {m.shape}, expected ({full.n_vertices},) for "
                                 f"{full.path or full.name}")
-        return None, m.copy()
+        return None, m.copy(), None
     if config.init == "multistart":
-        return None, None
+        return None, None, None
     if initializer is None:
         raise PipelineError("init 'network' needs an initializer (mmpartial.inference.make_initializer)")
+    if config.refine == "zoomout":  # one network pass gives the probabilities and ZoomOut's features
+        pair = initializer.prepare(partial, full)
+        res, feats = initializer.predict_with_features(pair)
+        return res, network_mask(res.prob_full, mass, config), (pair, feats)
     res = initializer.predict(partial, full)
-    return res, network_mask(res.prob_full, lumped_mass(full.V, full.F), config)
+    return res, network_mask(res.prob_full, mass, config), None
 
 
 def network_mask(prob: np.ndarray, mass: np.ndarray, config: PipelineConfig) -> np.ndarray:
@@ -196,7 +196,7 @@ def network_mask(prob: np.ndarray, mass: np.ndarray, config: PipelineConfig) -> 
     return np.asarray(prob >= config.threshold)
 
 
-def _zoomout(partial, full, config, initializer):
+def _zoomout(partial, full, config, initializer, prepared=None):
     from .fmaps import ZoomOutConfig, ZoomOutRefiner
     from .inference import ModelError
 
@@ -205,7 +205,8 @@ def _zoomout(partial, full, config, initializer):
     # the defaults are capped at the network's eigenbasis; explicit settings are used as given
     zc = config.zoomout if config.zoomout is not None else ZoomOutConfig().fitted(initializer.settings.k)
     try:
-        return ZoomOutRefiner(config=zc, initializer=initializer).run(partial, full)
+        pair, feats = prepared if prepared is not None else (None, None)
+        return ZoomOutRefiner(config=zc, initializer=initializer).run(partial, full, pair, feats)
     except ModelError:
         raise
     except ValueError as exc:
@@ -226,23 +227,23 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     config = config or PipelineConfig()
     ratio = area_ratio(partial, full, config.max_area_ratio)
     partial_n, full_n, c = normalize_pair(partial, full)
-    mass = lumped_mass(full_n.V, full_n.F)
+    mass = lumped_mass(full.V, full.F)  # vertex areas; every use is a fraction, so any unit
     notes, seconds = [], {}
     t0 = time.perf_counter()
-    res, first = _initial(partial, full, config, initializer, init_mask)
+    res, first, prepared = _initial(partial, full, config, initializer, init_mask, mass)
     seconds["init"] = time.perf_counter() - t0
     prob, start = (None if res is None else res.prob_full), first
     if start is not None and not start.any() and config.refine in SPECTRAL:
         if prob is None:
             raise PipelineError(f"the initial mask on {full.path or full.name} is empty")
-        start = fallback_mask(prob, mass, min(ratio, 1.0))
-        notes.append(f"network mask empty at threshold {config.threshold}: the refinement starts from the "
+        start = area_cut(prob, mass, min(ratio, 1.0))
+        notes.append(f"network mask empty (mask rule {config.mask_rule}): the refinement starts from the "
                      "top-probability region of the partial's area")
         log.warning(notes[-1])
     t0 = time.perf_counter()
     mask, quality, refined = start, prob, None
     if config.refine == "zoomout":
-        refined = _zoomout(partial, full, config, initializer)
+        refined = _zoomout(partial, full, config, initializer, prepared)
         if refined.mask.any():
             mask = refined.mask
         else:
