@@ -345,10 +345,10 @@ _INITIALIZERS: dict = {}
 
 
 def initializer_for(path, cfg: EvalSettings):
-    """One initializer per model file per process."""
+    """One initializer per model file and initializer setting (cache, threshold, threads) per process."""
     from .inference import make_initializer
 
-    key = str(path)
+    key = (str(path), cfg.cache, float(cfg.threshold), cfg.threads)
     if key not in _INITIALIZERS:
         cache = OperatorCache(cfg.cache) if cfg.cache != "none" else None
         _INITIALIZERS[key] = make_initializer(path, cache=cache, threshold=float(cfg.threshold),

@@ -498,7 +498,7 @@ def _gt_summary(r, full: Mesh, gt_mask: np.ndarray) -> dict:
     mass = lumped_mass(full.V, full.F)
     b = trivial_baselines(gt_mask, mass=mass, F=full.F, V=full.V)
     return {"gt_area_fraction": _fraction(gt_mask, mass),
-            "init_scores": None if r.init is None else _scores(r.init.mask, gt_mask, mass),
+            "init_scores": None if r.init_mask is None else _scores(r.init_mask, gt_mask, mass),
             **_scores(r.mask, gt_mask, mass),
             "baselines": {"all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"]}}
 
