@@ -103,7 +103,6 @@ def angle_defect(V: np.ndarray, F: np.ndarray, boundary: np.ndarray | None = Non
     return np.where(referenced, full - total, 0.0)
 
 
-vertex_adjacency = adjacency  # the edge graph lives in mmpartial.graph; this name stays for its importers
 
 
 def gaussian_curvature(

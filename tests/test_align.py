@@ -9,7 +9,8 @@ from mmpartial.align import (
     refine, saturation, x_from_mask,
 )
 from mmpartial.cache import operator_bundle
-from mmpartial.operators import lumped_mass, vertex_adjacency
+from mmpartial.graph import adjacency
+from mmpartial.operators import lumped_mass
 from mmpartial.primitives import grid
 
 
@@ -18,14 +19,14 @@ def iou(a, b, m):
 
 
 def shrink(F, mask, rings):
-    adj = vertex_adjacency(F, mask.size)
+    adj = adjacency(F, mask.size)
     for _ in range(rings):
         mask = mask & ~((adj @ (~mask).astype(float)) > 0)
     return mask
 
 
 def grow(F, mask, rings):
-    adj = vertex_adjacency(F, mask.size)
+    adj = adjacency(F, mask.size)
     for _ in range(rings):
         mask = mask | ((adj @ mask.astype(float)) > 0)
     return mask

@@ -6,6 +6,7 @@ import trimesh
 
 from mmpartial.data import groundtruth as G
 from mmpartial.data.decimated import decimated_sample
+from mmpartial.graph import adjacency, components
 from mmpartial.data.synthetic import make_benchmark_barycentric
 from mmpartial.mesh import Mesh
 from mmpartial.operators import lumped_mass
@@ -69,9 +70,9 @@ def test_no_sampling_holes_and_boundary_where_partial_boundary_maps(full_sub, pa
                                            max_pocket_vertices=0)  # no clean-up
     hits = np.zeros(full.n_vertices, bool)
     hits[full.F[sp.face].ravel()] = True
-    A = G._adjacency(full.F, full.n_vertices)
-    assert G._components(A, mask).max() == 0, "region is one piece"
-    assert G._components(A, ~mask).max() == 0, "complement is one piece (no holes)"
+    A = adjacency(full.F, full.n_vertices)
+    assert components(A, mask).max() == 0, "region is one piece"
+    assert components(A, ~mask).max() == 0, "complement is one piece (no holes)"
     # every full vertex well inside the mapped cap is in the mask, hit by a gt point or not
     zb = partial.V[G.image_boundary(partial.F, partial.n_vertices)[1], 2].max()
     inner = full.V[:, 2] > zb + 0.05
@@ -129,7 +130,7 @@ def test_region_from_barycentric_agrees_with_exact_synthetic_truth(synthetic_bar
 
 def test_cleanup_fills_sampling_holes_keeps_cut_holes_drops_islands():
     V, F = icosphere(4)
-    A = G._adjacency(F, len(V))
+    A = adjacency(F, len(V))
     cap = V[:, 2] > 0.0
     bpts = np.c_[np.cos(np.linspace(0, 6.28, 200)), np.sin(np.linspace(0, 6.28, 200)), np.zeros(200)]
     m, holes, pockets, islands = G.clean_region(V, F, cap, bpts)
@@ -153,7 +154,7 @@ def test_cleanup_fills_sampling_holes_keeps_cut_holes_drops_islands():
     island[bottom] = True
     m, _, _, islands = G.clean_region(V, F, island, bpts)
     assert not m[bottom] and islands == 1
-    assert G._components(A, m).max() == 0
+    assert components(A, m).max() == 0
 
 
 def test_decimated_variants_preserve_area_fraction(synthetic):
@@ -169,7 +170,7 @@ def test_decimated_variants_preserve_area_fraction(synthetic):
         assert d.gt_partial.mean() > 0.95 and (d.corr[d.gt_partial] >= 0).all()
         # transferred correspondence lands in the region or its one-ring (corr is a nearest
         # vertex, so partial boundary vertices often map just outside)
-        A = G._adjacency(d.full.F, d.full.n_vertices)
+        A = adjacency(d.full.F, d.full.n_vertices)
         ring = d.gt_full | ((A @ d.gt_full.astype(np.int8)) > 0)
         assert ring[d.corr[d.gt_partial]].mean() > 0.97
         assert d.name.endswith(f"_dec{int(round(100 * fraction))}")
@@ -208,13 +209,13 @@ def check_holes(shrec_root, res):
     for s in res["shapes"]:
         if s["cls"] not in fulls:
             full = read_full(shrec_root, s["cls"])
-            fulls[s["cls"]] = (G._adjacency(full.F, full.n_vertices), lumped_mass(full.V, full.F))
+            fulls[s["cls"]] = (adjacency(full.F, full.n_vertices), lumped_mass(full.V, full.F))
         A, mf = fulls[s["cls"]]
         mask = res["masks"][s["name"]]
-        lab = G._components(A, ~mask)
+        lab = components(A, ~mask)
         area = np.bincount(lab[~mask], weights=mf[~mask])
         tiny_holes += int((area < 1e-3 * mf.sum()).sum())  # a sampling hole would be this small
-        pieces.append(G._components(A, mask).max() + 1)
+        pieces.append(components(A, mask).max() + 1)
     assert tiny_holes <= 0.05 * len(res["shapes"])
     assert np.mean(np.array(pieces) == 1) > 0.9  # a plane cut of a connected shape: mostly one piece
 

@@ -4,7 +4,6 @@ import numpy as np
 import potpourri3d as pp3d
 import pytest
 import robust_laplacian
-import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 from scipy.spatial import Delaunay
 

@@ -56,9 +56,9 @@ def test_ground_truth_passes_the_area_check(bench):
 
 
 def test_correspondence_lands_in_region(bench):
-    from mmpartial.data.groundtruth import _adjacency
+    from mmpartial.graph import adjacency
     for s in bench:
-        A = _adjacency(s.full.F, s.full.n_vertices)
+        A = adjacency(s.full.F, s.full.n_vertices)
         ring = s.gt_full | ((A @ s.gt_full.astype(np.int8)) > 0)
         assert ring[s.corr].mean() > 0.98, s.name
         # and covers it: most region vertices are some partial vertex's match or next to one

@@ -165,7 +165,6 @@ def _full_arrays(V, F) -> dict:
     return arr
 
 
-_adjacency, _components = adjacency, components  # the names the ground-truth tests use
 
 
 @dataclass
