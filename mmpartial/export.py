@@ -17,7 +17,6 @@ initializer feeds only the inputs the graph declares. Loading and running models
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import json
 import os
 import time
@@ -53,13 +52,11 @@ def write_checkpoint(path, net, settings, extra: dict | None = None) -> Path:
 
 
 def default_model_kwargs() -> dict:
-    """The OverlapNet keyword arguments of ``configs/train/default.yaml``'s model section: OverlapNet's
-    defaults with the match score on (``tests/test_export.py`` checks them against that file; the
-    package does not read the checkout)."""
-    from .models.overlap import OverlapNet
+    """The OverlapNet keyword arguments of the training recipe (:class:`~mmpartial.models.train_settings.ModelSettings`,
+    the one place of these defaults)."""
+    from .models.train_settings import ModelSettings
 
-    params = inspect.signature(OverlapNet.__init__).parameters.values()
-    return {**{p.name: p.default for p in params if p.default is not inspect.Parameter.empty}, "match_score": True}
+    return dataclasses.asdict(ModelSettings())
 
 
 def untrained_net(seed: int = 0, **model_kwargs):
