@@ -414,7 +414,6 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
     returns its record (JSON-ready)."""
     import torch
 
-
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
     t_all = time.perf_counter()
