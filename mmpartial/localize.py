@@ -396,12 +396,12 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
     if not r.mask.any():
         raise LocalizeError(f"empty result: no vertex of {full.path or full.name} was assigned to the region "
                             f"(refine={refine}, threshold={threshold}); nothing written")
-    summary = _summary(command, partial, full, r, config, initializer, partial_scale, ratio, caught)
+    mass = lumped_mass(full.V, full.F)
+    summary = _summary(command, partial, full, mass, r, config, initializer, partial_scale, ratio, caught)
     summary.update(extra_summary or {})
     if gt_mask is not None:
-        scores = _gt_summary(r, full, gt_mask)
-        summary.setdefault("baselines", scores.pop("baselines"))  # the demo gives its own (more draws)
-        summary.update(scores)
+        # the demo gives its own baselines (more draws): they are not computed again
+        summary.update(_gt_summary(r, full, mass, gt_mask, baselines="baselines" not in summary))
     try:
         stages.run("write outputs", _write_outputs, out, partial, full, r, gt_mask, summary, stages, up, extra_files,
                    force, reusable)
@@ -468,9 +468,9 @@ def _fraction(mask, mass) -> float | None:
     return None if mask is None else float(mass[mask].sum() / mass.sum())
 
 
-def _summary(command, partial, full, r, config, initializer, partial_scale, ratio, caught) -> dict:
-    """summary.json's entries for one localisation (before ground truth and output files)."""
-    mass = lumped_mass(full.V, full.F)
+def _summary(command, partial, full, mass, r, config, initializer, partial_scale, ratio, caught) -> dict:
+    """summary.json's entries for one localisation (before ground truth and output files); mass:
+    the full shape's vertex areas."""
     res, ref = r.init, (r.refined if config.refine in ("dual", "lbo", "si") else None)
     return {
         "command": command, "partial": {"path": str(partial.path or partial.name), "n_vertices": partial.n_vertices,
@@ -491,16 +491,17 @@ def _summary(command, partial, full, r, config, initializer, partial_scale, rati
     }
 
 
-def _gt_summary(r, full: Mesh, gt_mask: np.ndarray) -> dict:
-    """Scores of the final and initial masks against the ground truth, and the trivial baselines."""
+def _gt_summary(r, full: Mesh, mass: np.ndarray, gt_mask: np.ndarray, baselines: bool = True) -> dict:
+    """Scores of the final and initial masks against the ground truth (and the trivial baselines)."""
     from .scores import trivial_baselines
 
-    mass = lumped_mass(full.V, full.F)
-    b = trivial_baselines(gt_mask, mass=mass, F=full.F, V=full.V)
-    return {"gt_area_fraction": _fraction(gt_mask, mass),
-            "init_scores": None if r.init_mask is None else _scores(r.init_mask, gt_mask, mass),
-            **_scores(r.mask, gt_mask, mass),
-            "baselines": {"all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"]}}
+    out = {"gt_area_fraction": _fraction(gt_mask, mass),
+           "init_scores": None if r.init_mask is None else _scores(r.init_mask, gt_mask, mass),
+           **_scores(r.mask, gt_mask, mass)}
+    if baselines:
+        b = trivial_baselines(gt_mask, mass=mass, F=full.F, V=full.V)
+        out["baselines"] = {"all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"]}
+    return out
 
 
 def _write_outputs(out: Path, partial, full, r, gt_mask, summary, stages, up, extra_files, force, reusable) -> None:
