@@ -1,4 +1,6 @@
 """The partiality engine: every kind, exact ground truth, area fractions, determinism, settings."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -155,3 +157,26 @@ def test_tosca_poses_share_a_template_and_give_cross_pose_pairs(tosca_archive, t
         assert s.gt_full[s.corr].all()
     again = engine_pairs(subj, 4, seed=3, null_share=0.0)
     assert all(np.array_equal(a.partial.V, b.partial.V) for a, b in zip(pairs, again))
+
+
+def test_stretch_changes_proportions_and_keeps_the_ground_truth(blob):
+    from mmpartial.data.sources import engine_pairs, stretched
+
+    rng = np.random.default_rng(0)
+    s = stretched(blob, rng, 0.2)
+    assert np.array_equal(s.F, blob.F) and s.V.shape == blob.V.shape
+    assert np.allclose(s.V.mean(axis=0), blob.V.mean(axis=0))
+    # not a similarity: edge-length ratios change (a rigid motion or a uniform scale keeps them)
+    e = lambda V: np.linalg.norm(V[blob.F[:, 0]] - V[blob.F[:, 1]], axis=1)  # noqa: E731
+    ratio = e(s.V) / e(blob.V)
+    assert ratio.std() / ratio.mean() > 0.01
+    assert np.exp(-0.2) - 1e-9 <= ratio.min() and ratio.max() <= np.exp(0.2) + 1e-9
+    subjects = {"blob": {"poses": [blob, dataclasses.replace(blob, name="blob_b")], "null": []}}
+    plain = engine_pairs(subjects, 4, seed=5)
+    pairs = engine_pairs(subjects, 4, seed=5, stretch=0.2)
+    for a, b in zip(plain, pairs):
+        assert a.meta["kind"] == b.meta["kind"] and a.name == b.name  # the same draws otherwise
+        assert not np.allclose(a.full.V, b.full.V)
+        assert b.gt_full[b.corr].all()  # the map by vertex index stays exact
+    again = engine_pairs(subjects, 4, seed=5, stretch=0.2)
+    assert all(np.array_equal(a.full.V, b.full.V) for a, b in zip(pairs, again))

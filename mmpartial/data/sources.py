@@ -107,8 +107,20 @@ def subject_index(subject: str) -> int:
     return int(hashlib.sha256(subject.encode()).hexdigest()[:8], 16)
 
 
+def stretched(mesh: Mesh, rng: np.random.Generator, amount: float) -> Mesh:
+    """``mesh`` stretched about its centroid along three random orthogonal axes by factors
+    ``exp(U(-amount, amount))``: a smooth, non-isometric change of proportions (a thinner, longer or
+    flatter body) that keeps vertex order and faces, so a ground truth by vertex index stays exact."""
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    axes = q * np.sign(np.diag(r))
+    factors = np.exp(rng.uniform(-amount, amount, size=3))
+    c = mesh.V.mean(axis=0)
+    V = c + ((mesh.V - c) @ axes) * factors @ axes.T
+    return dataclasses.replace(mesh, V=V)
+
+
 def engine_pairs(subjects: dict, n_pairs: int, seed: int, kinds=KINDS, settings: PartialitySettings | None = None,
-                 cross_pose: bool = True, null_share: float = 0.2) -> list:
+                 cross_pose: bool = True, null_share: float = 0.2, stretch: float = 0.0) -> list:
     """Engine samples, ``n_pairs`` per subject, deterministic for ``seed``.
 
     Args:
@@ -116,6 +128,10 @@ def engine_pairs(subjects: dict, n_pairs: int, seed: int, kinds=KINDS, settings:
         kinds: partiality kinds, cycled through.
         cross_pose: pair each partial with another pose of its subject (when it has one).
         null_share: probability that a draw uses the SHREC'16 null shape (against itself).
+        stretch: when > 0, the source and the full shape of every draw are each :func:`stretched`
+            independently by up to ``exp(+-stretch)`` per axis, so the two differ in proportions as
+            two subjects do (training augmentation; its own random stream, so the draws are otherwise
+            those of ``stretch = 0``).
 
     Returns:
         :class:`~mmpartial.data.Sample` list, ``cls`` = subject, named ``<source>_<kind><i>``.
@@ -136,6 +152,9 @@ def engine_pairs(subjects: dict, n_pairs: int, seed: int, kinds=KINDS, settings:
                 if cross_pose and len(poses) > 1:
                     b = int(rng.choice([j for j in range(len(poses)) if j != a]))
                 source, full = poses[a], poses[b]
+            if stretch > 0:
+                srng = np.random.default_rng([seed, si, i, 7])
+                source, full = stretched(source, srng, stretch), stretched(full, srng, stretch)
             name = f"{source.name}_{kind}{i}_s{seed}"
             out.append(make_partial(source, kind, [seed, si, i], settings, full=full, name=name, cls=subject))
     return out

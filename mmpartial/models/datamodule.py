@@ -76,7 +76,8 @@ def load_sources(data: DataConfig, progress: bool = True):
     subjects = load_subjects(repo_path(src.tosca) if src.tosca else None, repo_path(src.null) if src.null else None,
                              int(src.template_vertices), operator_cache(data), keep)
     seed = int(src.seed)
-    train += engine_pairs(subjects, int(src.pairs_per_subject), seed, settings=src.partiality)
+    train += engine_pairs(subjects, int(src.pairs_per_subject), seed, settings=src.partiality,
+                          stretch=float(src.stretch))
     n_val = int(src.validation_pairs_per_subject)
     if src.validation == "synthetic":  # procedural subjects: no real subject is touched
         from ..data.sources import synthetic_subjects

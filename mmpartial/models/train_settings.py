@@ -46,7 +46,10 @@ class SourcesSettings:
     ``pairs_per_subject`` / ``validation_pairs_per_subject``: engine pairs per subject (validation drawn
     with ``seed + 1000``); ``validation``: ``engine`` (pairs of the training subjects) or ``synthetic``
     (procedural subjects of ``synthetic_seed``, no real subject touched); ``partiality``: how the
-    engine draws its partial shapes. Paths are relative to the repository root.
+    engine draws its partial shapes; ``stretch``: training draws only, each shape of a pair stretched
+    independently by up to ``exp(+-stretch)`` per random axis (:func:`mmpartial.data.sources.stretched`;
+    0: off), so partial and full differ in proportions as two subjects do. Paths are relative to the
+    repository root.
     """
 
     shrec16: str | None = None
@@ -59,9 +62,12 @@ class SourcesSettings:
     validation: str = "engine"
     synthetic_seed: int = 1
     partiality: PartialitySettings = field(default_factory=PartialitySettings)
+    stretch: float = 0.0
 
     def __post_init__(self):
         _one_of("validation", self.validation, SOURCE_VALIDATION)
+        if not 0.0 <= float(self.stretch) <= 1.0:
+            raise ConfigError(f"data.sources.stretch must be in [0, 1] (a log-scale per axis), got {self.stretch!r}")
 
 
 @dataclass

@@ -38,9 +38,9 @@ FIELDS = ("iou", "precision", "recall", "init_iou", "iou_best_of_sym", "all_ones
 TIE = 1e-6  # |refined - initial IoU| below this counts as unchanged
 
 
-def records(runs: Path, protocol: str = "nested") -> list[dict]:
+def records(runs: Path, protocol: str = "nested", settings=SETTINGS) -> list[dict]:
     rows = []
-    for setting in SETTINGS:
+    for setting in settings:
         folder = runs / setting / "per_shape"
         if not folder.is_dir():
             print(f"collect: {folder}: missing, setting skipped", file=sys.stderr)
@@ -60,9 +60,9 @@ def _mean(rows, key):
     return float(np.mean(vals)) if vals else None
 
 
-def summarise(rows: list[dict], protocol: str = "nested") -> dict:
+def summarise(rows: list[dict], protocol: str = "nested", settings=SETTINGS) -> dict:
     out = {}
-    for setting in SETTINGS:
+    for setting in settings:
         mine = [r for r in rows if r["setting"] == setting and r.get("protocol", "nested") == protocol]
         if not mine:
             continue
@@ -78,15 +78,16 @@ def summarise(rows: list[dict], protocol: str = "nested") -> dict:
              "seconds_median": float(np.median([r["seconds"] for r in mine])),
              "models": sorted({(r["model"], r["model_sha256"]) for r in mine})}
         s["per_fold_mean_of_folds_iou"] = float(np.mean([v["iou"] for v in s["per_fold"].values()]))
-        if setting != "network-alone":
+        if setting != "network-alone" and all(r.get("init_iou") is not None for r in mine):
             d = [r["iou"] - r["init_iou"] for r in mine]
             s["counts"] = {"better_than_init": int(sum(x > TIE for x in d)),
                            "worse_than_init": int(sum(x < -TIE for x in d)),
                            "unchanged": int(sum(abs(x) <= TIE for x in d)), "tie_tolerance": TIE,
                            "better_by_more_than_0.01": int(sum(x > 0.01 for x in d)),
                            "worse_by_more_than_0.01": int(sum(x < -0.01 for x in d))}
-            if all(r.get("gt_mask_cost") is not None and r.get("mask_cost") is not None for r in mine):
-                s["counts"]["truth_cheaper_than_result"] = int(sum(r["gt_mask_cost"] < r["mask_cost"] for r in mine))
+        if all(r.get("gt_mask_cost") is not None and r.get("mask_cost") is not None for r in mine):
+            s.setdefault("counts", {})["truth_cheaper_than_result"] = int(
+                sum(r["gt_mask_cost"] < r["mask_cost"] for r in mine))
         out[setting] = s
     return out
 

@@ -1,0 +1,73 @@
+"""Collect the multi-start CUTS runs (issues 13 and 16) into committed records.
+
+    python reports/eval/multistart/collect.py [--runs runs/eval/multistart] [--check]
+
+Reads eval.py's per-shape JSON (``<runs>/<setting>/per_shape/*.json``, made by ``run.sh`` beside this
+file) and writes, beside this file, ``per_shape.jsonl`` (one line per shape and setting: shape, class,
+fold, setting, iou, precision, recall, iou_best_of_sym, refine cost, the binary-mask cost of the
+result and of the ground truth, seconds, baselines) and ``summary.json`` (means, per fold, per class,
+median seconds and ``truth_cheaper_than_result``: shapes whose ground-truth region costs less than the
+chosen one, so the search and not the cost failed there), recomputed from the lines by the nested
+collector's ``summarise``; ``--check`` recomputes and compares. A setting is in the summary once its
+folder exists; ``complete`` says whether it has all 120 shapes.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[2]
+sys.path.insert(0, str(HERE.parent / "nested"))
+
+from collect import records, summarise  # noqa: E402  (reports/eval/nested/collect.py)
+
+SETTINGS = ("multistart-dual", "multistart-lbo", "multistart-si", "multistart-dual-full", "multistart-dual-wide")
+SEARCH = {
+    "multistart-dual": "RefineConfig defaults: 41 starts screened 5 iterations, the best 2 continued 80, SHOT selection",
+    "multistart-lbo": "as multistart-dual, mode lbo (40 LBO eigenvalues)",
+    "multistart-si": "as multistart-dual, mode si (40 SI eigenvalues)",
+    "multistart-dual-full": "every one of the 41 starts optimised until the stopping rule (or 150 iterations), SHOT selection",
+    "multistart-dual-wide": "41 starts screened 10 iterations, the best 6 continued 80, SHOT selection",
+}
+
+
+def build(rows: list[dict]) -> dict:
+    present = [s for s in SETTINGS if any(r["setting"] == s for r in rows)]
+    out = summarise(rows, "axiomatic", present)
+    for s, v in out.items():
+        v["search"] = SEARCH[s]
+        v["complete"] = v["n"] == 120
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--runs", default=str(REPO / "runs" / "eval" / "multistart"))
+    p.add_argument("--check", action="store_true")
+    a = p.parse_args(argv)
+    if a.check:
+        rows = [json.loads(x) for x in (HERE / "per_shape.jsonl").read_text().splitlines() if x]
+        ok = json.loads((HERE / "summary.json").read_text())["settings"] == json.loads(json.dumps(build(rows)))
+        print("collect: summary.json matches per_shape.jsonl" if ok else "collect: MISMATCH")
+        return 0 if ok else 1
+    rows = records(Path(a.runs), "axiomatic", SETTINGS)
+    (HERE / "per_shape.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
+    summary = {"protocol": "SHREC'16 CUTS, all 120 partial shapes (3 folds); axiomatic: no network, no checkpoint; "
+                           "area-weighted IoU on the original full shape",
+               "commands": "bash reports/eval/multistart/run.sh && python reports/eval/multistart/collect.py",
+               "settings": build(rows),
+               "eval_commits": {s: json.loads(f.read_text()).get("commit") for s in SETTINGS
+                                for f in [Path(a.runs) / s / "summary.json"] if f.is_file()},
+               "commit_at_collect": commit.strip()}
+    (HERE / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    print(json.dumps({s: (v["n"], round(v["mean"]["iou"], 3)) for s, v in summary["settings"].items()}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

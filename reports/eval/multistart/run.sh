@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# The axiomatic multi-start on all 120 SHREC'16 CUTS shapes with the current solver and stopping rule,
+# with per-shape records (issues 13 and 16): the default truncated search in the three modes (the
+# paper's ranking dual > LBO ~ SI at the same budget), the wider search, and the full search (every
+# one of the 41 starts optimised until the stopping rule ends it, then SHOT selection; issue 13 item 3).
+#   bash reports/eval/multistart/run.sh [setting ...]     # resumable: evaluated shapes are skipped
+# then: python reports/eval/multistart/collect.py && python reports/tables.py
+# No checkpoint is involved; the search settings are RefineConfig's defaults, fixed before these runs.
+set -euo pipefail
+cd "$(dirname "$0")/../../.."
+PY=${PY:-python}
+JOBS=${JOBS:-1}
+export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+runs=runs/eval/multistart
+declare -A args=(
+  [multistart-dual]="--refine dual"
+  [multistart-lbo]="--refine lbo"
+  [multistart-si]="--refine si"
+  [multistart-dual-wide]="--refine dual --refine_settings.screen_iter 10 --refine_settings.n_keep 6"
+  [multistart-dual-full]="--refine dual --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
+)
+order=(multistart-dual multistart-lbo multistart-si multistart-dual-full multistart-dual-wide)
+[ $# -gt 0 ] && order=("$@")
+for name in "${order[@]}"; do
+  echo "== $(date -Is) $name"
+  # shellcheck disable=SC2086
+  $PY eval.py --config configs/eval/default.yaml --fold all --init multistart ${args[$name]} \
+      --jobs "$JOBS" --out "$runs/$name" --no-progress
+done
+echo "== $(date -Is) done"

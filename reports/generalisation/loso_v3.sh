@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Leave-one-subject-out with the third recipe (session 5; configs/train/engine_v2.yaml's two changes,
+# decided before any of its numbers): the SHREC'16 null shapes as engine sources (the first recipe
+# meant to have them) and `stretch 0.15` (each shape of a training pair stretched independently along
+# random axes, so partial and full differ in proportions as two subjects do). Everything else as the
+# first recipe (loso.sh: 5 epochs, 24 pairs per subject), so the comparison is of those two changes.
+#   bash reports/generalisation/loso_v3.sh cat centaur ...     (resumable; two queues can run side by side)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+PY=${PY:-.venv/bin/python}
+for s in "$@"; do
+  ck=runs/loso_v3/ckpt/loso_$s.ckpt
+  if [ ! -f $ck ]; then
+    $PY train.py --config configs/train/engine.yaml --fold all --no-progress \
+      --data.sources.null ../shared/data/shrec16/null --data.sources.stretch 0.15 \
+      --data.holdout_subjects "[$s]" --data.sources.pairs_per_subject 24 --trainer.max_epochs 5 \
+      --checkpoint.export_dir runs/loso_v3/ckpt --checkpoint.name loso_$s.ckpt --output.dir runs/loso_v3/train/$s
+  fi
+  for args in "off --mask_rule threshold:learned-off" "zoomout --mask_rule expected_iou --union true:learned-zoomout-eiou-union"; do
+    $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine ${args%%:*} \
+      --checkpoint $ck --name loso_v3_$s --out "runs/eval/loso_v3/$s/${args##*:}" --progress false
+  done
+done
