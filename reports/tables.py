@@ -35,6 +35,8 @@ GEN_LABELS = {  # setting of reports/generalisation/summary.json -> README label
     "loso_zoomout_eiou_union": "leave-one-subject-out model, **the default pipeline** (expected-IoU mask ∪ ZoomOut)",
     "loso_v2_network": "second recipe (WKS, 48 pairs/subject, 3 epochs), leave-one-subject-out, network alone",
     "loso_v2_default": "second recipe, leave-one-subject-out, the default pipeline",
+    "loso_v3_network": "third recipe (+ null shapes, stretch 0.15), leave-one-subject-out, network alone",
+    "loso_v3_default": "third recipe, leave-one-subject-out, the default pipeline",
     "old_all_network": "previous default (`all.ckpt`, CUTS of all subjects), network alone",
     "shipped_network": "new default (all subjects' other draws and poses: not held out), network alone",
 }
@@ -239,8 +241,39 @@ def cuts_nested() -> str:
     return "\n".join(out)
 
 
+MULTISTART_ROWS = (  # setting of reports/eval/multistart, label, paper's number
+    ("multistart-dual", "41 starts, dual (20 + 20), default search (5 screening iterations, 2 continued)", "≈ 0.75"),
+    ("multistart-lbo", "41 starts, LBO only (40), default search", "0.71"),
+    ("multistart-si", "41 starts, SI only (40), default search", "0.70"),
+    ("multistart-dual-wide", "41 starts, dual, wider search (10 screening iterations, 6 continued)", "≈ 0.75"),
+    ("multistart-dual-full", "41 starts, dual, full search (every start to convergence)", "≈ 0.75"),
+)
+
+
+def cuts_multistart() -> str:
+    """The axiomatic multi-start on CUTS from its per-shape records (reports/eval/multistart)."""
+    rows = _records("reports/eval/multistart/per_shape.jsonl")
+    out = ["| setting (no network) | shapes | mean IoU | fold 0 | fold 1 | fold 2 | all-ones, same shapes | "
+           "true region cheaper than the chosen one | median s | paper |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+
+    def mean(rs, key):
+        return _f(sum(r[key] for r in rs) / len(rs)) if rs else ""
+
+    for setting, label, paper in MULTISTART_ROWS:
+        mine = [r for r in rows if r["setting"] == setting]
+        if not mine:
+            continue
+        folds = [mean([r for r in mine if r["fold"] == k], "iou") for k in (0, 1, 2)]
+        cheaper = sum(r["gt_mask_cost"] < r["mask_cost"] for r in mine if r.get("gt_mask_cost") is not None)
+        secs = sorted(r["seconds"] for r in mine)
+        out.append(f"| {label} | {len(mine)} | {mean(mine, 'iou')} | " + " | ".join(folds)
+                   + f" | {mean(mine, 'all_ones_iou')} | {cheaper} / {len(mine)} | {secs[len(secs) // 2]:.0f} | {paper} |")
+    return "\n".join(out)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "cuts": cuts, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
-          "cuts_nested": cuts_nested}
+          "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

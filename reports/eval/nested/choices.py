@@ -7,8 +7,8 @@ The historical choices (docs/protocol.md) were made on CUTS shapes that are test
 the potential -> mask rule (threshold, min_component, rings) on shapes 2 and 3 of every class, the
 working resolution ``n_work`` and the optimiser on ``cuts_cat_shape_1`` / ``cuts_centaur_shape_1``.
 Here they are made again, the same way, on the pairs that pick the nested checkpoints
-(``configs/train/nested.yaml``: engine plane cuts of the 8 SHREC'16 null shapes, 4 per class,
-seed 2000; no CUTS partial of any fold):
+(``configs/train/nested.yaml``: engine plane cuts of the 8 SHREC'16 null shapes, seed 2000; no CUTS
+partial of any fold), the first 2 of the 4 per class (16 pairs; the CPU budget):
 
 * starts: the ground truth corrupted as in the historical study (erode 3 rings, dilate 3 rings, 20 %
   moved to a random blob; :func:`mmpartial.data.corrupt.corrupt_gt`, the evaluation's definition);
@@ -51,9 +51,17 @@ VARIANTS = {"lbfgs_1000": {"n_work": 1000}, "lbfgs_1500": {"n_work": 1500}, "lbf
             "adam_1500": {"n_work": 1500, "optimizer": "adam"}}
 
 
+PER_CLASS = 2  # of the 4 validation pairs per class, the first 2 (CPU budget: 16 pairs x 12 runs)
+
+
 def pairs():
     cfg = load_settings(REPO / "configs" / "train" / "nested.yaml", [])
-    return nested_validation(cfg.data, progress=False)
+    out, seen = [], {}
+    for s in nested_validation(cfg.data, progress=False):
+        seen[s.cls] = seen.get(s.cls, 0) + 1
+        if seen[s.cls] <= PER_CLASS:
+            out.append(s)
+    return out
 
 
 def run() -> None:
@@ -126,7 +134,7 @@ def summary() -> dict:
     return {
         "command": "python reports/eval/nested/choices.py run && python reports/eval/nested/choices.py summary",
         "made_on": f"{len(complete)} engine plane cuts of the SHREC'16 null shapes (configs/train/nested.yaml: "
-                   "seed 2000, 4 per class), corrupted ground-truth starts; no CUTS partial",
+                   f"seed 2000, the first {PER_CLASS} of 4 per class), corrupted ground-truth starts; no CUTS partial",
         "variants": per_variant,
         "working_resolution_and_optimiser": {
             "chosen": best, "current": f"{default.optimizer}_{default.n_work}",
