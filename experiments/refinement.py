@@ -23,7 +23,6 @@ import json
 import os
 import platform
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -285,7 +284,7 @@ def cmd_summary(args):
             "grid": other.get("grid_name", "coarse"), "best": ob}
         other_rule = (ob["threshold"], ob["min_component"], ob["rings"])
     test = [r for r in load_runs(out, "corrupt_") if r["fold"] == args.fold]
-    corr = {}
+    corr, lines = {}, []
     for kind in CORRUPTIONS:
         rs = [r for r in test if r["kind"] == kind]
         if not rs:
@@ -293,6 +292,10 @@ def cmd_summary(args):
         names = [r["name"] for r in rs]
         base = [scores.trivial_baselines(samples.get(n)[0], n_draws=5) for n in names]
         tuned_ious = rule_ious(rs, out, samples, tuned)
+        lines += [{"shape": r["name"], "class": r["cls"], "fold": r["fold"], "corruption": kind,
+                   "init_iou": r["init_iou"], "iou_tuned_rule": t, "iou_run_rule": r["iou"], "cost": r["cost"],
+                   "seconds": r["seconds"], "n_iter": r["n_iter"], "all_ones_iou": b["all_ones_iou"],
+                   "random_region_iou": b["random_region_iou"]} for r, t, b in zip(rs, tuned_ious, base)]
         corr[kind] = {
             "n_shapes": len(rs),
             "initial_mean_iou": _mean([r["init_iou"] for r in rs]),
@@ -310,6 +313,7 @@ def cmd_summary(args):
         if other is not None:
             corr[kind]["refined_mean_iou_other_objective_rule"] = _mean(rule_ious(rs, out, samples, other_rule))
     summary["corrupted_ground_truth"] = corr
+    (REPORT / "per_shape.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
     ms = {}
     for mode in ("dual", "lbo", "si"):
         rs = load_runs(out, f"multistart_{mode}_")
