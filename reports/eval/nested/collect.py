@@ -32,7 +32,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[2]
-SETTINGS = ("network-alone", "learned-zoomout", "learned-dual")
+SETTINGS = ("network-alone", "learned-zoomout", "learned-dual", "learned-dual-nested")
 FIELDS = ("iou", "precision", "recall", "init_iou", "iou_best_of_sym", "all_ones_iou", "random_region_iou",
           "guarded_iou", "refine_cost", "mask_cost", "gt_mask_cost", "refine_iterations", "init_s", "refine_s")
 TIE = 1e-6  # |refined - initial IoU| below this counts as unchanged
@@ -97,7 +97,7 @@ def previous() -> dict:
     old = json.loads(path.read_text())["settings"]
     out = {"source": "reports/eval/summary.json",
            "protocol": "checkpoints/fold<k>.ckpt, chosen by val_iou on the test fold K (configs/train/default.yaml)"}
-    for s in SETTINGS:
+    for s in (s for s in SETTINGS if s in old):
         m = old[s]["mean"]
         out[s] = {"n": m["n"], **{k: m[k] for k in ("iou", "precision", "recall", "init_iou", "all_ones_iou",
                                                     "random_region_iou")},
@@ -185,7 +185,8 @@ def main(argv=None) -> int:
     summary["change"] = {s: {"iou_new": summary["settings"][s]["mean"]["iou"],
                              "iou_previous": summary["previous_protocol"][s]["iou"],
                              "delta": summary["settings"][s]["mean"]["iou"] - summary["previous_protocol"][s]["iou"]}
-                         for s in SETTINGS if s in summary["settings"] and summary["settings"][s]["n"] == 120}
+                         for s in SETTINGS if s in summary["settings"] and summary["settings"][s]["n"] == 120
+                         and s in summary["previous_protocol"]}
     summary["previous_protocol"]["same_code_rerun"] = summarise(rows, "test_fold")
     summary["selection"] = selection(summary["training"])
     summary["eval_commits"] = {f"{proto}/{s}": json.loads(f.read_text()).get("commit")

@@ -11,13 +11,15 @@ cd "$(dirname "$0")/../.."
 PY=${PY:-python}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 runs=runs/eval/nested
-settings=("network-alone off" "learned-zoomout zoomout" "learned-dual dual")
+settings=("network-alone off" "learned-zoomout zoomout" "learned-dual dual"
+          "learned-dual-nested dual --refine_config configs/refine/nested.yaml")  # session 5: nested choices.py
 evaluate() {  # fold (0, 1, 2 or all) [checkpoint pattern] [output folder]
   local fold=$1 ckpt=${2:-'checkpoints/nested_fold{fold}.ckpt'} out=${3:-$runs} s name refine
   for s in "${settings[@]}"; do
-    read -r name refine <<< "$s"
+    read -r name refine rest <<< "$s"
     echo "== $(date -Is) eval $name fold $fold ($ckpt)"
-    $PY eval.py --config configs/eval/default.yaml --fold "$fold" --init learned --refine "$refine" \
+    # shellcheck disable=SC2086
+    $PY eval.py --config configs/eval/default.yaml --fold "$fold" --init learned --refine "$refine" $rest \
         --checkpoint "$ckpt" --out "$out/$name" --no-progress
   done
 }
