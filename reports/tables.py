@@ -142,18 +142,25 @@ def cuts() -> str:
 
 
 def density() -> str:
-    s = _load("reports/eval/density/summary.json")["settings"]
-    rows = ["| vertices kept | 100 % | 50 % | 25 % | 10 % |", "| --- | --- | --- | --- | --- |"]
+    """Paper Fig. 8 under the nested protocol, from reports/eval/nested/density.json (per-shape records beside it)."""
+    s = _load("reports/eval/nested/density.json")["settings"]
+    pct = ("100", "50", "25", "10")
+    rows = ["| vertices kept (120 shapes, nested checkpoints) | 100 % | 50 % | 25 % | 10 % | 10 % minus 100 % |",
+            "| --- | --- | --- | --- | --- | --- |"]
     for name, label in (("network-alone", "network alone"), ("learned-zoomout", "network features + ZoomOut"),
-                        ("learned-dual", "network + dual refinement")):
-        vals = [s[name + suffix]["mean"]["iou"] for suffix in ("", "-dec50", "-dec25", "-dec10")]
-        rows.append(f"| {label} | " + " | ".join(_f(v) for v in vals) + " |")
-    a = [v["mean"]["all_ones_iou"] for v in s.values()]
-    r = [v["mean"]["random_region_iou"] for v in s.values()]
-    same = max(a) - min(a) < 5e-4 and max(r) - min(r) < 5e-4
-    rows.append("")
-    rows.append(f"(all-ones {_f(a[0])}, random region {_f(r[0])}" + (" at every density.)" if same else
-                " at full density; they vary with density: see the JSON.)"))
+                        ("learned-dual", "network + dual refinement"),
+                        ("default-pipeline", "the default pipeline (expected-IoU mask ∪ ZoomOut)")):
+        v = s.get(name, {})
+        if not v:
+            continue
+        drop = v.get("10", {}).get("drop_from_100_same_shapes")
+        rows.append(f"| {label} | " + " | ".join(_f(v[p]["iou"]) if p in v else "" for p in pct)
+                    + f" | {'' if drop is None else f'{-drop:+.3f}'} |")
+    base = s["network-alone"]
+    rows.append("| all-ones mask (baseline) | " + " | ".join(_f(base[p]["all_ones_iou"]) if p in base else ""
+                                                          for p in pct) + " | |")
+    rows.append("| random region (baseline) | " + " | ".join(_f(base[p]["random_region_iou"]) if p in base else ""
+                                                          for p in pct) + " | |")
     return "\n".join(rows)
 
 
@@ -230,14 +237,19 @@ def cuts_nested() -> str:
         return f"{better} / {worse}"
 
     for setting, label in (("network-alone", "network mask alone"), ("learned-zoomout", "network features + ZoomOut"),
-                           ("learned-dual", "network + dual-spectra refinement")):
-        nested, hist = by[("nested", setting)], by[("test_fold", setting)]
+                           ("learned-dual", "network + dual-spectra refinement"),
+                           ("learned-dual-nested", "network + dual, refinement settings re-chosen on the nested "
+                                                   "validation (`configs/refine/nested.yaml`)")):
+        if ("nested", setting) not in by:
+            continue
+        nested, hist = by[("nested", setting)], by.get(("test_fold", setting))
         folds = [_f(sum(r["iou"] for r in nested.values() if r["fold"] == k) /
                     sum(1 for r in nested.values() if r["fold"] == k)) for k in (0, 1, 2)]
-        cnt = "" if setting == "network-alone" else \
-            f"{counts('nested', setting)}; {counts('test_fold', setting)}"
+        cnt = "" if setting == "network-alone" else counts("nested", setting) + (
+            f"; {counts('test_fold', setting)}" if hist else "")
+        old = _f(sum(r["iou"] for r in hist.values()) / len(hist)) if hist else ""
         out.append(f"| {label} | {_f(sum(r['iou'] for r in nested.values()) / len(nested))} | " + " | ".join(folds)
-                   + f" | {_f(sum(r['iou'] for r in hist.values()) / len(hist))} | {cnt} |")
+                   + f" | {old} | {cnt} |")
     return "\n".join(out)
 
 

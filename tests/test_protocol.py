@@ -65,3 +65,18 @@ def test_nested_validation_never_touches_a_test_partial(shrec_root, monkeypatch,
         assert not val_partials & all_cuts  # no CUTS partial of any fold
         # validation fulls are the null shapes, which every fold trains on anyway
         assert {_hash(s.full) for s in val} <= {_hash(s.full) for s in train}
+
+
+def test_nested_refinement_settings_are_what_its_validation_chose():
+    """configs/refine/nested.yaml holds the optimiser, working resolution and mask rule that
+    reports/eval/nested/choices.py chose on the nested validation pairs (no CUTS partial)."""
+    from mmpartial.align_settings import RefineConfig
+    from mmpartial.settings import load
+
+    cfg = load(RefineConfig, REPO / "configs" / "refine" / "nested.yaml")
+    choices = json.loads((REPO / "reports" / "eval" / "nested" / "choices.json").read_text())
+    assert "no CUTS partial" in choices["made_on"]
+    chosen = choices["working_resolution_and_optimiser"]["chosen"]  # e.g. "adam_1500"
+    assert f"{cfg.optimizer.replace('-', '_')}_{cfg.n_work}" == chosen
+    rule = choices["mask_rule"]["chosen"]
+    assert (cfg.threshold, cfg.min_component, cfg.rings) == (rule["threshold"], rule["min_component"], rule["rings"])
