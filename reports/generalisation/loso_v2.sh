@@ -13,8 +13,5 @@ for s in "$@"; do
       --data.holdout_subjects "[$s]" --data.sources.pairs_per_subject 48 --trainer.max_epochs 3 \
       --checkpoint.export_dir runs/loso_v2/ckpt --checkpoint.name loso_$s.ckpt --output.dir runs/loso_v2/train/$s
   fi
-  for args in "off --mask_rule threshold:learned-off" "zoomout --mask_rule expected_iou --union true:learned-zoomout-eiou-union"; do
-    $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine ${args%%:*} \
-      --checkpoint $ck --name loso_v2_$s --out "runs/eval/loso_v2/$s/${args##*:}" --progress false
-  done
+  bash reports/generalisation/loso_eval.sh loso_v2 $ck $s
 done
