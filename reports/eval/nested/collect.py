@@ -158,6 +158,8 @@ def main(argv=None) -> int:
     p.add_argument("--train", default=str(REPO / "runs" / "train-nested"))
     p.add_argument("--baseline-runs", default=str(REPO / "runs" / "eval" / "nested-baseline"),
                    help="the same settings with the historical checkpoints/fold<k>.ckpt, run by the same code")
+    p.add_argument("--redesign-runs", default=str(REPO / "runs" / "eval" / "nested-redesign"),
+                   help="the same settings with the design that design.sh's validation chose (redesign.sh)")
     p.add_argument("--check", action="store_true",
                    help="recompute summary.json's settings from the committed per_shape.jsonl and compare")
     args = p.parse_args(argv)
@@ -166,9 +168,12 @@ def main(argv=None) -> int:
         old = json.loads((HERE / "summary.json").read_text())
         ok = old["settings"] == json.loads(json.dumps(summarise(rows)))
         ok &= old["previous_protocol"].get("same_code_rerun", {}) == json.loads(json.dumps(summarise(rows, "test_fold")))
+        ok &= old.get("redesign", {}) == json.loads(json.dumps(summarise(rows, "nested_redesign")))
         print("collect: summary.json matches per_shape.jsonl" if ok else "collect: MISMATCH")
         return 0 if ok else 1
     rows = records(Path(args.runs)) + records(Path(args.baseline_runs), "test_fold")
+    if Path(args.redesign_runs).is_dir():
+        rows += records(Path(args.redesign_runs), "nested_redesign", SETTINGS[:3])
     (HERE / "per_shape.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
     summary = {
         "protocol": ("nested (issue 16): checkpoint of fold K chosen by val_iou on engine plane cuts of the SHREC'16 "
@@ -189,6 +194,7 @@ def main(argv=None) -> int:
                          and s in summary["previous_protocol"]}
     summary["previous_protocol"]["same_code_rerun"] = summarise(rows, "test_fold")
     summary["selection"] = selection(summary["training"])
+    summary["redesign"] = summarise(rows, "nested_redesign")
     summary["eval_commits"] = {f"{proto}/{s}": json.loads(f.read_text()).get("commit")
                                for proto, base in (("nested", args.runs), ("test_fold", args.baseline_runs))
                                for s in SETTINGS for f in [Path(base) / s / "summary.json"] if f.is_file()}
