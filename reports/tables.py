@@ -51,6 +51,8 @@ def generalisation() -> str:
         rows.append(f"| {label} | {_f(first[key])} | "
                     + " | ".join(_f(first["per_kind"].get(k, {}).get(key)) for k in KINDS) + " | |")
     for name, v in s.items():
+        if v["n_pairs"] != first["n_pairs"]:  # a recipe run on fewer subjects: its own table
+            continue
         kinds = [_f(v["per_kind"].get(k, {}).get("iou")) for k in KINDS]
         rows.append(f"| {GEN_LABELS.get(name, name)} | {_f(v['iou'])} | " + " | ".join(kinds)
                     + f" | {_f(v['min_subject_iou'])} |")
@@ -69,6 +71,37 @@ def synthetic() -> str:
         if name in s:
             rows.append(f"| {label} | {_f(s[name]['mean']['iou'])} |")
     return "\n".join(rows)
+
+
+RECIPE_ROWS = (("loso_network", "first recipe, network alone"), ("loso_zoomout_eiou_union", "first recipe, default pipeline"),
+               ("loso_v3_network", "third recipe (+ null shapes, stretch 0.15), network alone"),
+               ("loso_v3_default", "third recipe, default pipeline"))
+
+
+def generalisation_recipes() -> str:
+    """The leave-one-subject-out recipes on the subjects the third one was run on, from the per-pair
+    records (reports/generalisation/per_shape.jsonl), so every row has the same pairs."""
+    rows = _records("reports/generalisation/per_shape.jsonl")
+    subjects = sorted({r["subject"] for r in rows if r["setting"] == "loso_v3_default"})
+    mine = [r for r in rows if r["subject"] in subjects]
+    out = [f"| on the same {sum(r['setting'] == 'loso_network' for r in mine)} pairs ({', '.join(subjects)}) | "
+           "mean IoU | " + " | ".join(KINDS) + " |", "| --- | --- | " + " | ".join("---" for _ in KINDS) + " |"]
+
+    def line(label, rs, key="iou"):
+        by = [[r[key] for r in rs if r["kind"] == k] for k in KINDS]
+        return (f"| {label} | {_f(sum(r[key] for r in rs) / len(rs))} | "
+                + " | ".join(_f(sum(b) / len(b)) if b else "" for b in by) + " |")
+
+    base = [r for r in mine if r["setting"] == "loso_network"]
+    if not base:
+        return "\n".join(out)
+    out.append(line("all-ones mask (baseline)", base, "all_ones_iou"))
+    out.append(line("random region (baseline)", base, "random_region_iou"))
+    for setting, label in RECIPE_ROWS:
+        rs = [r for r in mine if r["setting"] == setting]
+        if rs:
+            out.append(line(label, rs))
+    return "\n".join(out)
 
 
 def generalisation_subjects() -> str:
@@ -285,7 +318,8 @@ def cuts_multistart() -> str:
 
 
 TABLES = {"stopping": stopping, "synthetic": synthetic, "cuts": cuts, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
-          "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart}
+          "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart,
+          "generalisation_recipes": generalisation_recipes}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
