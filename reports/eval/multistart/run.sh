@@ -5,6 +5,7 @@
 # one of the 41 starts optimised until the stopping rule ends it, then SHOT selection; issue 13 item 3).
 #   bash reports/eval/multistart/run.sh [setting ...]     # resumable: evaluated shapes are skipped
 #   FOLD=0 bash reports/eval/multistart/run.sh multistart-lbo multistart-si    # one fold's 40 shapes
+#   FOLD=0 LIMIT=1 bash reports/eval/multistart/run.sh multistart-dual-full     # its first shape per class
 # then: python reports/eval/multistart/collect.py && python reports/tables.py
 # No checkpoint is involved; the search settings are RefineConfig's defaults, fixed before these runs.
 set -euo pipefail
@@ -12,6 +13,7 @@ cd "$(dirname "$0")/../../.."
 PY=${PY:-python}
 JOBS=${JOBS:-1}
 FOLD=${FOLD:-all}
+LIMIT=${LIMIT:+--limit_per_class $LIMIT}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 runs=runs/eval/multistart
 declare -A args=(
@@ -27,6 +29,6 @@ for name in "${order[@]}"; do
   echo "== $(date -Is) $name"
   # shellcheck disable=SC2086
   $PY eval.py --config configs/eval/default.yaml --fold "$FOLD" --init multistart ${args[$name]} \
-      --jobs "$JOBS" --out "$runs/$name" --no-progress
+      $LIMIT --jobs "$JOBS" --out "$runs/$name" --no-progress
 done
 echo "== $(date -Is) done"
