@@ -283,6 +283,16 @@ def cuts_nested() -> str:
         old = _f(sum(r["iou"] for r in hist.values()) / len(hist)) if hist else ""
         out.append(f"| {label} | {_f(sum(r['iou'] for r in nested.values()) / len(nested))} | " + " | ".join(folds)
                    + f" | {old} | {cnt} |")
+    for setting, label in (("network-alone", "network mask alone"), ("learned-zoomout", "network features + ZoomOut"),
+                           ("learned-dual", "network + dual-spectra refinement")):
+        rs = by.get(("nested_redesign", setting))
+        if not rs or len(rs) != len(by[("nested", "network-alone")]):
+            continue  # the design the nested validation chose (reports/eval/nested/redesign.sh), once complete
+        folds = [_f(sum(r["iou"] for r in rs.values() if r["fold"] == k) /
+                    sum(1 for r in rs.values() if r["fold"] == k)) for k in (0, 1, 2)]
+        cnt = "" if setting == "network-alone" else counts("nested_redesign", setting)
+        out.append(f"| nested design choice (no match score): {label} | {_f(sum(r['iou'] for r in rs.values()) / len(rs))}"
+                   " | " + " | ".join(folds) + f" | | {cnt} |")
     return "\n".join(out)
 
 
