@@ -345,6 +345,18 @@ def cluster_agreement(D, labels) -> dict:
     return {"adjusted_rand": ari, "exact": bool(np.isclose(ari, 1.0))}
 
 
+def per_query(D, labels, names) -> list[dict]:
+    """One record per shape (query): its nearest other shape, whether that shares its class, and its
+    average precision (None alone in its class); ``nn_accuracy`` and ``map`` are their means."""
+    D, labels = _check_dist(D, labels)
+    out = []
+    for i in range(D.shape[0]):
+        j = int(_ranking(D, i)[0])
+        out.append({"name": str(names[i]), "cls": str(labels[i]), "nearest": str(names[j]),
+                    "nn_correct": bool(labels[j] == labels[i]), "ap": average_precision(D, labels, i)})
+    return out
+
+
 def retrieval_scores(D, labels) -> dict:
     """``{"nn_accuracy", "map", "separation"}`` of a distance matrix; see the functions above."""
     return {
@@ -684,6 +696,13 @@ def run_retrieval(shapes_source, out_dir, k=DEFAULT_K, alphas=None, alpha=DEFAUL
         "machine": machine_info(),
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    # per-shape records of the per-descriptor table (its nn_accuracy and map are their means)
+    dists = {"lbo": descriptor_distances(data["lbo"]), "si": descriptor_distances(data["si"][float(alpha)]),
+             "both": descriptor_distances(combine(data["lbo"], data["si"][float(alpha)])),
+             "sfm": descriptor_distances(data["sfm"])}
+    lines = [json.dumps({"descriptor": name, "alpha": float(alpha), **r})
+             for name, D in dists.items() for r in per_query(D, lab, data["names"])]
+    (out_dir / "per_shape.jsonl").write_text("\n".join(lines) + "\n")
     if save_descriptors:
         np.savez_compressed(
             out_dir / "descriptors.npz", names=np.asarray(data["names"]), labels=lab, lbo=data["lbo"],

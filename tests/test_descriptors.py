@@ -251,6 +251,14 @@ def test_retrieval_command_end_to_end(tmp_path):
     assert at0["both"]["separation_normalised"] == pytest.approx(1.0, rel=1e-6)
     for png in ("mds.png", "separation_vs_alpha.png"):
         assert (out / png).stat().st_size > 5000
+    # per-shape records: the table's nn_accuracy and map are their means
+    recs = [json.loads(x) for x in (out / "per_shape.jsonl").read_text().splitlines()]
+    for name in ("lbo", "si", "both", "sfm"):
+        mine = [r for r in recs if r["descriptor"] == name]
+        assert len(mine) == 9
+        d = summary["per_descriptor"][name]
+        assert np.mean([r["nn_correct"] for r in mine]) == pytest.approx(d["nn_accuracy"])
+        assert np.mean([r["ap"] for r in mine]) == pytest.approx(d["map"])
 
 
 def test_retrieval_labels_file(tmp_path):
