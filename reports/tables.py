@@ -308,9 +308,10 @@ MULTISTART_ROWS = (  # setting of reports/eval/multistart, label, paper's number
 def cuts_multistart() -> str:
     """The axiomatic multi-start on CUTS from its per-shape records (reports/eval/multistart)."""
     rows = _records("reports/eval/multistart/per_shape.jsonl")
-    out = ["| setting (no network) | shapes | mean IoU | fold 0 | fold 1 | fold 2 | all-ones, same shapes | "
-           "true region cheaper than the chosen one | median s | paper |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    out = ["| setting (no network) | shapes | mean IoU | fold 0 | fold 1 | fold 2 | default dual search, same shapes "
+           "| all-ones, same shapes | true region cheaper than the chosen one | median s | paper |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    dual = {r["shape"]: r for r in rows if r["setting"] == "multistart-dual"}
 
     def mean(rs, key):
         return _f(sum(r[key] for r in rs) / len(rs)) if rs else ""
@@ -322,7 +323,9 @@ def cuts_multistart() -> str:
         folds = [mean([r for r in mine if r["fold"] == k], "iou") for k in (0, 1, 2)]
         cheaper = sum(r["gt_mask_cost"] < r["mask_cost"] for r in mine if r.get("gt_mask_cost") is not None)
         secs = sorted(r["seconds"] for r in mine)
-        out.append(f"| {label} | {len(mine)} | {mean(mine, 'iou')} | " + " | ".join(folds)
+        same = [dual[r["shape"]] for r in mine if r["shape"] in dual]
+        ref = mean(same, "iou") if len(same) == len(mine) else ""
+        out.append(f"| {label} | {len(mine)} | {mean(mine, 'iou')} | " + " | ".join(folds) + f" | {ref}"
                    + f" | {mean(mine, 'all_ones_iou')} | {cheaper} / {len(mine)} | {secs[len(secs) // 2]:.0f} | {paper} |")
     return "\n".join(out)
 
