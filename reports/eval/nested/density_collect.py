@@ -26,6 +26,12 @@ NAMES = ("network-alone", "learned-zoomout", "learned-dual", "default-pipeline")
 PERCENTS = (100, 50, 25, 10)
 
 
+def base_name(shape: str) -> str:
+    """The CUTS shape a (possibly decimated) record is of: eval.py names them ``<shape>_dec<p>``."""
+    head, _, tail = shape.rpartition("_dec")
+    return head if head and tail.isdigit() else shape
+
+
 def build(rows: list[dict]) -> dict:
     out = {}
     for name in NAMES:
@@ -35,13 +41,13 @@ def build(rows: list[dict]) -> dict:
             mine = [r for r in rows if r["setting"] == f"{name}-{p}"]
             if not mine:
                 continue
-            both = [r for r in mine if r["shape"] in full]
+            both = [r for r in mine if base_name(r["shape"]) in full]
             out[name][str(p)] = {
                 "n": len(mine), "iou": float(np.mean([r["iou"] for r in mine])),
                 "all_ones_iou": float(np.mean([r["all_ones_iou"] for r in mine])),
                 "random_region_iou": float(np.mean([r["random_region_iou"] for r in mine])),
-                "drop_from_100_same_shapes": (float(np.mean([full[r["shape"]]["iou"] - r["iou"] for r in both]))
-                                              if both else None)}
+                "drop_from_100_same_shapes": (float(np.mean([full[base_name(r["shape"])]["iou"] - r["iou"]
+                                                             for r in both])) if both else None)}
     return out
 
 
