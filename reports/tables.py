@@ -337,8 +337,9 @@ _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /t
 
 
 def render(text: str) -> tuple[str, list[str]]:
-    """(text with every block regenerated, names of blocks whose content changed)."""
-    changed = []
+    """(text with every block regenerated, names of blocks whose content changed). An empty block
+    (its markers on consecutive lines) counts as changed: the block pattern needs a body to match."""
+    changed = [f"{m.group(1)} (empty)" for m in re.finditer(r"<!-- table:([\w-]+) -->\n<!-- /table:\1 -->", text)]
 
     def sub(m):
         body = TABLES[m.group("name")]()
