@@ -144,36 +144,6 @@ def solver() -> str:
     return "\n".join(rows)
 
 
-CUTS_ROWS = (  # setting in reports/eval/summary.json, label, paper's number
-    ("network-alone", "network mask alone (shipped checkpoints)", "(DPFM lower)"),
-    ("learned-dual", "network + dual-spectra refinement", "0.705"),
-    ("learned-zoomout", "network features + ZoomOut (standard refinement)", ""),
-    ("multistart-dual", "41-start axiomatic, dual (20 + 20)", "≈ 0.75"),
-    ("multistart-lbo", "41-start axiomatic, LBO only (40)", "0.71"),
-    ("multistart-si", "41-start axiomatic, SI only (40)", "0.70"),
-    ("multistart-dual-wide", "41-start dual, wider search (10 screening iterations, keep 6)", "≈ 0.75"),
-)
-
-
-def cuts() -> str:
-    s = _load("reports/eval/summary.json")["settings"]
-    first = s["network-alone"]
-    best = max(v["mean"]["iou"] for v in s.values())
-    folds = ("0", "1", "2")
-    rows = ["| setting | mean IoU | fold 0 | fold 1 | fold 2 | paper |", "| --- | --- | --- | --- | --- | --- |"]
-    for key, label in (("all_ones_iou", "all-ones mask (baseline)"),
-                       ("random_region_iou", "random region of the right area (baseline)")):
-        rows.append(f"| {label} | {_f(first['mean'][key])} | "
-                    + " | ".join(_f(first["per_fold"][f][key]) for f in folds) + " | |")
-    for name, label, paper in CUTS_ROWS:
-        v = s[name]
-        mean = _f(v["mean"]["iou"])
-        mean = f"**{mean}**" if v["mean"]["iou"] == best else mean
-        rows.append(f"| {label} | {mean} | " + " | ".join(_f(v["per_fold"][f]["iou"]) for f in folds)
-                    + f" | {paper} |")
-    return "\n".join(rows)
-
-
 def density() -> str:
     """Paper Fig. 8 under the nested protocol, from reports/eval/nested/density.json (per-shape records beside it)."""
     s = _load("reports/eval/nested/density.json")["settings"]
@@ -330,7 +300,7 @@ def cuts_multistart() -> str:
     return "\n".join(out)
 
 
-TABLES = {"stopping": stopping, "synthetic": synthetic, "cuts": cuts, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart,
           "generalisation_recipes": generalisation_recipes}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
