@@ -45,6 +45,15 @@ def main() -> int:
               "designs": designs, "chosen": chosen,
               "verdict": None if chosen is None else
               ("confirmed" if chosen.startswith("shipped") else "changed")}
+    # the folds of the redesign rows (redesign.sh): fold 0 is the design study's own run
+    folds = {}
+    for k in (0, 1, 2):
+        rep = REPO / "runs" / "train-nested-design" / "no_match_score" / f"fold{k}" / "report.json"
+        if rep.is_file():
+            r = json.loads(rep.read_text())
+            folds[str(k)] = {"best_val_iou": r.get("best_val_iou"), "epochs": r.get("epochs"),
+                             "best_checkpoint": Path(r.get("best_checkpoint") or "").name, "fit_s": r.get("fit_s")}
+    result["redesign_folds_no_match_score"] = folds
     (HERE / "design.json").write_text(json.dumps(result, indent=1) + "\n")
     print(json.dumps({n: (round(d["best_val_iou"], 3), d["best_epoch"], d["epochs"]) for n, d in designs.items()}),
           "chosen:", chosen)
