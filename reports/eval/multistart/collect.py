@@ -23,7 +23,7 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[2]
 sys.path.insert(0, str(HERE.parent / "nested"))
 
-from collect import records, summarise  # noqa: E402  (reports/eval/nested/collect.py)
+from collect import check_summary, records, summarise  # noqa: E402  (reports/eval/nested/collect.py)
 
 SETTINGS = ("multistart-dual", "multistart-lbo", "multistart-si", "multistart-dual-full", "multistart-dual-wide")
 SEARCH = {
@@ -50,10 +50,7 @@ def main(argv=None) -> int:
     p.add_argument("--check", action="store_true")
     a = p.parse_args(argv)
     if a.check:
-        rows = [json.loads(x) for x in (HERE / "per_shape.jsonl").read_text().splitlines() if x]
-        ok = json.loads((HERE / "summary.json").read_text())["settings"] == json.loads(json.dumps(build(rows)))
-        print("collect: summary.json matches per_shape.jsonl" if ok else "collect: MISMATCH")
-        return 0 if ok else 1
+        return check_summary(HERE / "summary.json", HERE / "per_shape.jsonl", build)
     rows = records(Path(a.runs), "axiomatic", SETTINGS)
     (HERE / "per_shape.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
     commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True).stdout

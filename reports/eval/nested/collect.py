@@ -55,6 +55,15 @@ def records(runs: Path, protocol: str = "nested", settings=SETTINGS) -> list[dic
     return rows
 
 
+def check_summary(summary: Path, lines: Path, build) -> int:
+    """0 when ``summary``'s "settings" equal ``build`` of the per-shape ``lines`` (JSONL), else 1;
+    the ``--check`` of the collectors beside this one."""
+    rows = [json.loads(x) for x in lines.read_text().splitlines() if x]
+    ok = json.loads(summary.read_text())["settings"] == json.loads(json.dumps(build(rows)))
+    print(f"{summary.name} {'matches' if ok else 'does NOT match'} {lines.name}")
+    return 0 if ok else 1
+
+
 def _mean(rows, key):
     vals = [r[key] for r in rows if r.get(key) is not None]
     return float(np.mean(vals)) if vals else None

@@ -20,7 +20,7 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[2]
 sys.path.insert(0, str(HERE))
 
-from collect import records  # noqa: E402  (reports/eval/nested/collect.py)
+from collect import check_summary, records  # noqa: E402  (reports/eval/nested/collect.py)
 
 NAMES = ("network-alone", "learned-zoomout", "learned-dual", "default-pipeline")
 PERCENTS = (100, 50, 25, 10)
@@ -56,10 +56,7 @@ def main(argv=None) -> int:
     p.add_argument("--check", action="store_true")
     a = p.parse_args(argv)
     if a.check:
-        rows = [json.loads(x) for x in (HERE / "density_per_shape.jsonl").read_text().splitlines() if x]
-        ok = json.loads((HERE / "density.json").read_text())["settings"] == json.loads(json.dumps(build(rows)))
-        print("density: matches the per-shape lines" if ok else "density: MISMATCH")
-        return 0 if ok else 1
+        return check_summary(HERE / "density.json", HERE / "density_per_shape.jsonl", build)
     rows = []
     for r in records(REPO / "runs" / "eval" / "nested", "nested", NAMES[:3]):
         rows.append({**r, "setting": f"{r['setting']}-100"})
