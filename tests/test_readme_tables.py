@@ -30,3 +30,20 @@ def test_a_changed_number_is_caught():
     tampered = body[:digit] + str((int(body[digit]) + 1) % 10) + body[digit + 1:]
     _, changed = mod.render(text[:m.start("body")] + tampered + text[m.end("body"):])
     assert m.group("name") in changed
+
+
+def test_committed_summaries_are_their_per_shape_records():
+    """Each collector's --check: the committed summary is recomputed from its per-shape lines."""
+    import subprocess
+    import sys
+
+    for script in ("reports/eval/nested/collect.py", "reports/eval/multistart/collect.py",
+                   "reports/eval/nested/density_collect.py"):
+        r = subprocess.run([sys.executable, str(REPO / script), "--check"], capture_output=True, text=True, cwd=REPO)
+        assert r.returncode == 0, (script, r.stdout, r.stderr)
+
+
+def test_an_empty_block_is_caught():
+    mod = _tables()
+    _, changed = mod.render("x\n<!-- table:demo -->\n<!-- /table:demo -->\n")
+    assert changed == ["demo (empty)"]
