@@ -73,37 +73,6 @@ def synthetic() -> str:
     return "\n".join(rows)
 
 
-RECIPE_ROWS = (("loso_network", "first recipe, network alone"), ("loso_zoomout_eiou_union", "first recipe, default pipeline"),
-               ("loso_v3_network", "third recipe (+ null shapes, stretch 0.15), network alone"),
-               ("loso_v3_default", "third recipe, default pipeline"))
-
-
-def generalisation_recipes() -> str:
-    """The leave-one-subject-out recipes on the subjects the third one was run on, from the per-pair
-    records (reports/generalisation/per_shape.jsonl), so every row has the same pairs."""
-    rows = _records("reports/generalisation/per_shape.jsonl")
-    subjects = sorted({r["subject"] for r in rows if r["setting"] == "loso_v3_default"})
-    mine = [r for r in rows if r["subject"] in subjects]
-    out = [f"| on the same {sum(r['setting'] == 'loso_network' for r in mine)} pairs ({', '.join(subjects)}) | "
-           "mean IoU | " + " | ".join(KINDS) + " |", "| --- | --- | " + " | ".join("---" for _ in KINDS) + " |"]
-
-    def line(label, rs, key="iou"):
-        by = [[r[key] for r in rs if r["kind"] == k] for k in KINDS]
-        return (f"| {label} | {_f(sum(r[key] for r in rs) / len(rs))} | "
-                + " | ".join(_f(sum(b) / len(b)) if b else "" for b in by) + " |")
-
-    base = [r for r in mine if r["setting"] == "loso_network"]
-    if not base:
-        return "\n".join(out)
-    out.append(line("all-ones mask (baseline)", base, "all_ones_iou"))
-    out.append(line("random region (baseline)", base, "random_region_iou"))
-    for setting, label in RECIPE_ROWS:
-        rs = [r for r in mine if r["setting"] == setting]
-        if rs:
-            out.append(line(label, rs))
-    return "\n".join(out)
-
-
 def generalisation_subjects() -> str:
     s = _load("reports/generalisation/summary.json")["settings"]
     names = [n for n in ("loso_network", "loso_zoomout", "loso_dual", "loso_zoomout_eiou_union") if n in s]
@@ -301,8 +270,7 @@ def cuts_multistart() -> str:
 
 
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
-          "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart,
-          "generalisation_recipes": generalisation_recipes}
+          "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

@@ -64,14 +64,14 @@ $PY eval.py --collect runs/eval/synthetic-default/learned-off runs/eval/syntheti
   --labels network zoomout dual default --out reports/generalisation/synthetic
 # 4b. session 5: the second shipped recipe (null shapes + stretch 0.15; configs/train/engine_v2.yaml), the
 # session-5 validation (procedural, TOSCA-pose and null-shape sets, default pipeline's IoU) and the ship rule,
-# which kept engine_v1; the third leave-one-subject-out recipe on 4 subjects; the cost-selection study
+# which kept engine_v1; the third leave-one-subject-out recipe; the cost-selection study
 [ -f checkpoints/engine_v2.ckpt ] || { $PY train.py --config configs/train/engine_v2.yaml --fold all --no-progress \
   && cp runs/engine_v2/engine_v2.ckpt checkpoints/engine_v2.ckpt; }
 $PY reports/generalisation/validate.py --v2 --out reports/generalisation/validation_v2.json \
   engine_v1=checkpoints/engine.ckpt engine_v2=checkpoints/engine_v2.ckpt
 $PY reports/generalisation/ship.py engine_v2 --validation reports/generalisation/validation_v2.json \
   || echo "engine_v2 not shipped (not the best by validation)"
-bash reports/generalisation/loso_v3.sh cat centaur david dog
+bash reports/generalisation/loso_v3.sh $SUBJECTS
 $PY reports/generalisation/select_by_cost.py validation
 $PY reports/generalisation/select_by_cost.py summary
 # 5. tables
