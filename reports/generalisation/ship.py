@@ -24,9 +24,14 @@ SHIPPED = REPO / "mmpartial" / "models" / "shipped"
 V2_SETS = ("synthetic", "engine", "null")
 
 
+def is_v2(entry: dict) -> bool:
+    """A ``validate.py --v2`` entry: the three sets, each with the default pipeline's IoU."""
+    return all("pipeline_iou" in entry.get(k, {}) for k in V2_SETS)
+
+
 def rank_key(entry: dict) -> tuple:
     """Larger is better: see the module docstring (the rule depends on what the file holds)."""
-    if all("pipeline_iou" in entry.get(k, {}) for k in V2_SETS):
+    if is_v2(entry):
         return (sum(entry[k]["pipeline_iou"] for k in V2_SETS) / len(V2_SETS),)
     return (entry["synthetic"]["iou"], entry["engine"]["iou"])
 
@@ -49,7 +54,7 @@ def main(argv=None) -> int:
     shutil.copy2(src, SHIPPED / "default.ckpt")
     desc = export_onnx(SHIPPED / "default.ckpt", SHIPPED / "default.onnx")
     _, settings, info = load_checkpoint(SHIPPED / "default.ckpt")
-    v2 = len(rank_key(val[a.name])) == 1
+    v2 = is_v2(val[a.name])
     if v2:
         rows = "\n".join(
             f"| {n} | " + " | ".join(f"{val[n][k]['pipeline_iou']:.3f} ({val[n][k]['iou']:.3f})" for k in V2_SETS)

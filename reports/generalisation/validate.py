@@ -57,14 +57,15 @@ def score(model, samples, cache, pipeline: bool = False) -> list[dict]:
     init = make_initializer(model, cache=cache)
     rows = []
     for s in samples:
-        r = init.predict(s.partial, s.full)
         mass = lumped_mass(s.full.V, s.full.F)
         b = trivial_baselines(s, mass=mass, n_draws=5)
+        # with the pipeline, its own network pass gives the network's mask too (PairResult.init)
+        found = localize_pair(s.partial, s.full, PipelineConfig(), initializer=init) if pipeline else None
+        r = found.init if pipeline else init.predict(s.partial, s.full)
         row = {"name": s.name, "subject": s.cls, "kind": s.meta["kind"], "iou": iou(r.mask, s.gt_full, mass),
                "all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"]}
         if pipeline:
-            region = localize_pair(s.partial, s.full, PipelineConfig(), initializer=init).mask
-            row["pipeline_iou"] = iou(region, s.gt_full, mass)
+            row["pipeline_iou"] = iou(found.mask, s.gt_full, mass)
         rows.append(row)
     return rows
 

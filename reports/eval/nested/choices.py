@@ -38,7 +38,7 @@ REPO = HERE.parents[2]
 sys.path.insert(0, str(REPO / "experiments"))
 
 from refinement import (CORRUPTIONS, FINE_THRESHOLDS, MIN_COMPONENTS, RINGS, _objective_key,  # noqa: E402
-                        corrupt)
+                        _rule_row, corrupt)
 from mmpartial.align import Refiner, cleanup_mask, x_from_mask  # noqa: E402
 from mmpartial.align_settings import RefineConfig  # noqa: E402
 from mmpartial.models.datamodule import nested_validation  # noqa: E402
@@ -103,10 +103,7 @@ def rule_table(recs, samples) -> list[dict]:
                 for r in recs:
                     s, mass = samples[r["name"]]
                     ious.append(iou(cleanup_mask(u[r["tag"]] < th, s.full.F, mass, mc, rings), s.gt_full, mass))
-                gain = {k: float(np.mean([x for x, r in zip(ious, recs) if r["kind"] == k])
-                                 - np.mean([r["init_iou"] for r in recs if r["kind"] == k])) for k in CORRUPTIONS}
-                table.append({"threshold": th, "min_component": mc, "rings": rings, "mean_iou": float(np.mean(ious)),
-                              "gain": gain, "min_gain": min(gain.values())})
+                table.append(_rule_row(recs, ious, (th, mc, rings)))  # the historical study's grid row
     return table
 
 
