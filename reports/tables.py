@@ -181,6 +181,20 @@ def stopping() -> str:
     return "\n".join(rows)
 
 
+def cost_vs_truth() -> str:
+    d = _load("reports/refinement/cost_vs_truth.json")["settings"]
+    rows = ["| CUTS, 120 shapes, network mask + dual refinement | refined IoU | network IoU | cost fell | "
+            "IoU rose | P(IoU rose, cost fell) | P(IoU rose, cost did not fall) | truth cheaper than network mask | "
+            "truth cheaper than refined | rank corr. (cost drop, IoU gain) |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for v in d.values():
+        rows.append(f"| {v['label']} | {_f(v['iou'])} | {_f(v['init_iou'])} | {v['refined_cheaper_than_initial']} | "
+                    f"{v['iou_gain']} | {_f(v['p_gain_if_cheaper'])} | {_f(v['p_gain_if_not'])} | "
+                    f"{v['truth_cheaper_than_initial']} | {v['truth_cheaper_than_refined']} | "
+                    f"{v['spearman_cost_ratio_vs_gain']:+.2f} |")
+    return "\n".join(rows)
+
+
 def _records(rel: str) -> list[dict]:
     return [json.loads(line) for line in (REPO / rel).read_text().splitlines() if line.strip()]
 
@@ -270,7 +284,7 @@ def cuts_multistart() -> str:
 
 
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
-          "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart}
+          "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

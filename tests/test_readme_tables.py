@@ -38,7 +38,7 @@ def test_committed_summaries_are_their_per_shape_records():
     import sys
 
     for script in ("reports/eval/nested/collect.py", "reports/eval/multistart/collect.py",
-                   "reports/eval/nested/density_collect.py"):
+                   "reports/eval/nested/density_collect.py", "reports/refinement/cost_vs_truth.py"):
         r = subprocess.run([sys.executable, str(REPO / script), "--check"], capture_output=True, text=True, cwd=REPO)
         assert r.returncode == 0, (script, r.stdout, r.stderr)
 
