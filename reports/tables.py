@@ -255,16 +255,29 @@ MULTISTART_ROWS = (  # setting of reports/eval/multistart, label, paper's number
     ("multistart-si", "41 starts, SI only (40), default search", "0.70"),
     ("multistart-dual-wide", "41 starts, dual, wider search (10 screening iterations, 6 continued)", "≈ 0.75"),
     ("multistart-dual-full", "41 starts, dual, full search (every start to convergence)", "≈ 0.75"),
+    ("multistart-lbo-full", "41 starts, LBO only (40), full search", "0.71"),
+    ("multistart-si-full", "41 starts, SI only (40), full search", "0.70"),
 )
+SAME_BUDGET_DUAL = {"multistart-lbo": "multistart-dual", "multistart-si": "multistart-dual",
+                    "multistart-lbo-full": "multistart-dual-full", "multistart-si-full": "multistart-dual-full"}
+
+
+def _same_shapes_mean(other: dict, mine: list, mean) -> str:
+    """Mean IoU of setting ``other`` ({shape: row}) on the shapes of ``mine``; "" unless it has them all."""
+    same = [other[r["shape"]] for r in mine if r["shape"] in other]
+    return mean(same, "iou") if mine and len(same) == len(mine) else ""
 
 
 def cuts_multistart() -> str:
     """The axiomatic multi-start on CUTS from its per-shape records (reports/eval/multistart)."""
     rows = _records("reports/eval/multistart/per_shape.jsonl")
     out = ["| setting (no network) | shapes | mean IoU | fold 0 | fold 1 | fold 2 | default dual search, same shapes "
-           "| all-ones, same shapes | true region cheaper than the chosen one | median s | paper |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    dual = {r["shape"]: r for r in rows if r["setting"] == "multistart-dual"}
+           "| dual at the same search budget, same shapes | all-ones, same shapes | true region cheaper than the chosen "
+           "one | median s | paper |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    by = {}
+    for r in rows:
+        by.setdefault(r["setting"], {})[r["shape"]] = r
 
     def mean(rs, key):
         return _f(sum(r[key] for r in rs) / len(rs)) if rs else ""
@@ -276,9 +289,9 @@ def cuts_multistart() -> str:
         folds = [mean([r for r in mine if r["fold"] == k], "iou") for k in (0, 1, 2)]
         cheaper = sum(r["gt_mask_cost"] < r["mask_cost"] for r in mine if r.get("gt_mask_cost") is not None)
         secs = sorted(r["seconds"] for r in mine)
-        same = [dual[r["shape"]] for r in mine if r["shape"] in dual]
-        ref = mean(same, "iou") if len(same) == len(mine) else ""
-        out.append(f"| {label} | {len(mine)} | {mean(mine, 'iou')} | " + " | ".join(folds) + f" | {ref}"
+        ref, budget = (_same_shapes_mean(by.get(other, {}), mine, mean)
+                       for other in ("multistart-dual", SAME_BUDGET_DUAL.get(setting)))
+        out.append(f"| {label} | {len(mine)} | {mean(mine, 'iou')} | " + " | ".join(folds) + f" | {ref} | {budget}"
                    + f" | {mean(mine, 'all_ones_iou')} | {cheaper} / {len(mine)} | {secs[len(secs) // 2]:.0f} | {paper} |")
     return "\n".join(out)
 

@@ -25,12 +25,15 @@ sys.path.insert(0, str(HERE.parent / "nested"))
 
 from collect import check_summary, records, summarise  # noqa: E402  (reports/eval/nested/collect.py)
 
-SETTINGS = ("multistart-dual", "multistart-lbo", "multistart-si", "multistart-dual-full", "multistart-dual-wide")
+SETTINGS = ("multistart-dual", "multistart-lbo", "multistart-si", "multistart-dual-full", "multistart-lbo-full",
+            "multistart-si-full", "multistart-dual-wide")
 SEARCH = {
     "multistart-dual": "RefineConfig defaults: 41 starts screened 5 iterations, the best 2 continued 80, SHOT selection",
     "multistart-lbo": "as multistart-dual, mode lbo (40 LBO eigenvalues)",
     "multistart-si": "as multistart-dual, mode si (40 SI eigenvalues)",
     "multistart-dual-full": "every one of the 41 starts optimised until the stopping rule (or 150 iterations), SHOT selection",
+    "multistart-lbo-full": "as multistart-dual-full, mode lbo (40 LBO eigenvalues)",
+    "multistart-si-full": "as multistart-dual-full, mode si (40 SI eigenvalues)",
     "multistart-dual-wide": "41 starts screened 10 iterations, the best 6 continued 80, SHOT selection",
 }
 

@@ -6,6 +6,8 @@
 #   bash reports/eval/multistart/run.sh [setting ...]     # resumable: evaluated shapes are skipped
 #   FOLD=0 bash reports/eval/multistart/run.sh multistart-lbo multistart-si    # one fold's 40 shapes
 #   FOLD=0 LIMIT=1 bash reports/eval/multistart/run.sh multistart-dual-full     # its first shape per class
+#   FOLD=0 LIMIT=1 JOBS=2 bash reports/eval/multistart/run.sh multistart-lbo-full multistart-si-full
+#       # the single-metric full searches on those 8 shapes (the paper's ranking at the full budget)
 # then: python reports/eval/multistart/collect.py && python reports/tables.py
 # No checkpoint is involved; the search settings are RefineConfig's defaults, fixed before these runs.
 set -euo pipefail
@@ -22,6 +24,8 @@ declare -A args=(
   [multistart-si]="--refine si"
   [multistart-dual-wide]="--refine dual --refine_settings.screen_iter 10 --refine_settings.n_keep 6"
   [multistart-dual-full]="--refine dual --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
+  [multistart-lbo-full]="--refine lbo --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
+  [multistart-si-full]="--refine si --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
 )
 order=(multistart-dual multistart-lbo multistart-si multistart-dual-full multistart-dual-wide)
 [ $# -gt 0 ] && order=("$@")
