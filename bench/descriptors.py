@@ -31,6 +31,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from mmpartial import descriptors as d  # noqa: E402
+from mmpartial import retrieval_scores as rs  # noqa: E402
+from mmpartial import retrieval_study as st  # noqa: E402
 from mmpartial.cache import OperatorCache  # noqa: E402
 from mmpartial.data.tosca import load_shapes  # noqa: E402
 
@@ -68,7 +70,7 @@ def fidelity(full, coarse, alpha):
     out = {}
     for kind in F:
         X = F[kind]
-        D = d.descriptor_distances(X)
+        D = rs.descriptor_distances(X)
         intra = _intra_mean(D, labels)
         rows = []
         for j, name in enumerate(coarse["names"]):
@@ -89,7 +91,7 @@ def fidelity(full, coarse, alpha):
 
 
 def _scores(data, alpha):
-    return {kind: d.retrieval_scores(d.descriptor_distances(X), data["labels"]) for kind, X in _kinds(data, alpha).items()}
+    return {kind: rs.retrieval_scores(rs.descriptor_distances(X), data["labels"]) for kind, X in _kinds(data, alpha).items()}
 
 
 def main(argv=None):
@@ -103,7 +105,7 @@ def main(argv=None):
     p.add_argument("--baseline", default=",".join(BASELINE), help="shapes of the fidelity study")
     p.add_argument("--out", default=str(REPO / "bench/results/descriptors.json"))
     args = p.parse_args(argv)
-    alphas = d.parse_alphas(args.alphas)
+    alphas = st.parse_alphas(args.alphas)
     targets = [int(t) for t in args.targets.split(",") if t]
     baseline = [s for s in args.baseline.split(",") if s]
     log = lambda msg: print(msg, file=sys.stderr, flush=True)  # noqa: E731
@@ -133,7 +135,7 @@ def main(argv=None):
     all_alphas = sorted(sweep["si"])
     result = {
         "command": "python bench/descriptors.py " + " ".join(sys.argv[1:] if argv is None else argv),
-        "machine": d.machine_info(),
+        "machine": st.machine_info(),
         "note": "2-core machine shared with 4 other engineers' jobs during the run: wall times are noisy. "
                 "TOSCA here has 76 shapes, 8 classes (the 4 gorilla shapes are missing).",
         "params": {"k": args.k, "alpha": args.alpha, "alphas": all_alphas, "bc": "neumann",

@@ -29,7 +29,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from mmpartial.align import RefineConfig, multistart  # noqa: E402
+from mmpartial.align import RefineConfig  # noqa: E402
+from mmpartial.multistart import multistart  # noqa: E402
 from mmpartial.data.shrec16 import list_cuts, load_sample  # noqa: E402
 from mmpartial.data.folds import fold_of  # noqa: E402
 from mmpartial.operators import lumped_mass  # noqa: E402

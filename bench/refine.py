@@ -31,7 +31,8 @@ sys.path.insert(0, str(REPO))
 
 from experiments.refinement import corrupt, default_root, select_names  # noqa: E402
 from mmpartial import scores  # noqa: E402
-from mmpartial.align import RefineConfig, Refiner, multistart, x_from_mask  # noqa: E402
+from mmpartial.align import RefineConfig, Refiner, x_from_mask  # noqa: E402
+from mmpartial.multistart import multistart  # noqa: E402
 from mmpartial.data.shrec16 import load_sample  # noqa: E402
 
 

@@ -38,7 +38,7 @@ sys.path.insert(0, str(REPO))
 
 from mmpartial.cache import operator_bundle  # noqa: E402
 from mmpartial.io import read_mesh  # noqa: E402
-from mmpartial.spectra import HamiltonianSolver, eigs_free, generalized_eigs, safe_sigma  # noqa: E402
+from mmpartial.spectra import HamiltonianSolver, generalized_eigs, safe_sigma  # noqa: E402
 
 DATA = Path(os.environ.get("MMPARTIAL_DATA", REPO.parent / "shared" / "data")) / "shrec16"
 NULL = ["cat", "centaur", "david", "dog", "horse", "michael", "victoria", "wolf"]

@@ -30,7 +30,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from mmpartial.align import RefineConfig, Refiner, cleanup_mask, multistart, x_from_mask  # noqa: E402
+from mmpartial.align import RefineConfig, Refiner, cleanup_mask, x_from_mask  # noqa: E402
+from mmpartial.multistart import multistart  # noqa: E402
 from mmpartial.data.corrupt import corrupt_gt  # noqa: E402
 from mmpartial.data.folds import fold_of, split  # noqa: E402
 from mmpartial.data.shrec16 import list_cuts, load_sample  # noqa: E402

@@ -29,7 +29,8 @@ targets, start from a mask (``x = x_in`` inside, ``x_out`` outside) or from the 
 minimise the cost (trust-region, L-BFGS or Adam), map the saturated potential
 ``u = (tanh(x) + 1) / 2`` back to full resolution, threshold it and clean the mask up.
 
-The command ``mmpartial refine`` is :mod:`mmpartial.commands.refine`.
+The multi-start search without an initial mask is :mod:`mmpartial.multistart`; the command
+``mmpartial refine`` is :mod:`mmpartial.commands.refine`.
 """
 from __future__ import annotations
 
@@ -39,19 +40,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.optimize as so
-import scipy.sparse as sp
 import torch
-from scipy.sparse.csgraph import dijkstra
 
 from .align_settings import MODES, OPTIMIZERS, RefineConfig  # noqa: F401  (part of align's API)
 from .cache import operator_bundle
 from .decimate import decimate
-from .graph import adjacency, components, dilate, edge_graph, erode, farthest_points
+from .graph import adjacency, components, dilate, erode
 from .graph import boundary_band as _boundary_band  # align's boundary_band takes a Mesh
 from .hamiltonian import HamiltonianEigs, HamiltonianSpectrum
 from .mesh import Mesh
 from .operators import face_areas, lumped_mass
-from .shot import mesh_shot
 
 
 # ----------------------------------------------------------------------------- shapes and targets
@@ -474,7 +472,7 @@ def refine(partial: Mesh, full: Mesh, init_mask: np.ndarray, config: RefineConfi
     return res
 
 
-# ----------------------------------------------------------------------------- multi-start
+# ----------------------------------------------------------------------------- trust band
 
 BAND_SATURATION = 3.0  # |x| of the frozen potential outside the band: u = 0.0025 inside, 0.9975 outside
 
@@ -484,137 +482,3 @@ def boundary_band(mesh: Mesh, mask: np.ndarray, width: float) -> np.ndarray:
     ``mask`` (n,) bool, i.e. of the vertices with a neighbour on the other side
     (:func:`mmpartial.graph.boundary_band` on the mesh's arrays)."""
     return _boundary_band(mesh.V, mesh.F, mask, width)
-
-
-def ball_membership(d: np.ndarray, mass: np.ndarray, area: float) -> tuple[np.ndarray, float]:
-    """Soft membership (n,) in [0,1] of a geodesic ball of the given area around a centre.
-
-    ``d`` (n,) distances from the centre; r is the radius at which the ball's mass reaches
-    ``area``; membership is the Gaussian ``exp(-ln 2 (d / r)^2)``, equal to 1/2 at radius r.
-    Returns (membership, r).
-    """
-    order = np.argsort(d)
-    cum = np.cumsum(mass[order])
-    j = min(int(np.searchsorted(cum, area)), d.size - 1)
-    r = max(float(d[order[j]]), 1e-12)
-    return np.exp(-np.log(2.0) * (d / r) ** 2), r
-
-
-def multistart_inits(work: WorkShape, partial_area: float, cfg: RefineConfig, descriptor_soft=None):
-    """List of (name, x0) starts: bumps at farthest-point centres (two widths, area multiples of the
-    partial's area), their negatives, and an optional descriptor-based start (soft (n,) in [0, 1])."""
-    b = work.bundle
-    G = edge_graph(b.V, b.F)
-    total = total_area(b)
-
-    def dist(i):
-        d = dijkstra(G, directed=False, indices=i)
-        d[~np.isfinite(d)] = d[np.isfinite(d)].max()
-        return d
-
-    centres = farthest_points(dist, cfg.n_centres, first=int(np.argmax(b.V[:, 2])))
-    starts = []
-    for ci in centres:
-        d = dist(ci)
-        for w in cfg.widths:
-            soft, _ = ball_membership(d, b.mass, min(w * partial_area, 0.95 * total))
-            starts.append((f"bump{ci}_w{w}", x_from_mask(None, cfg.start_x_in, cfg.x_out, soft=soft)))
-            # negative: everything but a ball whose area leaves the partial's area outside it
-            rest = max(total - w * partial_area, 0.05 * total)
-            soft_n, _ = ball_membership(d, b.mass, rest)
-            starts.append((f"neg{ci}_w{w}", x_from_mask(None, cfg.start_x_in, cfg.x_out, soft=1 - soft_n)))
-    if descriptor_soft is not None:
-        starts.append(("descriptor", x_from_mask(None, cfg.start_x_in, cfg.x_out, soft=descriptor_soft)))
-    return starts
-
-
-def descriptor_start(work_mesh: Mesh, partial_mesh: Mesh, desc_full: np.ndarray, desc_partial: np.ndarray,
-                     area_fraction: float, mass: np.ndarray) -> np.ndarray:
-    """Soft (n_work,) membership from descriptor similarity: the area fraction of full vertices
-    whose nearest partial descriptor is closest (then smoothed by one ring average)."""
-    from scipy.spatial import cKDTree
-
-    d, _ = cKDTree(desc_partial).query(desc_full, k=1)
-    order = np.argsort(d)
-    cum = np.cumsum(mass[order]) / mass.sum()
-    sel = order[: max(1, int(np.searchsorted(cum, area_fraction)))]
-    soft = np.zeros(work_mesh.n_vertices)
-    soft[sel] = 1.0
-    ring = adjacency(work_mesh.F, work_mesh.n_vertices) + sp.identity(work_mesh.n_vertices)
-    deg = np.asarray(ring.sum(axis=1)).ravel()
-    return (ring @ soft) / deg
-
-
-def spectral_shot(desc: np.ndarray, evecs: np.ndarray, mass: np.ndarray) -> np.ndarray:
-    """(k, d) |projection| of descriptors (n, d) on M-orthonormal eigenfunctions (n, k), rows unit norm."""
-    P = np.abs(evecs.T @ (mass[:, None] * desc))
-    return P / (np.linalg.norm(P, axis=1, keepdims=True) + 1e-30)
-
-
-def _run_start(refiner: Refiner, x0, iters):
-    return refiner.optimise(x0, max_iter=iters)
-
-
-def multistart(partial: Mesh, full: Mesh, config: RefineConfig | None = None, refiner: Refiner | None = None,
-               progress=None, gt_mask: np.ndarray | None = None) -> RefineResult:
-    """Axiomatic refinement without an initial mask: the paper's multi-start, with screening.
-
-    All starts run ``screen_iter`` iterations; the ``n_keep`` lowest-cost ones continue for
-    ``max_iter``; the final one is chosen by ``cfg.select``: "shot" compares SHOT descriptors of the
-    partial projected on its own first eigenfunctions with SHOT of the full (working) shape projected
-    on the Hamiltonian eigenfunctions of each candidate (both metrics of the mode); "cost" takes the
-    lowest cost. Starts run in ``cfg.n_jobs`` processes (joblib) when n_jobs > 1. ``gt_mask``
-    (n_full,) bool, for evaluation only: its binary-mask cost is reported (``gt_mask_cost``).
-    """
-
-    t0 = time.perf_counter()
-    r = refiner or Refiner(partial, full, config)
-    cfg = r.cfg
-    b, pb = r.work.bundle, r.partial_bundle
-    e0 = r.module.eigen_seconds()
-    full_area = total_area(b)
-    p_area = float(face_areas(partial.V, partial.F).sum())
-    radius = cfg.shot_radius * np.sqrt(full_area)
-    desc_full = mesh_shot(b.V, b.F, radius=radius)
-    desc_part = mesh_shot(pb.V, pb.F, radius=radius)
-    soft = descriptor_start(r.work.mesh, r.partial_work, desc_full, desc_part, min(p_area / full_area, 1.0), b.mass)
-    starts = multistart_inits(r.work, p_area, cfg, soft)
-
-    if cfg.n_jobs > 1:
-        from joblib import Parallel, delayed
-
-        # each worker gets a pickled copy of the refiner (its own solvers); eigen timings stay there
-        screened = Parallel(n_jobs=cfg.n_jobs)(delayed(_run_start)(r, x0, cfg.screen_iter) for _, x0 in starts)
-    else:
-        screened = [_run_start(r, x0, cfg.screen_iter) for _, x0 in starts]
-    order = np.argsort([s.cost for s in screened])[: cfg.n_keep]
-    finals = []
-    for i in order:
-        res = r.optimise(screened[i].x, max_iter=cfg.ms_max_iter)
-        finals.append((int(i), res))
-    # SHOT-based selection
-    P = {m: spectral_shot(desc_part, pb.spectrum(len(r.targets[m]), m, "dirichlet")[1], pb.metric_mass(m))
-         for m in r.module.metrics}
-    info = []
-    for i, res in finals:
-        r.module.value_and_grad(res.x)  # leaves the Hamiltonian eigenvectors on the solvers
-        dist = 0.0
-        for m in r.module.metrics:
-            Q = spectral_shot(desc_full, r.module.solvers[m].last_evecs, b.metric_mass(m))
-            dist += float(np.linalg.norm(P[m] - Q) ** 2)
-        info.append({"start": starts[i][0], "screen_cost": screened[i].cost, "cost": res.cost, "shot": dist,
-                     "x": res.x})
-    key = "shot" if cfg.select == "shot" else "cost"
-    best = min(info, key=lambda d: d[key])
-    mask, u_full = r.to_mask(best["x"])
-    for d in info:
-        d["chosen"] = d is best
-    out = RefineResult(mask=mask, x=best["x"], u_full=u_full, cost=best["cost"],
-                       seconds=time.perf_counter() - t0 + r.setup_seconds,
-                       eigen_seconds=r.module.eigen_seconds() - e0,
-                       n_iter=sum(res.n_iter for _, res in finals) + sum(s.n_iter for s in screened),
-                       n_eval=sum(res.n_eval for _, res in finals) + sum(s.n_eval for s in screened),
-                       starts=info, config=dataclasses.asdict(cfg), mask_cost=r.mask_cost(mask))
-    if gt_mask is not None:
-        out.gt_mask_cost = r.mask_cost(gt_mask)
-    return out

@@ -369,7 +369,7 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
         mask_rule: "threshold" (``prob >= threshold``) or "expected_iou" (see :mod:`mmpartial.pipeline`);
             union: the final region together with the initial mask.
         init: "network" (the overlap network's mask, refined) or "multistart" (no network: the
-            axiomatic multi-start refinement of :func:`mmpartial.align.multistart`).
+            axiomatic multi-start refinement of :func:`mmpartial.multistart.multistart`).
         partial_scale: multiply the partial's coordinates by this factor right after reading (a
             partial in other units than the full shape; e.g. 0.001 for millimetres against metres).
         extra_files: {relative name: source file} copied into the output folder with the outputs.

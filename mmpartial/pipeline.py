@@ -15,7 +15,7 @@
    (:mod:`mmpartial.inference`), turned into a mask by ``config.mask_rule``: ``threshold``
    (``prob >= config.threshold``, the accuracy-optimal rule) or ``expected_iou`` (the most probable
    vertices maximising the expected IoU, :func:`mmpartial.graph.expected_iou_cut`); ``given``: ``init_mask``;
-   ``multistart``: none (the axiomatic search of :func:`mmpartial.align.multistart` is the refinement);
+   ``multistart``: none (the axiomatic search of :func:`mmpartial.multistart.multistart` is the refinement);
 4. **fallback**: an empty network mask before a spectral refinement becomes the highest-probability
    ``area_ratio`` of the full shape (:func:`mmpartial.graph.area_cut`), with a note;
 5. **refinement** (``config.refine``): ``dual`` / ``lbo`` / ``si`` (:func:`mmpartial.align.refine`,
@@ -250,7 +250,8 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
             notes.append("ZoomOut gave an empty region: the network mask is kept")
             log.warning(notes[-1])
     elif config.refine in SPECTRAL:
-        from .align import multistart, refine
+        from .align import refine
+        from .multistart import multistart
 
         rc = config.refine_config()
         refined = multistart(partial_n, full_n, rc, gt_mask=gt_mask) if config.init == "multistart" else \

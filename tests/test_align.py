@@ -5,11 +5,12 @@ import pytest
 import torch
 
 from mmpartial.align import (
-    DualSpectralAlignment, RefineConfig, Refiner, cleanup_mask, mask_from_x, multistart, optimize,
-    refine, saturation, x_from_mask,
+    DualSpectralAlignment, RefineConfig, Refiner, cleanup_mask, mask_from_x, optimize, refine, saturation,
+    x_from_mask,
 )
 from mmpartial.cache import operator_bundle
 from mmpartial.graph import adjacency
+from mmpartial.multistart import multistart
 from mmpartial.operators import lumped_mass
 from mmpartial.primitives import grid
 

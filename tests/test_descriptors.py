@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from mmpartial import descriptors as d
+from mmpartial import retrieval_scores as rs
+from mmpartial import retrieval_study as st
 from mmpartial import primitives as P
 from mmpartial.cache import OperatorCache
 from mmpartial.io import write_off
@@ -142,18 +144,18 @@ L4 = np.array(["a", "a", "b", "b"])
 
 def test_nearest_neighbour_accuracy_by_hand():
     # nearest others: 0 -> 1 (a, hit), 1 -> 2 (b, miss), 2 -> 1 (a, miss), 3 -> 0 (a, miss)
-    assert d.nearest_neighbour_accuracy(D4, L4) == pytest.approx(0.25)
-    assert d.nearest_neighbour_accuracy(D4, np.array(["a", "b", "b", "c"])) == pytest.approx(0.5)
+    assert rs.nearest_neighbour_accuracy(D4, L4) == pytest.approx(0.25)
+    assert rs.nearest_neighbour_accuracy(D4, np.array(["a", "b", "b", "c"])) == pytest.approx(0.5)
 
 
 def test_mean_average_precision_by_hand():
     # APs: q0 rel at rank 1 -> 1; q1 rel (0) at rank 2 -> 1/2; q2 rel (3) at rank 3 -> 1/3; q3 -> 1/3
-    assert d.mean_average_precision(D4, L4) == pytest.approx((1 + 0.5 + 1 / 3 + 1 / 3) / 4)
+    assert rs.mean_average_precision(D4, L4) == pytest.approx((1 + 0.5 + 1 / 3 + 1 / 3) / 4)
     D = np.array([[0, 2, 3, 1], [2, 0, 1, 1], [3, 1, 0, 1], [1, 1, 1, 0]], float)
     # query 0 ranks 3 (b), 1 (a), 2 (a): relevant at ranks 2 and 3 -> (1/2 + 2/3) / 2
-    assert d.average_precision(D, np.array(["a", "a", "a", "b"]), 0) == pytest.approx(7 / 12)
+    assert rs.average_precision(D, np.array(["a", "a", "a", "b"]), 0) == pytest.approx(7 / 12)
     # a class of one has no relevant shapes: skipped
-    assert d.average_precision(D, np.array(["a", "a", "a", "b"]), 3) is None
+    assert rs.average_precision(D, np.array(["a", "a", "a", "b"]), 3) is None
 
 
 def test_mean_average_precision_matches_sklearn():
@@ -162,8 +164,8 @@ def test_mean_average_precision_matches_sklearn():
     rng = np.random.default_rng(0)
     X = rng.normal(size=(30, 4))
     labels = rng.integers(0, 4, size=30)
-    D = d.descriptor_distances(X)
-    ours = d.mean_average_precision(D, labels)
+    D = rs.descriptor_distances(X)
+    ours = rs.mean_average_precision(D, labels)
     theirs = []
     for i in range(30):
         others = np.arange(30) != i
@@ -175,39 +177,39 @@ def test_mean_average_precision_matches_sklearn():
 
 def test_separation_ratio_by_hand():
     # intra pairs: 1, 5 (mean 3); inter pairs: 2, 3, 0.5, 4 (mean 2.375)
-    assert d.separation_ratio(D4, L4) == pytest.approx(2.375 / 3)
+    assert rs.separation_ratio(D4, L4) == pytest.approx(2.375 / 3)
     with pytest.raises(ValueError, match="intra"):
-        d.separation_ratio(D4, np.array(["a", "b", "c", "d"]))
+        rs.separation_ratio(D4, np.array(["a", "b", "c", "d"]))
 
 
 def test_cluster_agreement_and_subset_scores():
     X = np.array([[0, 0], [0.1, 0], [5, 5], [5.1, 5], [10, 0], [10.1, 0.1]], float)
     labels = np.array(["cat", "cat", "dog", "dog", "wolf", "wolf"])
-    D = d.descriptor_distances(X)
-    assert d.cluster_agreement(D, labels)["exact"]
-    assert not d.cluster_agreement(D, np.array(["cat", "dog", "cat", "dog", "wolf", "wolf"]))["exact"]
-    sub = d.subset_scores(D, labels)
+    D = rs.descriptor_distances(X)
+    assert rs.cluster_agreement(D, labels)["exact"]
+    assert not rs.cluster_agreement(D, np.array(["cat", "dog", "cat", "dog", "wolf", "wolf"]))["exact"]
+    sub = rs.subset_scores(D, labels)
     assert sub["nn_accuracy"] == 1.0 and sub["exact"] and set(sub["pairs"]) == {"cat-dog", "cat-wolf", "dog-wolf"}
 
 
 def test_descriptor_distances_and_classical_mds():
     rng = np.random.default_rng(1)
     X = rng.normal(size=(12, 2))
-    D = d.descriptor_distances(X)
+    D = rs.descriptor_distances(X)
     np.testing.assert_allclose(D[3, 7], np.linalg.norm(X[3] - X[7]))
-    Y = d.classical_mds(D, 2)
-    np.testing.assert_allclose(d.descriptor_distances(Y), D, atol=1e-9)  # exact for planar points
+    Y = rs.classical_mds(D, 2)
+    np.testing.assert_allclose(rs.descriptor_distances(Y), D, atol=1e-9)  # exact for planar points
     maps = rng.normal(size=(5, 3, 3))
-    np.testing.assert_allclose(d.descriptor_distances(maps)[0, 1], np.linalg.norm(maps[0] - maps[1]))
+    np.testing.assert_allclose(rs.descriptor_distances(maps)[0, 1], np.linalg.norm(maps[0] - maps[1]))
 
 
 def test_parse_alphas():
-    assert d.parse_alphas("0,0.1,...,1") == pytest.approx([i / 10 for i in range(11)])
-    assert d.parse_alphas("0,0.25,\u2026,1") == pytest.approx([0, 0.25, 0.5, 0.75, 1])
-    assert d.parse_alphas("0.33, 0, 1") == [0.0, 0.33, 1.0]
+    assert st.parse_alphas("0,0.1,...,1") == pytest.approx([i / 10 for i in range(11)])
+    assert st.parse_alphas("0,0.25,\u2026,1") == pytest.approx([0, 0.25, 0.5, 0.75, 1])
+    assert st.parse_alphas("0.33, 0, 1") == [0.0, 0.33, 1.0]
     for bad in ("0,...,1", "0,0.3,...,1", "0,1.5", ""):
         with pytest.raises(ValueError):
-            d.parse_alphas(bad)
+            st.parse_alphas(bad)
 
 
 # ------------------------------------------------------------------ end to end on small shapes
@@ -269,12 +271,12 @@ def test_retrieval_labels_file(tmp_path):
     names = sorted(p.stem for p in shapes.iterdir())
     # deliberately wrong labels: round spheres and ellipsoids together
     labels.write_text("".join(f"{n},{'torus' if n.startswith('torus') else 'round'}\n" for n in names))
-    summary = d.run_retrieval(shapes, tmp_path / "out", k=6, alphas=[0.0], labels=str(labels),
+    summary = st.run_retrieval(shapes, tmp_path / "out", k=6, alphas=[0.0], labels=str(labels),
                               cache=tmp_path / "cache")
     assert summary["classes"] == {"round": 6, "torus": 3}
     with pytest.raises(ValueError, match="name,class"):
         labels.write_text("a,b,c\n")
-        d.run_retrieval(shapes, tmp_path / "out", k=6, alphas=[0.0], labels=str(labels))
+        st.run_retrieval(shapes, tmp_path / "out", k=6, alphas=[0.0], labels=str(labels))
 
 
 def test_synthetic_benchmark_classes_in_poses_are_retrieved():
@@ -293,9 +295,9 @@ def test_synthetic_benchmark_classes_in_poses_are_retrieved():
             labels.append(template)
     X, labels = np.asarray(X), np.asarray(labels)
     for Y in (X[:, :12], X[:, 12:], X):
-        D = d.descriptor_distances(Y)
-        assert d.nearest_neighbour_accuracy(D, labels) == 1.0
-        assert d.separation_ratio(D, labels) > 2.0
+        D = rs.descriptor_distances(Y)
+        assert rs.nearest_neighbour_accuracy(D, labels) == 1.0
+        assert rs.separation_ratio(D, labels) > 2.0
 
 
 def test_retrieval_command_reports_bad_input(tmp_path, capsys):

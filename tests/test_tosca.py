@@ -118,10 +118,11 @@ def test_tosca_cats_dogs_wolves_separate(tosca_dir, tmp_path):
     """The paper's claim on a subset: cats, dogs and wolves, dual spectrum at alpha = 0.33
     (3 shapes per class, decimated to 2000 vertices to stay fast)."""
     from mmpartial import descriptors as d
+    from mmpartial import retrieval_scores as rs
 
     names = ["cat0", "cat3", "cat7", "dog0", "dog3", "dog7", "wolf0", "wolf1", "wolf2"]
     shapes = tosca.load_tosca(tosca_dir, names=names)
     data = d.compute_collection(shapes, k=20, alphas=[0.33], alpha=0.33, n_vertices=2000, cache=tmp_path / "c")
-    D = d.descriptor_distances(d.combine(data["lbo"], data["si"][0.33]))
-    assert d.nearest_neighbour_accuracy(D, data["labels"]) == 1.0
-    assert d.cluster_agreement(D, data["labels"])["exact"]
+    D = rs.descriptor_distances(d.combine(data["lbo"], data["si"][0.33]))
+    assert rs.nearest_neighbour_accuracy(D, data["labels"]) == 1.0
+    assert rs.cluster_agreement(D, data["labels"])["exact"]

@@ -1,5 +1,5 @@
 """``mmpartial refine PARTIAL FULL --out MASK``: the dual-Hamiltonian spectral alignment alone
-(:func:`mmpartial.align.refine` from ``--init-mask``, else :func:`mmpartial.align.multistart`); torch
+(:func:`mmpartial.align.refine` from ``--init-mask``, else :func:`mmpartial.multistart.multistart`); torch
 is imported when the command runs, not to build the parser."""
 from __future__ import annotations
 
@@ -32,7 +32,8 @@ def load_mask_file(path, n: int) -> np.ndarray:
 
 
 def run(args) -> int:
-    from ..align import multistart, refine
+    from ..align import refine
+    from ..multistart import multistart
 
     try:
         cfg = load(RefineConfig, args.config, list(args.set or ()) + ([f"mode={args.mode}"] if args.mode else []))

@@ -1,12 +1,13 @@
 """``mmpartial retrieval --shapes DIR --out DIR``: shape retrieval with LBO / SI-LBO / dual spectra
-(paper §4; the study itself is :func:`mmpartial.descriptors.run_retrieval`)."""
+(paper §4; the study itself is :func:`mmpartial.retrieval_study.run_retrieval`)."""
 from __future__ import annotations
 
 import os
 import sys
 from pathlib import Path
 
-from ..descriptors import BOUNDARY_CONDITIONS, DEFAULT_ALPHA, DEFAULT_EPS, DEFAULT_K, parse_alphas, run_retrieval
+from ..descriptors import BOUNDARY_CONDITIONS, DEFAULT_ALPHA, DEFAULT_EPS, DEFAULT_K
+from ..retrieval_study import parse_alphas, run_retrieval
 
 
 def run(args) -> int:

@@ -4,7 +4,7 @@
     python reports/generalisation/select_by_cost.py test         # leave-one-subject-out test sets
     python reports/generalisation/select_by_cost.py summary      # both JSONL logs -> select_by_cost.json
 
-The multi-start (`align.multistart`, RefineConfig defaults, mode dual) needs no network, so it runs
+The multi-start (`multistart.multistart`, RefineConfig defaults, mode dual) needs no network, so it runs
 once per pair. On a pair, each candidate region gets the binary-mask dual-spectra cost
 (`Refiner.mask_cost`: the region as a step potential against the partial's Dirichlet targets; no
 ground truth involved) on the same Refiner:
@@ -37,7 +37,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
-from mmpartial.align import Refiner, multistart  # noqa: E402
+from mmpartial.align import Refiner  # noqa: E402
+from mmpartial.multistart import multistart  # noqa: E402
 from mmpartial.align_settings import RefineConfig  # noqa: E402
 from mmpartial.cache import OperatorCache  # noqa: E402
 from mmpartial.data.pairs import load_pairs  # noqa: E402
