@@ -39,7 +39,7 @@ from mmpartial.pipeline import normalize_pair  # noqa: E402
 from mmpartial.scores import iou  # noqa: E402
 
 SETS = ("validation", "cuts")
-CRITERIA = ("shot", "cost", "mask_cost", "area")
+CRITERIA = ("shot", "cost", "mask_cost", "area", "consensus")
 OUT = REPO / "reports" / "eval" / "multistart" / "selection.json"
 
 
@@ -75,14 +75,16 @@ def run_pair(name, partial, full, gt) -> dict:
     res = multistart(p_n, f_n, r.cfg, refiner=r, gt_mask=gt)
     seconds = time.perf_counter() - t0
     p_frac = float(face_areas(p_n.V, p_n.F).sum() / face_areas(f_n.V, f_n.F).sum())
-    starts = []
+    starts, masks = [], []
     for info in res.starts:
         mask, _ = r.to_mask(info["x"])
+        masks.append(mask)
         starts.append({"start": info["start"], "cost": info["cost"], "shot": info["shot"],
                        "mask_cost": r.mask_cost(mask), "area_fraction": float(mass[mask].sum() / mass.sum()),
                        "iou": iou(mask, gt, mass), "chosen": bool(info["chosen"])})
-    return {"name": name, "partial_area_fraction": p_frac, "gt_mask_cost": res.gt_mask_cost,
-            "all_ones_iou": iou(np.ones_like(gt), gt, mass), "seconds": seconds, "starts": starts}
+    rec = {"name": name, "partial_area_fraction": p_frac, "gt_mask_cost": res.gt_mask_cost,
+           "all_ones_iou": iou(np.ones_like(gt), gt, mass), "seconds": seconds, "starts": starts}
+    return rec, np.asarray(masks), mass
 
 
 def run(which: str, shard: str, out: Path) -> None:
@@ -93,7 +95,8 @@ def run(which: str, shard: str, out: Path) -> None:
         path = folder / f"{name}.json"
         if j % n != i or path.exists():
             continue
-        rec = run_pair(name, partial, full, gt)
+        rec, masks, mass = run_pair(name, partial, full, gt)
+        np.savez_compressed(path.with_suffix(".npz"), masks=masks, mass=mass.astype(np.float32))
         tmp = path.with_suffix(".tmp")
         tmp.write_text(json.dumps(rec))
         tmp.replace(path)
@@ -102,12 +105,25 @@ def run(which: str, shard: str, out: Path) -> None:
               f"{rec['seconds']:.0f} s", flush=True)
 
 
+def agreement(masks: np.ndarray, mass: np.ndarray) -> np.ndarray:
+    """(S,) mean area-weighted IoU of each start's mask (S, n) with the other starts' masks."""
+    m = masks.astype(np.float64) * mass[None, :]
+    inter = m @ masks.T.astype(np.float64)
+    area = m.sum(axis=1)
+    union = area[:, None] + area[None, :] - inter
+    J = np.divide(inter, union, out=np.zeros_like(inter), where=union > 0)
+    np.fill_diagonal(J, 0.0)
+    return J.sum(axis=1) / max(len(masks) - 1, 1)
+
+
 def scores(rec: dict) -> dict:
-    """Per criterion, a score to minimise for each start of a pair record."""
+    """Per criterion, a score to minimise for each start of a pair record (``consensus``: the
+    negated agreement with the other starts' masks, from ``rec["_agreement"]``)."""
     st = rec["starts"]
     return {"shot": np.array([s["shot"] for s in st]), "cost": np.array([s["cost"] for s in st]),
             "mask_cost": np.array([s["mask_cost"] for s in st]),
-            "area": np.array([abs(s["area_fraction"] - rec["partial_area_fraction"]) for s in st])}
+            "area": np.array([abs(s["area_fraction"] - rec["partial_area_fraction"]) for s in st]),
+            "consensus": -rec["_agreement"]}
 
 
 def rules() -> list[tuple[str, ...]]:
@@ -139,7 +155,12 @@ def summary(out: Path) -> dict:
                          "python experiments/multistart_selection.py summary",
               "search": dataclasses.asdict(full_search()), "sets": {}}
     for which in SETS:
-        recs = [json.loads(p.read_text()) for p in sorted((out / which).glob("*.json"))]
+        recs = []
+        for p in sorted((out / which).glob("*.json")):
+            rec = json.loads(p.read_text())
+            z = np.load(p.with_suffix(".npz"))
+            rec["_agreement"] = agreement(z["masks"], z["mass"].astype(np.float64))
+            recs.append(rec)
         if recs:
             result["sets"][which] = evaluate(recs)
     val = result["sets"].get("validation")
