@@ -2,7 +2,8 @@
 
     python experiments/multistart_selection.py run --set validation --shard 0/2 [--out runs/multistart_selection]
     python experiments/multistart_selection.py run --set cuts --shard 1/2
-    python experiments/multistart_selection.py summary     # -> reports/eval/multistart/selection.json
+    python experiments/multistart_selection.py summary     # -> reports/eval/multistart/selection{.json,_per_pair.jsonl}
+    python experiments/multistart_selection.py check       # selection.json recomputed from the per-pair lines
 
 With every one of the 41 starts optimised to convergence (``screen_iter`` = ``max_iter``, all kept),
 the search on all 120 CUTS shapes scores 0.597 and the true region is cheaper than the chosen one in
@@ -41,6 +42,7 @@ from mmpartial.scores import iou  # noqa: E402
 SETS = ("validation", "cuts")
 CRITERIA = ("shot", "cost", "mask_cost", "area", "consensus")
 OUT = REPO / "reports" / "eval" / "multistart" / "selection.json"
+LINES = OUT.with_name("selection_per_pair.jsonl")  # one line per pair: its starts, each with its agreement
 
 
 def full_search() -> RefineConfig:
@@ -118,12 +120,12 @@ def agreement(masks: np.ndarray, mass: np.ndarray) -> np.ndarray:
 
 def scores(rec: dict) -> dict:
     """Per criterion, a score to minimise for each start of a pair record (``consensus``: the
-    negated agreement with the other starts' masks, from ``rec["_agreement"]``)."""
+    negated agreement with the other starts' masks, :func:`agreement`)."""
     st = rec["starts"]
     return {"shot": np.array([s["shot"] for s in st]), "cost": np.array([s["cost"] for s in st]),
             "mask_cost": np.array([s["mask_cost"] for s in st]),
             "area": np.array([abs(s["area_fraction"] - rec["partial_area_fraction"]) for s in st]),
-            "consensus": -rec["_agreement"]}
+            "consensus": -np.array([s["agreement"] for s in st])}
 
 
 def rules() -> list[tuple[str, ...]]:
@@ -150,17 +152,25 @@ def evaluate(recs: list[dict]) -> dict:
     return out
 
 
-def summary(out: Path) -> dict:
-    result = {"command": "python experiments/multistart_selection.py run --set {validation,cuts} --shard i/2; "
-                         "python experiments/multistart_selection.py summary",
-              "search": dataclasses.asdict(full_search()), "sets": {}}
+def collect(out: Path) -> list[dict]:
+    """The pair records of ``out`` (both sets), each start with its :func:`agreement`."""
+    lines = []
     for which in SETS:
-        recs = []
         for p in sorted((out / which).glob("*.json")):
             rec = json.loads(p.read_text())
             z = np.load(p.with_suffix(".npz"))
-            rec["_agreement"] = agreement(z["masks"], z["mass"].astype(np.float64))
-            recs.append(rec)
+            for st, a in zip(rec["starts"], agreement(z["masks"], z["mass"].astype(np.float64))):
+                st["agreement"] = float(a)
+            lines.append({"set": which, **rec})
+    return lines
+
+
+def summary(lines: list[dict]) -> dict:
+    result = {"command": "python experiments/multistart_selection.py run --set {validation,cuts} --shard i/2; "
+                         "python experiments/multistart_selection.py summary",
+              "records": str(LINES.relative_to(REPO)), "search": dataclasses.asdict(full_search()), "sets": {}}
+    for which in SETS:
+        recs = [r for r in lines if r["set"] == which]
         if recs:
             result["sets"][which] = evaluate(recs)
     val = result["sets"].get("validation")
@@ -176,7 +186,7 @@ def summary(out: Path) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("what", choices=("run", "summary"))
+    p.add_argument("what", choices=("run", "summary", "check"))
     p.add_argument("--set", choices=SETS, default="validation")
     p.add_argument("--shard", default="0/1")
     p.add_argument("--out", type=Path, default=REPO / "runs" / "multistart_selection")
@@ -184,7 +194,14 @@ def main(argv=None) -> int:
     if a.what == "run":
         run(a.set, a.shard, a.out)
         return 0
-    res = summary(a.out)
+    if a.what == "check":
+        lines = [json.loads(x) for x in LINES.read_text().splitlines() if x]
+        ok = json.loads(OUT.read_text())["sets"] == json.loads(json.dumps(summary(lines)["sets"]))
+        print(f"{OUT.name} {'matches' if ok else 'does NOT match'} {LINES.name}")
+        return 0 if ok else 1
+    lines = collect(a.out)
+    LINES.write_text("".join(json.dumps(r) + "\n" for r in lines))
+    res = summary(lines)
     OUT.write_text(json.dumps(res, indent=1) + "\n")
     print(json.dumps({k: v for k, v in res.items() if k != "search"}, indent=1))
     return 0

@@ -195,6 +195,28 @@ def cost_vs_truth() -> str:
     return "\n".join(rows)
 
 
+def multistart_selection() -> str:
+    """Selection rules of the full multi-start (reports/eval/multistart/selection.json)."""
+    d = _load("reports/eval/multistart/selection.json")
+    val, cuts = d["sets"]["validation"], d["sets"].get("cuts", {"n": 0, "rules": {}})
+    chosen = d["chosen_on_validation"]
+    rows = [f"| which converged start is chosen (41 starts, full search) | nested validation, {val['n']} pairs "
+            f"| CUTS, {cuts['n']} shapes |", "| --- | --- | --- |"]
+
+    def row(label, key):
+        rows.append(f"| {label} | {_f(val['rules'].get(key))} | {_f(cuts['rules'].get(key))} |")
+
+    row("SHOT descriptors on eigenfunctions (the paper; the default)", "shot")
+    row("lowest final cost", "cost")
+    row("lowest binary-mask cost", "mask_cost")
+    row("most agreement with the other starts' masks", "consensus")
+    row(f"best on validation of 25 rules: rank sum of {chosen.replace('+', ' + ')}", chosen)
+    for key, label in (("oracle_iou", "the best start (uses the ground truth: an upper bound)"),
+                       ("all_ones_iou", "all-ones mask (baseline)")):
+        rows.append(f"| {label} | {_f(val[key])} | {_f(cuts.get(key))} |")
+    return "\n".join(rows)
+
+
 def _records(rel: str) -> list[dict]:
     return [json.loads(line) for line in (REPO / rel).read_text().splitlines() if line.strip()]
 
@@ -297,7 +319,8 @@ def cuts_multistart() -> str:
 
 
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
-          "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth}
+          "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
+          "multistart_selection": multistart_selection}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

@@ -37,9 +37,11 @@ def test_committed_summaries_are_their_per_shape_records():
     import subprocess
     import sys
 
-    for script in ("reports/eval/nested/collect.py", "reports/eval/multistart/collect.py",
-                   "reports/eval/nested/density_collect.py", "reports/refinement/cost_vs_truth.py"):
-        r = subprocess.run([sys.executable, str(REPO / script), "--check"], capture_output=True, text=True, cwd=REPO)
+    for script, check in (("reports/eval/nested/collect.py", "--check"), ("reports/eval/multistart/collect.py", "--check"),
+                          ("reports/eval/nested/density_collect.py", "--check"),
+                          ("reports/refinement/cost_vs_truth.py", "--check"),
+                          ("experiments/multistart_selection.py", "check")):
+        r = subprocess.run([sys.executable, str(REPO / script), check], capture_output=True, text=True, cwd=REPO)
         assert r.returncode == 0, (script, r.stdout, r.stderr)
 
 
