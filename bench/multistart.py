@@ -30,7 +30,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from mmpartial.align import RefineConfig  # noqa: E402
-from mmpartial.multistart import multistart  # noqa: E402
+from mmpartial.multistart import full_search, multistart  # noqa: E402
 from mmpartial.data.shrec16 import list_cuts, load_sample  # noqa: E402
 from mmpartial.data.folds import fold_of  # noqa: E402
 from mmpartial.operators import lumped_mass  # noqa: E402
@@ -40,10 +40,7 @@ from mmpartial.scores import iou  # noqa: E402
 
 def searches(jobs: int) -> dict:
     base = RefineConfig()
-    n_starts = base.n_centres * len(base.widths) * 2 + 1
-    return {"default": base,
-            "full": dataclasses.replace(base, screen_iter=base.max_iter, n_keep=n_starts, ms_max_iter=1,
-                                        n_jobs=jobs)}
+    return {"default": base, "full": dataclasses.replace(full_search(base), n_jobs=jobs)}
 
 
 def main(argv=None) -> int:

@@ -33,8 +33,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from mmpartial.align import RefineConfig, Refiner  # noqa: E402
-from mmpartial.multistart import multistart  # noqa: E402
+from mmpartial.align import Refiner  # noqa: E402
+from mmpartial.multistart import full_search, multistart  # noqa: E402
 from mmpartial.operators import face_areas, lumped_mass  # noqa: E402
 from mmpartial.pipeline import normalize_pair  # noqa: E402
 from mmpartial.scores import iou  # noqa: E402
@@ -43,12 +43,6 @@ SETS = ("validation", "cuts")
 CRITERIA = ("shot", "cost", "mask_cost", "area", "consensus")
 OUT = REPO / "reports" / "eval" / "multistart" / "selection.json"
 LINES = OUT.with_name("selection_per_pair.jsonl")  # one line per pair: its starts, each with its agreement
-
-
-def full_search() -> RefineConfig:
-    base = RefineConfig()
-    n_starts = base.n_centres * len(base.widths) * 2 + 1
-    return dataclasses.replace(base, screen_iter=base.max_iter, n_keep=n_starts, ms_max_iter=1)
 
 
 def samples(which: str):

@@ -40,8 +40,10 @@ from mmpartial.models.train_settings import load_settings  # noqa: E402
 def subdivide(mesh: Mesh, method: str) -> Mesh:
     import trimesh
 
-    fn = trimesh.remesh.subdivide if method == "midpoint" else trimesh.remesh.subdivide_loop
-    V, F = fn(mesh.V, mesh.F)[:2] if method == "midpoint" else fn(mesh.V, mesh.F, iterations=1)
+    if method == "midpoint":
+        V, F = trimesh.remesh.subdivide(mesh.V, mesh.F)
+    else:
+        V, F = trimesh.remesh.subdivide_loop(mesh.V, mesh.F, iterations=1)
     return Mesh.from_arrays(np.asarray(V, float), np.asarray(F, np.int64), name=f"{mesh.name}_sub", quiet=True)
 
 

@@ -88,6 +88,19 @@ def spectral_shot(desc: np.ndarray, evecs: np.ndarray, mass: np.ndarray) -> np.n
     return P / (np.linalg.norm(P, axis=1, keepdims=True) + 1e-30)
 
 
+def n_starts(cfg: RefineConfig) -> int:
+    """Starts of :func:`multistart_inits` with the descriptor start: bumps and their negatives at
+    ``n_centres`` centres in ``len(widths)`` sizes, plus one."""
+    return cfg.n_centres * len(cfg.widths) * 2 + 1
+
+
+def full_search(cfg: RefineConfig | None = None) -> RefineConfig:
+    """``cfg`` (default: the defaults) with the paper's full search: every start optimised until the
+    stopping rule or ``max_iter`` ends it (``screen_iter = max_iter``), all kept, none continued."""
+    cfg = cfg or RefineConfig()
+    return dataclasses.replace(cfg, screen_iter=cfg.max_iter, n_keep=n_starts(cfg), ms_max_iter=1)
+
+
 def _run_start(refiner: Refiner, x0, iters):
     return refiner.optimise(x0, max_iter=iters)
 

@@ -226,3 +226,11 @@ def test_stall_rule_stops_once_the_cost_stops_falling(pair):
     assert h[-4] - h[-1] <= 0.05 * abs(h[-1])  # it stopped because the rule held
     with pytest.raises(ValueError, match="stall_window"):
         RefineConfig(stall_window=0)
+
+
+def test_full_search_keeps_every_start_to_convergence():
+    from mmpartial.multistart import full_search, n_starts
+
+    cfg = full_search(RefineConfig(n_centres=3, widths=(0.5,)))
+    assert n_starts(cfg) == 3 * 1 * 2 + 1 == cfg.n_keep
+    assert cfg.screen_iter == cfg.max_iter and cfg.ms_max_iter == 1

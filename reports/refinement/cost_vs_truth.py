@@ -34,6 +34,10 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 RECORDS = REPO / "reports" / "eval" / "nested" / "per_shape.jsonl"
 OUT = HERE / "cost_vs_truth.json"
+sys.path.insert(0, str(RECORDS.parent))
+
+from collect import check_summary  # noqa: E402  (reports/eval/nested/collect.py)
+
 SETTINGS = {  # (protocol, setting) of the records -> label
     ("test_fold", "learned-dual"): "historical checkpoints + dual (default settings)",
     ("nested", "learned-dual"): "nested checkpoints + dual (default settings)",
@@ -83,12 +87,10 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--check", action="store_true", help="recompute from the records and compare")
     args = p.parse_args(argv)
+    if args.check:
+        return check_summary(OUT, RECORDS, build)
     rows = [json.loads(x) for x in RECORDS.read_text().splitlines() if x]
     settings = json.loads(json.dumps(build(rows)))
-    if args.check:
-        ok = json.loads(OUT.read_text())["settings"] == settings
-        print(f"{OUT.name} {'matches' if ok else 'does NOT match'} {RECORDS.name}")
-        return 0 if ok else 1
     OUT.write_text(json.dumps({
         "command": "python reports/refinement/cost_vs_truth.py",
         "records": str(RECORDS.relative_to(REPO)),
