@@ -142,6 +142,10 @@ def test_unknown_keys_are_refused_naming_the_file_or_the_flag(tmp_path):
         load_settings(default, ["--model.features", "shot"])
     with pytest.raises(ConfigError, match=r"data\.sources\.partiality: .*noise"):
         load_settings(default, ["--data.sources.partiality.noise", "-1"])
+    with pytest.raises(ConfigError, match=r"synthetic_train_seeds \[1, 11\] contains the validation seed"):
+        load_settings(default, ["--data.sources.synthetic_train_seeds", "[1, 11]"])
+    with pytest.raises(ConfigError, match=r"needs synthetic_pairs_per_subject >= 1"):
+        load_settings(default, ["--data.sources.synthetic_train_seeds", "[11]"])
 
 
 def test_a_partial_section_override_keeps_the_section_default():
@@ -229,3 +233,16 @@ def test_every_stored_checkpoint_loads_unchanged(path):
 
 def test_data_config_is_a_plain_section():
     assert DataConfig().working() == DataSettings(n_full=2000, n_partial=1000, k=64, n_samples=256, prescale=False)
+
+
+def test_procedural_training_subjects_are_added_to_the_sources():
+    from mmpartial.models.datamodule import load_sources
+
+    cfg = load_settings(REPO / "configs/train/engine.yaml",
+                        ["--data.sources.tosca", "null", "--data.sources.shrec16", "null",
+                         "--data.sources.synthetic_train_seeds", "[11]", "--data.sources.synthetic_pairs_per_subject", "1",
+                         "--data.sources.validation_pairs_per_subject", "0"])
+    train, val = load_sources(cfg.data, progress=False)
+    assert sorted(s.cls for s in train) == [f"syn11_{c}" for c in
+                                            ("biped", "hexapod", "quadruped", "snake", "star", "tripod")]
+    assert val == [] and all(s.gt_full.any() for s in train)

@@ -78,6 +78,12 @@ def load_sources(data: DataConfig, progress: bool = True):
     seed = int(src.seed)
     train += engine_pairs(subjects, int(src.pairs_per_subject), seed, settings=src.partiality,
                           stretch=float(src.stretch))
+    if src.synthetic_train_seeds:  # procedural training subjects: more shapes to match, none of them real
+        from ..data.sources import synthetic_subjects
+
+        for s in src.synthetic_train_seeds:
+            train += engine_pairs(synthetic_subjects(int(s)), int(src.synthetic_pairs_per_subject), seed,
+                                  settings=src.partiality, stretch=float(src.stretch))
     n_val = int(src.validation_pairs_per_subject)
     if src.validation == "synthetic":  # procedural subjects: no real subject is touched
         from ..data.sources import synthetic_subjects

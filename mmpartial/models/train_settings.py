@@ -48,8 +48,10 @@ class SourcesSettings:
     (procedural subjects of ``synthetic_seed``, no real subject touched); ``partiality``: how the
     engine draws its partial shapes; ``stretch``: training draws only, each shape of a pair stretched
     independently by up to ``exp(+-stretch)`` per random axis (:func:`mmpartial.data.sources.stretched`;
-    0: off), so partial and full differ in proportions as two subjects do. Paths are relative to the
-    repository root.
+    0: off), so partial and full differ in proportions as two subjects do; ``synthetic_train_seeds``:
+    procedural subjects (:func:`mmpartial.data.sources.synthetic_subjects`, six per seed) added to the
+    training subjects, ``synthetic_pairs_per_subject`` engine pairs each (a validation seed
+    ``synthetic_seed`` is refused). Paths are relative to the repository root.
     """
 
     shrec16: str | None = None
@@ -63,9 +65,17 @@ class SourcesSettings:
     synthetic_seed: int = 1
     partiality: PartialitySettings = field(default_factory=PartialitySettings)
     stretch: float = 0.0
+    synthetic_train_seeds: list = field(default_factory=list)
+    synthetic_pairs_per_subject: int = 0
 
     def __post_init__(self):
         _one_of("validation", self.validation, SOURCE_VALIDATION)
+        seeds = [int(x) for x in self.synthetic_train_seeds]
+        if int(self.synthetic_seed) in seeds:
+            raise ConfigError(f"data.sources.synthetic_train_seeds {seeds} contains the validation seed "
+                              f"synthetic_seed={self.synthetic_seed}")
+        if seeds and int(self.synthetic_pairs_per_subject) < 1:
+            raise ConfigError("data.sources.synthetic_train_seeds needs synthetic_pairs_per_subject >= 1")
         if not 0.0 <= float(self.stretch) <= 1.0:
             raise ConfigError(f"data.sources.stretch must be in [0, 1] (a log-scale per axis), got {self.stretch!r}")
 

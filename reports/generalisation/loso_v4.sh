@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Leave-one-subject-out with a fourth recipe (session 7): the third recipe (loso_v3.sh) plus
+# procedural training subjects (`data.sources.synthetic_train_seeds [11, 12]`: twelve subjects of the
+# six procedural classes, 12 engine pairs each, never the validation seed 1). Hypothesis tested:
+# with 7 real subjects the network memorises "which part of this subject" instead of matching
+# (docs/generalisation.md, "Memorisation"); more distinct subjects should push it to match.
+# Decided before any of its numbers: seeds, 12 pairs per procedural subject (half the real ones', to
+# keep a training near 18 min), and, for the session's budget, the held-out subjects cat and david
+# (one quadruped, one human: the first of each alphabetically).
+#   bash reports/generalisation/loso_v4.sh cat david     (resumable)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+PY=${PY:-.venv/bin/python}
+for s in "$@"; do
+  ck=runs/loso_v4/ckpt/loso_$s.ckpt
+  if [ ! -f $ck ]; then
+    $PY train.py --config configs/train/engine.yaml --fold all --no-progress \
+      --data.sources.null ../shared/data/shrec16/null --data.sources.stretch 0.15 \
+      --data.sources.synthetic_train_seeds "[11, 12]" --data.sources.synthetic_pairs_per_subject 12 \
+      --data.holdout_subjects "[$s]" --data.sources.pairs_per_subject 24 --trainer.max_epochs 5 \
+      --checkpoint.export_dir runs/loso_v4/ckpt --checkpoint.name loso_$s.ckpt --output.dir runs/loso_v4/train/$s
+  fi
+  bash reports/generalisation/loso_eval.sh loso_v4 $ck $s
+done
