@@ -45,6 +45,7 @@ from multistart_selection import LINES, SETS, samples  # noqa: E402
 MASKS = REPO / "runs" / "multistart_selection"
 OUT = REPO / "runs" / "region_descent"
 SUMMARY = REPO / "reports" / "eval" / "multistart" / "region_descent.json"
+PER_PAIR = SUMMARY.with_name("region_descent_per_pair.jsonl")
 K = 20
 
 
@@ -134,7 +135,7 @@ def run(which: str, init: str, limit: int | None, n_work: int, k: int = K) -> No
     from mmpartial.scores import iou
 
     recs = {r["name"]: r for r in map(json.loads, LINES.open()) if r["set"] == which}
-    folder = OUT / (f"{which}-{init}" + ("" if k == K else f"-k{k}"))
+    folder = OUT / (f"{which}-{init}" + ("" if k == K else f"-k{k}") + ("" if n_work == 1500 else f"-n{n_work}"))
     folder.mkdir(parents=True, exist_ok=True)
     for j, (name, partial, full, gt) in enumerate(samples(which)):
         if limit is not None and j >= limit:
@@ -159,7 +160,7 @@ def run(which: str, init: str, limit: int | None, n_work: int, k: int = K) -> No
         out_mask = ws.values_to_full(R.astype(np.float64)) >= 0.5
         mass = lumped_mass(full.V, full.F)
         truth_cost = cost(ws.mask_to_work(np.asarray(gt, bool)))
-        row = {"name": name, "init": init, "k": k, "init_iou": ious[i0],
+        row = {"name": name, "init": init, "k": k, "n_work": n_work, "init_iou": ious[i0],
                "init_work_iou": iou(ws.values_to_full(R0.astype(np.float64)) >= 0.5, gt, mass),
                "iou": iou(out_mask, gt, mass), "cost0": hist[0], "cost": hist[-1], "truth_cost": truth_cost,
                "moves": len(hist) - 1, "evals": cost.n_evals, "seconds": time.perf_counter() - t0,
@@ -169,18 +170,23 @@ def run(which: str, init: str, limit: int | None, n_work: int, k: int = K) -> No
 
 
 def summary() -> dict:
-    out = {"command": "python experiments/region_descent.py run --set S --init I; python experiments/region_descent.py summary",
-           "runs": {}}
+    out = {"command": "python experiments/region_descent.py run --set S --init I [--k K] [--n-work N]; "
+                      "python experiments/region_descent.py summary",
+           "records": str(PER_PAIR.relative_to(REPO)), "runs": {}}
+    lines = []
     for folder in sorted(OUT.glob("*-*")):
         rows = [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
+        lines += [json.dumps({"run": folder.name, **r}) + "\n" for r in rows]
         if rows:
             out["runs"][folder.name] = {
                 "n": len(rows), **{k: float(np.mean([r[k] for r in rows]))
                                    for k in ("init_iou", "init_work_iou", "iou", "all_ones_iou", "seconds")},
                 "better_by_0.01": int(sum(r["iou"] > r["init_iou"] + 0.01 for r in rows)),
                 "worse_by_0.01": int(sum(r["iou"] < r["init_iou"] - 0.01 for r in rows)),
-                "truth_cheaper_than_result": int(sum(r["truth_cost"] < r["cost"] for r in rows))}
+                "truth_cheaper_than_result": int(sum(r["truth_cost"] < r["cost"] for r in rows)),
+                "median_cost_over_truth_cost": float(np.median([r["cost"] / r["truth_cost"] for r in rows]))}
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
+    PER_PAIR.write_text("".join(lines))
     return out
 
 

@@ -41,6 +41,7 @@ from multistart_selection import scores as recorded_scores  # noqa: E402
 MASKS = REPO / "runs" / "multistart_selection"
 OUT = REPO / "runs" / "region_spectra"
 SUMMARY = REPO / "reports" / "eval" / "multistart" / "region_spectra.json"
+PER_PAIR = SUMMARY.with_name("region_spectra_per_pair.jsonl")  # per pair: every start's errors and the truth's
 K = 20
 NEW = ("region_spectra", "region_lbo", "region_si")
 
@@ -126,6 +127,7 @@ def _records(which: str) -> list[dict]:
         rec = recs[extra["name"]]
         for st, e in zip(rec["starts"], extra["starts"]):
             st.update(e)
+        rec["truth_region_spectra"] = extra["truth"]["region_spectra"]
         out.append(rec)
     return out
 
@@ -157,6 +159,10 @@ def evaluate(recs: list[dict]) -> dict:
                                                       for r in recs])),
            "rules": {}}
     scs = [_scores(r) for r in recs]
+    res["median_truth_region_spectra"] = float(np.median([r["truth_region_spectra"] for r in recs]))
+    res["median_lowest_start_region_spectra"] = float(np.median([sc["region_spectra"].min() for sc in scs]))
+    res["truth_cheaper_than_every_start"] = int(sum(r["truth_region_spectra"] < sc["region_spectra"].min()
+                                                    for r, sc in zip(recs, scs)))
     for rule in rules():
         res["rules"]["+".join(rule)] = float(np.mean([r["starts"][pick(sc, rule)]["iou"] for r, sc in zip(recs, scs)]))
     # is the truth's region cheaper? Spearman of region_spectra against IoU, per pair, then the median
@@ -174,8 +180,13 @@ def evaluate(recs: list[dict]) -> dict:
 def summary() -> dict:
     out = {"command": "python experiments/region_spectra_selection.py run --set {validation,cuts} --shard i/2; "
                       "python experiments/region_spectra_selection.py summary",
-           "k": K, "records": "runs/region_spectra/<set>/*.json (per start) + " + str(LINES.relative_to(REPO)),
+           "k": K, "records": str(PER_PAIR.relative_to(REPO)) + " (with " + str(LINES.relative_to(REPO)) + ")",
            "sets": {}}
+    lines = []
+    for which in SETS:
+        for p in sorted((OUT / which).glob("*.json")):
+            lines.append(json.dumps({"set": which, **json.loads(p.read_text())}) + "\n")
+    PER_PAIR.write_text("".join(lines))
     for which in SETS:
         recs = _records(which)
         if recs:

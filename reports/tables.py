@@ -59,6 +59,26 @@ def generalisation() -> str:
     return "\n".join(rows)
 
 
+def generalisation_v4() -> str:
+    """Fourth recipe against the third on the subjects the fourth was run on (same pairs)."""
+    s = _load("reports/generalisation/summary.json")["settings"]
+    curves = _load("reports/generalisation/validation_curves.json")["best_val_iou"]
+    subjects = sorted(s["loso_v4_network"]["per_subject"])
+    rows = [f"| leave-one-subject-out, held out: {', '.join(subjects)} | best validation IoU (training side) | "
+            "network alone (test) | default pipeline (test) | all-ones (test) |", "| --- | --- | --- | --- | --- |"]
+
+    def on(setting, key="iou"):
+        per = s[setting]["per_subject"]
+        return sum(per[x][key] for x in subjects) / len(subjects)
+
+    for recipe, label in (("loso_v3", "third recipe (null shapes, stretch 0.15)"),
+                          ("loso_v4", "fourth recipe (third + 12 procedural training subjects)")):
+        val = sum(curves[f"{recipe}/train/{x}"] for x in subjects) / len(subjects)
+        rows.append(f"| {label} | {_f(val)} | {_f(on(recipe + '_network'))} | {_f(on(recipe + '_default'))} | "
+                    f"{_f(on(recipe + '_network', 'all_ones_iou'))} |")
+    return "\n".join(rows)
+
+
 def synthetic() -> str:
     s = _load("reports/generalisation/synthetic/summary.json")["settings"]
     first = next(iter(s.values()))["mean"]
@@ -217,6 +237,59 @@ def multistart_selection() -> str:
     return "\n".join(rows)
 
 
+def train_fit() -> str:
+    """The leave-one-subject-out network on its own training pairs (reports/generalisation/train_fit.json)."""
+    d = _load("reports/generalisation/train_fit.json")
+    rows = ["| third-recipe model, on its own training engine pairs | pairs | network alone | all-ones |",
+            "| --- | --- | --- | --- |"]
+    for m, v in d["per_model"].items():
+        rows.append(f"| `{m}` | {v['n']} | {_f(v['iou'])} | {_f(v['all_ones_iou'])} |")
+    return "\n".join(rows)
+
+
+def symmetry_flips() -> str:
+    """Mirror repair by orientation and an axiomatic map (reports/generalisation/symmetry_flips.json)."""
+    d = _load("reports/generalisation/symmetry_flips.json")
+    m = d["mean_iou"]
+    rows = [f"| training-side validation, {d['n_pairs']} pairs (model {', '.join(d['models'])}) | as found | "
+            "mirrored by the full shape's symmetry | keep the better-oriented map | better of the two by IoU (bound) |",
+            "| --- | --- | --- | --- | --- |",
+            f"| network features + ZoomOut | {_f(m['zoomout'])} | {_f(m['zoomout_mirrored'])} | "
+            f"{_f(m['zoomout_orientation_rule'])} | {_f(m['zoomout_oracle'])} |",
+            f"| the default pipeline (expected-IoU mask ∪ ZoomOut) | {_f(m['pipeline'])} | {_f(m['pipeline_mirrored'])} | "
+            f"{_f(m['pipeline_orientation_rule'])} | {_f(m['pipeline_oracle'])} |",
+            f"| axiomatic map (WKS + orientation functional map + ZoomOut, no network) | {_f(m['axiomatic_wks'])} | | | |",
+            f"| all-ones mask (baseline) | {_f(m['all_ones'])} | | | |",
+            f"| random region (baseline) | {_f(m['random_region'])} | | | |"]
+    return "\n".join(rows)
+
+
+def region_spectra() -> str:
+    """Exact region spectra: selection among the multi-start's starts and greedy descent
+    (reports/eval/multistart/region_spectra.json, region_descent.json)."""
+    sel = _load("reports/eval/multistart/region_spectra.json")["sets"]["validation"]
+    runs = _load("reports/eval/multistart/region_descent.json")["runs"]
+    rows = ["| nested validation pairs (engine cuts of the null shapes) | pairs | IoU before | IoU after | "
+            "median cost after / the truth's cost | all-ones |", "| --- | --- | --- | --- | --- | --- |",
+            f"| choose among the 41 converged starts by SHOT (the paper) | {sel['n']} | | "
+            f"{_f(sel['rules']['shot'])} | | {_f(sel['all_ones_iou'])} |",
+            f"| choose by the regions' exact spectra | {sel['n']} | | {_f(sel['rules']['region_spectra'])} | "
+            f"(truth cheaper than every start in {sel['truth_cheaper_than_every_start']}) | {_f(sel['all_ones_iou'])} |",
+            f"| best rank sum with it (region LBO + SHOT + consensus) | {sel['n']} | | "
+            f"{_f(sel['rules']['region_lbo+shot+consensus'])} | | {_f(sel['all_ones_iou'])} |"]
+    labels = {"validation-shot": "descend the exact cost from the SHOT choice (k 20, 1500 vertices)",
+              "validation-oracle": "descend from the best start (k 20, 1500 vertices)",
+              "validation-truth": "descend from **the true region** (k 20, 1500 vertices)",
+              "validation-truth-k40": "descend from the true region (k 40, 1500 vertices)",
+              "validation-truth-n4000": "descend from the true region (k 20, 4000 vertices)"}
+    for key, label in labels.items():
+        if key in runs:
+            v = runs[key]
+            rows.append(f"| {label} | {v['n']} | {_f(v['init_iou'])} | {_f(v['iou'])} | "
+                        f"{_f(v['median_cost_over_truth_cost'])} | {_f(v['all_ones_iou'])} |")
+    return "\n".join(rows)
+
+
 def _records(rel: str) -> list[dict]:
     return [json.loads(line) for line in (REPO / rel).read_text().splitlines() if line.strip()]
 
@@ -319,6 +392,8 @@ def cuts_multistart() -> str:
 
 
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+          "generalisation_v4": generalisation_v4, "symmetry_flips": symmetry_flips, "train_fit": train_fit,
+          "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)

@@ -6,8 +6,9 @@
 # (docs/generalisation.md, "Memorisation"); more distinct subjects should push it to match.
 # Decided before any of its numbers: seeds, 12 pairs per procedural subject (half the real ones', to
 # keep a training near 18 min), and, for the session's budget, the held-out subjects cat and david
-# (one quadruped, one human: the first of each alphabetically).
-#   bash reports/generalisation/loso_v4.sh cat david     (resumable)
+# (one quadruped, one human: the first of each alphabetically); once those two were training and
+# time was left, centaur and dog (the next two alphabetically), decided before any test number.
+#   bash reports/generalisation/loso_v4.sh cat david; bash reports/generalisation/loso_v4.sh centaur dog
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
