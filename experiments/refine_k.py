@@ -81,8 +81,16 @@ def run(ks, shard: str, per_class: int | None = None) -> None:
                 print(s.name, name, round(row["iou"], 3), round(row["seconds"], 1), flush=True)
 
 
-def summary() -> dict:
-    rows = [json.loads(line) for line in LINES.open()]
+MIN_GAIN = 0.01  # a larger k is adopted only if it beats k = 20 by this much (fixed before any CUTS run)
+
+
+def _index_in_class(name: str) -> int:
+    """The pair's index within its class: ``<class>_cut<i>_s<seed>`` -> i."""
+    return int(name.split("_cut")[1].split("_")[0])
+
+
+def summary(per_class: int = 2) -> dict:
+    rows = [json.loads(line) for line in LINES.open() if _index_in_class(json.loads(line)["name"]) < per_class]
     by = {}
     for r in rows:
         by.setdefault(r["setting"], {})[r["name"]] = r
@@ -102,8 +110,11 @@ def summary() -> dict:
     first = by["network"]
     out["all_ones_iou"] = float(np.mean([first[x]["all_ones_iou"] for x in common]))
     out["random_region_iou"] = float(np.mean([first[x]["random_region_iou"] for x in common]))
-    duals = {k: v["iou"] for k, v in out["settings"].items() if k.startswith("dual")}
-    out["chosen_k"] = int(max(duals, key=duals.get).removeprefix("dual_k")) if duals else None
+    duals = {int(k.removeprefix("dual_k")): v["iou"] for k, v in out["settings"].items() if k.startswith("dual")}
+    better = [k for k in duals if k != 20 and duals[k] >= duals.get(20, np.inf) + MIN_GAIN]
+    out["rule"] = f"adopt a k other than 20 only if its mean IoU is at least {MIN_GAIN} above k = 20's"
+    out["chosen_k"] = max(better, key=duals.get) if better else 20
+    out["pairs"] = common
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 
@@ -118,7 +129,7 @@ def main(argv=None) -> int:
     if a.command == "run":
         run(a.k, a.shard, a.per_class)
     else:
-        print(json.dumps(summary(), indent=1))
+        print(json.dumps(summary(a.per_class or 2), indent=1))
     return 0
 
 

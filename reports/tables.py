@@ -237,6 +237,23 @@ def multistart_selection() -> str:
     return "\n".join(rows)
 
 
+def refine_k() -> str:
+    """Dual refinement with k = 20 vs 40 eigenvalues per metric (reports/eval/nested/refine_k.json)."""
+    d = _load("reports/eval/nested/refine_k.json")
+    st = d["settings"]
+    rows = [f"| nested validation, {d['n']} pairs, `{d['checkpoint']}` | mean IoU | median s | better / worse than the network by 0.01 |",
+            "| --- | --- | --- | --- |"]
+    for key, label in (("network", "network alone (threshold mask)"), ("zoomout", "network features + ZoomOut"),
+                       ("dual_k20", "network + dual refinement, k = 20 per metric (the default)"),
+                       ("dual_k40", "network + dual refinement, k = 40 per metric")):
+        v = st[key]
+        counts = f"{v['better_than_network_by_0.01']} / {v['worse_than_network_by_0.01']}" if key.startswith("dual") else ""
+        rows.append(f"| {label} | {_f(v['iou'])} | {v['median_seconds']:.1f} | {counts} |")
+    rows += [f"| all-ones mask (baseline) | {_f(d['all_ones_iou'])} | | |",
+             f"| random region (baseline) | {_f(d['random_region_iou'])} | | |"]
+    return "\n".join(rows)
+
+
 def train_fit() -> str:
     """The leave-one-subject-out network on its own training pairs (reports/generalisation/train_fit.json)."""
     d = _load("reports/generalisation/train_fit.json")
@@ -392,7 +409,7 @@ def cuts_multistart() -> str:
 
 
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
-          "generalisation_v4": generalisation_v4, "symmetry_flips": symmetry_flips, "train_fit": train_fit,
+          "generalisation_v4": generalisation_v4, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection}
