@@ -7,14 +7,8 @@
 #   bash reports/generalisation/loso_v3.sh cat centaur ...     (resumable; two queues can run side by side)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-PY=${PY:-.venv/bin/python}
+source reports/generalisation/loso_common.sh
 for s in "$@"; do
-  ck=runs/loso_v3/ckpt/loso_$s.ckpt
-  if [ ! -f $ck ]; then
-    $PY train.py --config configs/train/engine.yaml --fold all --no-progress \
-      --data.sources.null ../shared/data/shrec16/null --data.sources.stretch 0.15 \
-      --data.holdout_subjects "[$s]" --data.sources.pairs_per_subject 24 --trainer.max_epochs 5 \
-      --checkpoint.export_dir runs/loso_v3/ckpt --checkpoint.name loso_$s.ckpt --output.dir runs/loso_v3/train/$s
-  fi
-  bash reports/generalisation/loso_eval.sh loso_v3 $ck $s
+  loso_run loso_v3 "$s" --data.sources.null ../shared/data/shrec16/null --data.sources.stretch 0.15 \
+    --data.sources.pairs_per_subject 24 --trainer.max_epochs 5
 done

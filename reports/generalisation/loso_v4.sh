@@ -11,15 +11,9 @@
 #   bash reports/generalisation/loso_v4.sh cat david; bash reports/generalisation/loso_v4.sh centaur dog
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-PY=${PY:-.venv/bin/python}
+source reports/generalisation/loso_common.sh
 for s in "$@"; do
-  ck=runs/loso_v4/ckpt/loso_$s.ckpt
-  if [ ! -f $ck ]; then
-    $PY train.py --config configs/train/engine.yaml --fold all --no-progress \
-      --data.sources.null ../shared/data/shrec16/null --data.sources.stretch 0.15 \
-      --data.sources.synthetic_train_seeds "[11, 12]" --data.sources.synthetic_pairs_per_subject 12 \
-      --data.holdout_subjects "[$s]" --data.sources.pairs_per_subject 24 --trainer.max_epochs 5 \
-      --checkpoint.export_dir runs/loso_v4/ckpt --checkpoint.name loso_$s.ckpt --output.dir runs/loso_v4/train/$s
-  fi
-  bash reports/generalisation/loso_eval.sh loso_v4 $ck $s
+  loso_run loso_v4 "$s" --data.sources.null ../shared/data/shrec16/null --data.sources.stretch 0.15 \
+    --data.sources.synthetic_train_seeds "[11, 12]" --data.sources.synthetic_pairs_per_subject 12 \
+    --data.sources.pairs_per_subject 24 --trainer.max_epochs 5
 done
