@@ -59,23 +59,27 @@ def generalisation() -> str:
     return "\n".join(rows)
 
 
-def generalisation_v4() -> str:
-    """Fourth recipe against the third on the subjects the fourth was run on (same pairs)."""
+def generalisation_recipes() -> str:
+    """Session-7 recipes against the third on the subjects each was run on (same pairs)."""
     s = _load("reports/generalisation/summary.json")["settings"]
     curves = _load("reports/generalisation/validation_curves.json")["best_val_iou"]
-    subjects = sorted(s["loso_v4_network"]["per_subject"])
-    rows = [f"| leave-one-subject-out, held out: {', '.join(subjects)} | best validation IoU (training side) | "
-            "network alone (test) | default pipeline (test) | all-ones (test) |", "| --- | --- | --- | --- | --- |"]
+    rows = ["| leave-one-subject-out recipe | held out | best validation IoU (training side) | "
+            "network alone (test) | default pipeline (test) | all-ones (test) |",
+            "| --- | --- | --- | --- | --- | --- |"]
 
-    def on(setting, key="iou"):
+    def mean(setting, subjects, key="iou"):
         per = s[setting]["per_subject"]
         return sum(per[x][key] for x in subjects) / len(subjects)
 
-    for recipe, label in (("loso_v3", "third recipe (null shapes, stretch 0.15)"),
-                          ("loso_v4", "fourth recipe (third + 12 procedural training subjects)")):
-        val = sum(curves[f"{recipe}/train/{x}"] for x in subjects) / len(subjects)
-        rows.append(f"| {label} | {_f(val)} | {_f(on(recipe + '_network'))} | {_f(on(recipe + '_default'))} | "
-                    f"{_f(on(recipe + '_network', 'all_ones_iou'))} |")
+    for recipe, label in (("loso_v4", "fourth: third + 12 procedural training subjects"),
+                          ("loso_v5", "fifth: third, 12 epochs instead of 5")):
+        if f"{recipe}_network" not in s:
+            continue
+        subjects = sorted(s[f"{recipe}_network"]["per_subject"])
+        for r, lab in (("loso_v3", "third (null shapes, stretch 0.15), same subjects"), (recipe, label)):
+            val = sum(curves[f"{r}/train/{x}"] for x in subjects) / len(subjects)
+            rows.append(f"| {lab} | {', '.join(subjects)} | {_f(val)} | {_f(mean(r + '_network', subjects))} | "
+                        f"{_f(mean(r + '_default', subjects))} | {_f(mean(r + '_network', subjects, 'all_ones_iou'))} |")
     return "\n".join(rows)
 
 
@@ -409,7 +413,7 @@ def cuts_multistart() -> str:
 
 
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
-          "generalisation_v4": generalisation_v4, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
+          "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection}

@@ -47,6 +47,10 @@ SETTINGS = {
                         "cat and david only), network alone"),
     "loso_v4_default": ("loso_v4/{subject}/learned-zoomout-eiou-union",
                         "leave-one-subject-out model, fourth recipe, the default pipeline"),
+    "loso_v5_network": ("loso_v5/{subject}/learned-off",
+                        "leave-one-subject-out model, fifth recipe (third, 12 epochs; cat only), network alone"),
+    "loso_v5_default": ("loso_v5/{subject}/learned-zoomout-eiou-union",
+                        "leave-one-subject-out model, fifth recipe, the default pipeline"),
     "old_all_network": ("ood-old/{subject}/learned-off",
                         "previous shipped model (all.ckpt, CUTS only; it trained on every subject's CUTS "
                         "partials, so this is not leave-one-subject-out), network alone"),
@@ -105,7 +109,7 @@ def validation_curves(runs_root: Path) -> dict:
         rows = [r for r in csv.DictReader(metrics.open()) if r.get("val_iou")]
         name = str(metrics.relative_to(runs_root).parent.parent.parent)
         if not name.startswith(("design/", "loso/train/", "loso_v2/train/", "loso_v3/train/", "loso_v4/train/",
-                                 "train-engine")):
+                                 "loso_v5/train/", "train-engine")):
             continue
         out[name] = [{"epoch": int(r["epoch"]), "val_iou": float(r["val_iou"])} for r in rows]
     return out
@@ -147,7 +151,7 @@ def main(argv=None) -> int:
     best = {name: max(r["val_iou"] for r in rows) for name, rows in curves_v.items() if rows}
     recipes = {}
     for name, v in best.items():
-        if name.startswith(("loso/train/", "loso_v2/train/", "loso_v3/train/", "loso_v4/train/")):
+        if name.startswith(("loso/train/", "loso_v2/train/", "loso_v3/train/", "loso_v4/train/", "loso_v5/train/")):
             recipes.setdefault(name.split("/")[0], []).append(v)
     (out / "validation_curves.json").write_text(json.dumps(
         {"note": "val_iou per epoch; design/*: procedural validation subjects (validation: synthetic); "
