@@ -341,7 +341,8 @@ def cuts_nested() -> str:
     for setting, label in (("network-alone", "network mask alone"), ("learned-zoomout", "network features + ZoomOut"),
                            ("learned-dual", "network + dual-spectra refinement"),
                            ("learned-dual-nested", "network + dual, refinement settings re-chosen on the nested "
-                                                   "validation (`configs/refine/nested.yaml`)")):
+                                                   "validation (`configs/refine/nested.yaml`)"),
+                           ("learned-dual-fullres", "network + dual at full resolution (`n_work: null`, session 7)")):
         if ("nested", setting) not in by:
             continue
         nested, hist = by[("nested", setting)], by.get(("test_fold", setting))

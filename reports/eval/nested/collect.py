@@ -32,7 +32,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[2]
-SETTINGS = ("network-alone", "learned-zoomout", "learned-dual", "learned-dual-nested")
+SETTINGS = ("network-alone", "learned-zoomout", "learned-dual", "learned-dual-nested", "learned-dual-fullres")
 FIELDS = ("iou", "precision", "recall", "init_iou", "iou_best_of_sym", "all_ones_iou", "random_region_iou",
           "guarded_iou", "refine_cost", "mask_cost", "gt_mask_cost", "init_mask_cost", "refine_iterations", "init_s",
           "refine_s")

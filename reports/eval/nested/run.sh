@@ -12,7 +12,8 @@ PY=${PY:-python}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 runs=runs/eval/nested
 settings=("network-alone off" "learned-zoomout zoomout" "learned-dual dual"
-          "learned-dual-nested dual --refine_config configs/refine/nested.yaml")  # session 5: nested choices.py
+          "learned-dual-nested dual --refine_config configs/refine/nested.yaml"  # session 5: nested choices.py
+          "learned-dual-fullres dual --refine_settings.n_work null")  # session 7: full resolution (~13 s a shape)
 evaluate() {  # fold (0, 1, 2 or all) [checkpoint pattern] [output folder]
   local fold=$1 ckpt=${2:-'checkpoints/nested_fold{fold}.ckpt'} out=${3:-$runs} s name refine
   for s in "${settings[@]}"; do
