@@ -71,12 +71,16 @@ def generalisation_recipes() -> str:
         per = s[setting]["per_subject"]
         return sum(per[x][key] for x in subjects) / len(subjects)
 
+    shown = None
     for recipe, label in (("loso_v4", "fourth: third + 12 procedural training subjects"),
                           ("loso_v5", "fifth: third, 12 epochs instead of 5")):
         if f"{recipe}_network" not in s:
             continue
         subjects = sorted(s[f"{recipe}_network"]["per_subject"])
-        for r, lab in (("loso_v3", "third (null shapes, stretch 0.15), same subjects"), (recipe, label)):
+        pairs = [(recipe, label)] if subjects == shown else [("loso_v3", "third (null shapes, stretch 0.15), same subjects"),
+                                                              (recipe, label)]
+        shown = subjects
+        for r, lab in pairs:
             val = sum(curves[f"{r}/train/{x}"] for x in subjects) / len(subjects)
             rows.append(f"| {lab} | {', '.join(subjects)} | {_f(val)} | {_f(mean(r + '_network', subjects))} | "
                         f"{_f(mean(r + '_default', subjects))} | {_f(mean(r + '_network', subjects, 'all_ones_iou'))} |")
