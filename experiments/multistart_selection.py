@@ -167,6 +167,12 @@ def summary(lines: list[dict]) -> dict:
         recs = [r for r in lines if r["set"] == which]
         if recs:
             result["sets"][which] = evaluate(recs)
+    return choose_on_validation(result)
+
+
+def choose_on_validation(result: dict) -> dict:
+    """``result`` (``{"sets": {set: {"rules": {rule: IoU}}}}``) with the rule of best validation IoU
+    (ties to SHOT) and, when CUTS was run, that rule's and SHOT's CUTS IoU."""
     val = result["sets"].get("validation")
     if val:
         best = max(val["rules"], key=lambda k: (val["rules"][k], k == "shot"))

@@ -35,7 +35,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "experiments"))
 
-from multistart_selection import CRITERIA, LINES, SETS, samples  # noqa: E402
+from multistart_selection import CRITERIA, LINES, SETS, choose_on_validation, samples  # noqa: E402
 from multistart_selection import scores as recorded_scores  # noqa: E402
 
 MASKS = REPO / "runs" / "multistart_selection"
@@ -191,13 +191,7 @@ def summary() -> dict:
         recs = _records(which)
         if recs:
             out["sets"][which] = evaluate(recs)
-    val = out["sets"].get("validation")
-    if val:
-        best = max(val["rules"], key=lambda k: (val["rules"][k], k == "shot"))
-        out["chosen_on_validation"] = best
-        if "cuts" in out["sets"]:
-            out["cuts_with_chosen_rule"] = out["sets"]["cuts"]["rules"][best]
-            out["cuts_with_shot"] = out["sets"]["cuts"]["rules"]["shot"]
+    choose_on_validation(out)
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 
