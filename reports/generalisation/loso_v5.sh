@@ -5,9 +5,9 @@
 # epoch. Decided before any of its numbers: 12 epochs (the shipped recipe's count), everything else
 # as loso_v3.sh; held-out subject cat for the session's budget (the first alphabetically), then
 # david (the first human) once cat's numbers, validation and test, were in: a second measurement of
-# the same fixed recipe, nothing chosen from it; then centaur (the next alphabetically) with the time
-# left in the session.
-#   bash reports/generalisation/loso_v5.sh cat david centaur      (resumable)
+# the same fixed recipe, nothing chosen from it; then centaur and dog (the next alphabetically) with
+# the time left in the session.
+#   bash reports/generalisation/loso_v5.sh cat david centaur dog      (resumable)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source reports/generalisation/loso_common.sh
