@@ -62,7 +62,7 @@ def load_sources(data: DataConfig, progress: bool = True):
     and :class:`~mmpartial.models.train_settings.SourcesSettings`). ``data.holdout_subjects``: subjects
     left out of *both* sets (every source of theirs). CUTS samples keep their fold; engine samples have none.
     """
-    from ..data.sources import SUBJECTS, engine_pairs, load_subjects
+    from ..data.sources import SUBJECTS, engine_pairs, load_subjects, synthetic_subjects
 
     src = data.sources
     keep = [s for s in SUBJECTS if s not in set(data.holdout_subjects)]
@@ -78,16 +78,11 @@ def load_sources(data: DataConfig, progress: bool = True):
     seed = int(src.seed)
     train += engine_pairs(subjects, int(src.pairs_per_subject), seed, settings=src.partiality,
                           stretch=float(src.stretch))
-    if src.synthetic_train_seeds:  # procedural training subjects: more shapes to match, none of them real
-        from ..data.sources import synthetic_subjects
-
-        for s in src.synthetic_train_seeds:
-            train += engine_pairs(synthetic_subjects(int(s)), int(src.synthetic_pairs_per_subject), seed,
-                                  settings=src.partiality, stretch=float(src.stretch))
+    for s in src.synthetic_train_seeds:  # procedural training subjects: more shapes to match, none real
+        train += engine_pairs(synthetic_subjects(int(s)), int(src.synthetic_pairs_per_subject), seed,
+                              settings=src.partiality, stretch=float(src.stretch))
     n_val = int(src.validation_pairs_per_subject)
     if src.validation == "synthetic":  # procedural subjects: no real subject is touched
-        from ..data.sources import synthetic_subjects
-
         val = engine_pairs(synthetic_subjects(int(src.synthetic_seed)), n_val, seed + 1000, settings=src.partiality)
     else:
         val = engine_pairs(subjects, n_val, seed + 1000, settings=src.partiality)

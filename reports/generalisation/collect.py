@@ -44,11 +44,11 @@ SETTINGS = {
                         "leave-one-subject-out model, third recipe, the default pipeline"),
     "loso_v4_network": ("loso_v4/{subject}/learned-off",
                         "leave-one-subject-out model, fourth recipe (third + procedural training subjects; "
-                        "cat and david only), network alone"),
+                        "cat and david), network alone"),
     "loso_v4_default": ("loso_v4/{subject}/learned-zoomout-eiou-union",
                         "leave-one-subject-out model, fourth recipe, the default pipeline"),
     "loso_v5_network": ("loso_v5/{subject}/learned-off",
-                        "leave-one-subject-out model, fifth recipe (third, 12 epochs; cat only), network alone"),
+                        "leave-one-subject-out model, fifth recipe (third, 12 epochs; cat, centaur, david, dog), network alone"),
     "loso_v5_default": ("loso_v5/{subject}/learned-zoomout-eiou-union",
                         "leave-one-subject-out model, fifth recipe, the default pipeline"),
     "old_all_network": ("ood-old/{subject}/learned-off",
@@ -59,6 +59,8 @@ SETTINGS = {
                         "network alone"),
 }
 BASELINES = ("all_ones_iou", "random_region_iou")
+LOSO_RECIPES = ("loso", "loso_v2", "loso_v3", "loso_v4", "loso_v5")  # their trainings: runs/<recipe>/train/<s>
+LOSO_TRAININGS = tuple(f"{r}/train/" for r in LOSO_RECIPES)
 
 
 def _mean(rows, key):
@@ -108,8 +110,7 @@ def validation_curves(runs_root: Path) -> dict:
     for metrics in sorted(runs_root.glob("**/foldall/version_0/metrics.csv")):
         rows = [r for r in csv.DictReader(metrics.open()) if r.get("val_iou")]
         name = str(metrics.relative_to(runs_root).parent.parent.parent)
-        if not name.startswith(("design/", "loso/train/", "loso_v2/train/", "loso_v3/train/", "loso_v4/train/",
-                                 "loso_v5/train/", "train-engine")):
+        if not name.startswith(("design/", "train-engine") + LOSO_TRAININGS):
             continue
         out[name] = [{"epoch": int(r["epoch"]), "val_iou": float(r["val_iou"])} for r in rows]
     return out
@@ -151,7 +152,7 @@ def main(argv=None) -> int:
     best = {name: max(r["val_iou"] for r in rows) for name, rows in curves_v.items() if rows}
     recipes = {}
     for name, v in best.items():
-        if name.startswith(("loso/train/", "loso_v2/train/", "loso_v3/train/", "loso_v4/train/", "loso_v5/train/")):
+        if name.startswith(LOSO_TRAININGS):
             recipes.setdefault(name.split("/")[0], []).append(v)
     (out / "validation_curves.json").write_text(json.dumps(
         {"note": "val_iou per epoch; design/*: procedural validation subjects (validation: synthetic); "
