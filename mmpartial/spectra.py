@@ -128,8 +128,8 @@ class LDLFactor:
         self.indices, self.indptr = U.indices, U.indptr
         self.offdiag = U.data.copy()
         self.center_hits = self.center_misses = 0  # centred fast path (HamiltonianSolver "ldl_v0")
-        off = A - sp.diags(A.diagonal())
-        self.offdiag_abs_rowsum = np.asarray(abs(off).sum(axis=1)).ravel()  # for |A|_inf bounds
+        self.off = (A - sp.diags(A.diagonal())).tocsr()  # for residuals of the factored matrices
+        self.offdiag_abs_rowsum = np.asarray(abs(self.off).sum(axis=1)).ravel()  # for |A|_inf bounds
         self.diagpos = U.indptr[1:] - 1  # sorted upper CSC: the diagonal closes each column
         if not np.array_equal(U.indices[self.diagpos], np.arange(n)):
             raise SpectralError("could not locate the diagonal of the LDL pattern")
@@ -174,13 +174,11 @@ def _ldl_solve_once(Hff, mff, k, sigma, tol, ncv, maxiter, v0, check, ldl, cente
     ldl = LDLFactor(Hff) if ldl is None else ldl
     hdiag = Hff.diagonal()
     sq = np.sqrt(mff)
+    if center is not None and check:
+        out = ldl_center_attempt(ldl, hdiag, mff, k, sigma, center, tol, v0)
+        if out is not None:
+            return out
     with blas_threads_limit():
-        if center is not None and check:
-            out = _ldl_center_solve(Hff, hdiag, mff, sq, k, sigma, center, tol, ncv, maxiter, v0, ldl)
-            if out is not None:
-                ldl.center_hits += 1
-                return out
-            ldl.center_misses += 1
         solver = ldl.factor(hdiag - sigma * mff)
         S = _StandardForm(solver, sq)
         mu, Y = sla.eigsh(S, k=k, which="LA", tol=tol, ncv=ncv, maxiter=maxiter, v0=sq * v0)
@@ -208,13 +206,19 @@ def _ldl_solve_once(Hff, mff, k, sigma, tol, ncv, maxiter, v0, check, ldl, cente
 _EPS23 = np.finfo(np.float64).eps ** (2.0 / 3.0)
 
 
-def _lanczos_extreme(op, n, k, tol, v0, m_max=None, check_every=3, first_check=12):
+def _lanczos_extreme(op, n, k, tol, v0, m_max=None, check_every=1, first_check=16):
     """The k eigenpairs of largest ``|mu|`` of a symmetric operator; None if not converged.
 
-    Lanczos without restarts, fully reorthogonalised (classical Gram-Schmidt twice: two passes of
-    matrix-vector products over the basis, cheaper than ARPACK's per-step work), tested every
-    ``check_every`` steps from step ``k + first_check`` on (k = 20 needed about 40) with ARPACK's criterion (Ritz estimate ``|beta_m s_mi| <= tol
-    max(|mu_i|, eps^(2/3))``). ``m_max`` (default ``3k + 20``) steps at most; a breakdown
+    Lanczos without restarts, fully reorthogonalised: the three-term recurrence, then one classical
+    Gram-Schmidt pass over the whole basis (Golub & Van Loan's "complete reorthogonalization"; a
+    second full pass changed no eigenvalue beyond 1e-11 relative and cost 8-10 % of a solve at 10k
+    vertices, bench/hamiltonian_solve.py), tested every ``check_every`` steps from step
+    ``k + first_check`` on (k = 20 needed about 40) with ARPACK's criterion (Ritz estimate
+    ``|beta_m s_mi| <= tol max(|mu_i|, eps^(2/3))``). Testing from step k + 12 on, every third step,
+    once declared convergence before a wanted eigenvalue had appeared (the inertia count then
+    rejected the result and the solve was redone below the spectrum); from k + 16 on, every step,
+    did not, on the SHREC'16 null shapes horse, wolf, centaur, michael and victoria (not the bench's
+    shapes), at 1.5k vertices and at full resolution, both metrics. ``m_max`` (default ``3k + 20``) steps at most; a breakdown
     (invariant subspace) also returns None: the caller then uses ARPACK.
     """
     from scipy.linalg import lapack
@@ -228,12 +232,14 @@ def _lanczos_extreme(op, n, k, tol, v0, m_max=None, check_every=3, first_check=1
     Q[0] = v0 / nv
     for j in range(m_max):
         w = op(Q[j])
+        a = float(np.dot(Q[j], w))  # the three-term recurrence first ...
+        w -= a * Q[j]
+        if j:
+            w -= beta[j - 1] * Q[j - 1]
         Qj = Q[: j + 1]
-        h = Qj @ w
+        h = Qj @ w  # ... then one full Gram-Schmidt pass against the whole basis
         w -= h @ Qj
-        h2 = Qj @ w
-        w -= h2 @ Qj
-        alpha[j] = h[j] + h2[j]
+        alpha[j] = a + h[j]
         b = float(np.linalg.norm(w))
         beta[j] = b
         m = j + 1
@@ -255,7 +261,25 @@ def _lanczos_extreme(op, n, k, tol, v0, m_max=None, check_every=3, first_check=1
 CENTER_BACKWARD_ERROR = 1e-10  # largest accepted normwise backward error of the indefinite LDL^T solve
 
 
-def _ldl_center_solve(Hff, hdiag, mff, sq, k, sigma, center, tol, ncv, maxiter, v0, ldl):
+def ldl_center_attempt(ldl, hdiag, mff, k, sigma, center, tol, v0):
+    """:func:`_ldl_center_solve` for ``H = ldl's off-diagonal + diag(hdiag)``, counted in ``ldl``.
+
+    Needs no assembled ``H``: the caller (:class:`HamiltonianSolver`) builds one only when this
+    returns None and the solve proceeds below the spectrum.
+    """
+    try:
+        with blas_threads_limit():
+            out = _ldl_center_solve(ldl, hdiag, mff, np.sqrt(mff), k, sigma, center, tol, v0)
+    except (RuntimeError, ValueError):  # e.g. an exactly zero pivot: solve below the spectrum instead
+        out = None
+    if out is None:
+        ldl.center_misses += 1
+    else:
+        ldl.center_hits += 1
+    return out
+
+
+def _ldl_center_solve(ldl, hdiag, mff, sq, k, sigma, center, tol, v0):
     """Shift-invert around ``center`` inside the wanted range, certified by inertia; None if not.
 
     ``S = M^1/2 (H - center M)^-1 M^1/2`` is indefinite; its k eigenvalues of largest ``|mu|``
@@ -273,7 +297,7 @@ def _ldl_center_solve(Hff, hdiag, mff, sq, k, sigma, center, tol, ncv, maxiter, 
     solver = ldl.factor(A_diag, slot="main")
     b = _default_v0(mff.size)
     x = solver.solve(b)
-    r = Hff @ x - (center * mff) * x - b
+    r = ldl.off @ x + A_diag * x - b
     anorm = float(np.max(ldl.offdiag_abs_rowsum + np.abs(A_diag)))  # |H - center M|_inf
     if not (np.all(np.isfinite(x))
             and np.linalg.norm(r, np.inf) <= CENTER_BACKWARD_ERROR * (anorm * np.linalg.norm(x, np.inf)
@@ -569,10 +593,10 @@ class HamiltonianSolver:
       ``check``) the shift is first put inside the wanted range, 0.4 of the way from the previous
       lambda_1 to lambda_k, solved by a fully reorthogonalised Lanczos iteration (about 40
       instead of 54 steps), and that result is kept only when the inertia count certifies it
-      (:func:`_ldl_center_solve`). 3.0x faster than the baseline at 1.5k vertices, 2.8x at 10k
-      (geometric means over 3 SHREC'16 shapes and both metrics, check included;
+      (:func:`_ldl_center_solve`). 3.29x faster than the baseline at 1.5k vertices, 3.22x at 10k
+      (geometric means over 3 SHREC'16 shapes and both metrics, check included; worst case 2.99x;
       docs/foundation.md).
-    * ``"ldl_v0"`` with ``check=False``: no inertia count, hence no centred shift (2.6x / 2.25x).
+    * ``"ldl_v0"`` with ``check=False``: no inertia count, hence no centred shift (2.57x / 2.23x).
     * ``"ldl"``: the same with the fixed-seed start vector every solve.
     * ``"cholespy"``: generalized shift-invert ARPACK, cholespy Cholesky of ``H - sigma M``
       (ordering and all) per solve (0.77x, both without ``check``, bench/results/spectral.json).
@@ -609,6 +633,7 @@ class HamiltonianSolver:
             raise SpectralError(f"asked for {k} eigenpairs but only {self.free.size} free vertices")
         self.Wff = sp.csr_matrix(W)[self.free][:, self.free].tocsr()
         self.mff = self.mass[self.free]
+        self._wdiag = self.Wff.diagonal()
         self.sigma = default_sigma(self.mff)
         self.n_solves = 0
         self._prev = None
@@ -623,21 +648,24 @@ class HamiltonianSolver:
         if not np.all(np.isfinite(v)):
             raise ValueError("potential has NaN/inf entries")
         vf = v[self.free]
-        Hff = self.Wff + sp.diags(self.mff * vf)
         sigma = safe_sigma(self.mff, vf)
         strat = self.factorization
-        if strat == "lobpcg" and self._prev is not None:
-            evals, evecs_f = self._lobpcg(Hff, sigma)
+        warm = strat in ("cholespy_v0", "ldl_v0") and self._prev is not None
+        v0 = self._prev[1].sum(axis=1) if warm else None
+        out = None
+        if warm and strat == "ldl_v0" and self.check:  # the centred fast path, without assembling H
+            lam = self._prev[0]
+            center = float(lam[0] + CENTER_FRACTION * (lam[-1] - lam[0]))
+            out = ldl_center_attempt(self._ldl, self._wdiag + self.mff * vf, self.mff, self.k, sigma, center,
+                                     self.tol, v0)
+        if out is not None:
+            evals, evecs_f = out
+        elif strat == "lobpcg" and self._prev is not None:
+            evals, evecs_f = self._lobpcg(self.Wff + sp.diags(self.mff * vf), sigma)
         else:
             fac = {"splu": "splu", "ldl": "ldl", "ldl_v0": "ldl"}.get(strat, "cholespy")
-            warm = strat in ("cholespy_v0", "ldl_v0") and self._prev is not None
-            v0 = self._prev[1].sum(axis=1) if warm else None
-            center = None
-            if warm and strat == "ldl_v0":
-                lam = self._prev[0]
-                center = float(lam[0] + CENTER_FRACTION * (lam[-1] - lam[0]))
-            evals, evecs_f = eigs_free(Hff, self.mff, self.k, sigma, self.tol, fac, v0=v0, check=self.check,
-                                       ldl=self._ldl, center=center)
+            evals, evecs_f = eigs_free(self.Wff + sp.diags(self.mff * vf), self.mff, self.k, sigma, self.tol, fac,
+                                       v0=v0, check=self.check, ldl=self._ldl)
         if strat in ("lobpcg", "cholespy_v0", "ldl_v0"):
             self._prev = (evals, evecs_f)
         self.n_solves += 1
