@@ -6,8 +6,8 @@
 # as loso_v3.sh; held-out subject cat for the session's budget (the first alphabetically), then
 # david (the first human) once cat's numbers, validation and test, were in: a second measurement of
 # the same fixed recipe, nothing chosen from it; then centaur and dog (the next alphabetically) with
-# the time left in the session.
-#   bash reports/generalisation/loso_v5.sh cat david centaur dog      (resumable)
+# the time left in the session; in session 8 the other four, so that the recipe covers all eight.
+#   bash reports/generalisation/loso_v5.sh cat david centaur dog horse michael victoria wolf   (resumable)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source reports/generalisation/loso_common.sh
