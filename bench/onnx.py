@@ -8,11 +8,15 @@ reported apart as ``precompute_s``), then the network alone is timed ``repeats``
 backend (median), after one warm-up call. Two resolutions: the model's working resolution (what
 ``localize`` and ``eval.py`` run) and ``native`` (no decimation: the original SHREC'16 meshes).
 Without a shipped checkpoint the default config's untrained model is timed (same architecture, same
-cost). Writes ``bench/results/onnx.json``.
+cost). For comparison, both backends are also timed with the heat-kernel factor of
+``SpectralDiffusion`` computed as before session 8 (``spec * exp(-lambda t)``, no floor), which
+makes float32 subnormal numbers when the learned times are long (``*_plain_exp_s``; logits
+compared in ``max_abs_logit_diff_plain_exp``). Writes ``bench/results/onnx.json``.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -28,6 +32,24 @@ REPO = Path(__file__).resolve().parents[1]
 # this file is named onnx.py: keep its folder off sys.path so that `import onnx` finds the package
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 sys.path.insert(0, str(REPO))
+
+
+@contextlib.contextmanager
+def plain_exp():
+    """SpectralDiffusion as before session 8: no floor on ``exp(-lambda t)`` (subnormals possible)."""
+    from mmpartial.models import diffusionnet
+
+    def forward(self, x, mass, evals, evecs):
+        t = torch.clamp(self.time, min=1e-8)
+        spec = evecs.transpose(0, 1) @ (mass[:, None] * x)
+        return evecs @ (spec * torch.exp(-evals[:, None] * t[None, :]))
+
+    saved = diffusionnet.SpectralDiffusion.forward
+    diffusionnet.SpectralDiffusion.forward = forward
+    try:
+        yield
+    finally:
+        diffusionnet.SpectralDiffusion.forward = saved
 
 
 def median_time(fn, repeats: int) -> float:
@@ -72,9 +94,12 @@ def main(argv=None) -> int:
         model_note = "untrained model of configs/train/default.yaml (no shipped checkpoint)"
     export = export_onnx(ckpt, tmp / "model.onnx", check=True)  # the shipped form: ScatterND
     export_onnx(ckpt, tmp / "model_elements.onnx", check=True, scatter="elements")
+    with plain_exp():
+        export_onnx(ckpt, tmp / "model_plain_exp.onnx", check=True)
     ti = TorchInitializer(ckpt)
     oi = OnnxInitializer(tmp / "model.onnx", providers=["CPUExecutionProvider"], threads=args.threads)
     oe = OnnxInitializer(tmp / "model_elements.onnx", providers=["CPUExecutionProvider"], threads=args.threads)
+    op = OnnxInitializer(tmp / "model_plain_exp.onnx", providers=["CPUExecutionProvider"], threads=args.threads)
 
     names = list_cuts(args.root)
     step = max(1, len(names) // args.pairs)
@@ -93,6 +118,10 @@ def main(argv=None) -> int:
             t_torch = median_time(lambda: ti.logits(pair.tensors), args.repeats)
             t_ort = median_time(lambda: oi.logits(pair.tensors), args.repeats)
             t_el = median_time(lambda: oe.logits(pair.tensors), args.repeats)
+            t_op = median_time(lambda: op.logits(pair.tensors), args.repeats)
+            with plain_exp():
+                t_tp = median_time(lambda: ti.logits(pair.tensors), args.repeats)
+                c = ti.logits(pair.tensors)
             a, b = ti.logits(pair.tensors), oi.logits(pair.tensors)
             diff = max(float(np.abs(x - y).max()) for x, y in zip(a, b))
             sig = lambda z: 1.0 / (1.0 + np.exp(-z))  # noqa: E731
@@ -101,7 +130,10 @@ def main(argv=None) -> int:
                          "n_full": int(pair.tensors["mass_f"].shape[0]), "precompute_s": pre,
                          "torch_eager_s": t_torch, "onnxruntime_s": t_ort, "ratio_torch_over_ort": t_torch / t_ort,
                          "onnxruntime_scatter_elements_s": t_el, "ratio_torch_over_ort_scatter_elements": t_torch / t_el,
-                         "max_abs_logit_diff": diff, "max_abs_prob_diff": pdiff})
+                         "torch_eager_plain_exp_s": t_tp, "onnxruntime_plain_exp_s": t_op,
+                         "ratio_torch_plain_exp_over_ort": t_tp / t_ort,
+                         "max_abs_logit_diff": diff, "max_abs_prob_diff": pdiff,
+                         "max_abs_logit_diff_plain_exp": max(float(np.abs(x - y).max()) for x, y in zip(a, c))})
             print(json.dumps(rows[-1]), flush=True)
     summary = {}
     for label, _, _ in resolutions:
@@ -109,7 +141,8 @@ def main(argv=None) -> int:
         if r:
             summary[label] = {k: float(np.median([x[k] for x in r])) for k in
                               ("precompute_s", "torch_eager_s", "onnxruntime_s", "ratio_torch_over_ort",
-                               "onnxruntime_scatter_elements_s", "ratio_torch_over_ort_scatter_elements")}
+                               "onnxruntime_scatter_elements_s", "ratio_torch_over_ort_scatter_elements",
+                               "torch_eager_plain_exp_s", "onnxruntime_plain_exp_s", "ratio_torch_plain_exp_over_ort")}
             summary[label]["n_pairs"] = len(r)
     result = {
         "command": "python bench/onnx.py " + " ".join(argv if argv is not None else sys.argv[1:]),
@@ -121,6 +154,7 @@ def main(argv=None) -> int:
         "median": summary, "pairs": rows,
         "note": "onnxruntime_s: the shipped export (scatter-add as ScatterND over rows); "
                 "onnxruntime_scatter_elements_s: torch's default ScatterElements export, for comparison. "
+                "*_plain_exp_s: SpectralDiffusion without the subnormal floor (before session 8), both backends. "
                 "Times are for the network alone (median of repeats after a warm-up); precompute_s is decimation + "
                 "operators (eigenbasis, gradients, samples) without the cache, measured once per pair",
     }

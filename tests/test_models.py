@@ -6,7 +6,7 @@ import torch
 
 from mmpartial.mesh import Mesh
 from mmpartial.models.dataset import DataSettings, PairDataset, shape_tensors, to_fine
-from mmpartial.models.diffusionnet import DiffusionNet, sparse_apply
+from mmpartial.models.diffusionnet import DECAY_FLOOR, DiffusionNet, SpectralDiffusion, sparse_apply
 from mmpartial.models.geometry import (compute_operators, farthest_point_sample, gradient_operator,
                                        heat_kernel_signature, rescale, tangent_frames)
 from mmpartial.models.lightning import OverlapModule, balanced_bce, random_rotation, soft_dice
@@ -86,6 +86,28 @@ def test_sparse_apply_matches_scipy():
     ref = sp.coo_matrix((vals, (rows, cols)), shape=(n, n)) @ x
     out = sparse_apply(torch.tensor(rows), torch.tensor(cols), torch.tensor(vals), torch.tensor(x), n)
     assert np.allclose(out.numpy(), ref)
+
+
+def test_spectral_diffusion_matches_float64_heat_kernel_without_subnormals():
+    """Long times on high frequencies: exp(-lambda t) underflows through float32's subnormal range;
+    the layer gives exact zeros there (subnormals make CPU matrix products slow) and the float64
+    heat kernel elsewhere."""
+    V, F = icosphere(2)
+    ops = compute_operators(V, F, 32, 8)
+    evals = np.linspace(0.0, 110.0, 32)  # with t = 1, factors from 1 down to exp(-110), past 1.2e-38
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(V.shape[0], 6))
+    layer = SpectralDiffusion(6)
+    with torch.no_grad():
+        layer.time.fill_(1.0)
+    ref = ops["evecs"] @ ((ops["evecs"].T @ (ops["mass"][:, None] * x)) * np.exp(-evals)[:, None])
+    args = [torch.tensor(a, dtype=torch.float32) for a in (x, ops["mass"], evals, ops["evecs"])]
+    out = layer(*args)
+    assert np.allclose(out.detach().numpy(), ref, atol=1e-5)
+    tiny = torch.finfo(torch.float32).tiny
+    spec = (args[3].T @ (args[1][:, None] * args[0])) * torch.exp(-args[2][:, None] * layer.time[None, :])
+    assert ((spec != 0) & (spec.abs() < tiny)).any()  # the plain formula makes subnormals here ...
+    assert DECAY_FLOOR > 1e3 * tiny  # ... the layer's floor keeps every nonzero factor normal
 
 
 def test_hks_matches_numpy_reference():

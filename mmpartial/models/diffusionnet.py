@@ -22,10 +22,20 @@ def sparse_apply(rows, cols, vals, x, n: int):
     return torch.zeros(n, x.shape[1], dtype=x.dtype, device=x.device).scatter_add(0, index, src)
 
 
+DECAY_FLOOR = 1e-30  # heat-kernel factors below this are set to exactly 0 (see SpectralDiffusion)
+
+
 class SpectralDiffusion(nn.Module):
     """Heat diffusion with a learned time per channel, in the truncated eigenbasis.
 
     ``x -> Phi diag(exp(-lambda t_c)) Phi^T M x`` per channel c; ``t_c >= 0`` (clamped).
+
+    Factors ``exp(-lambda_i t_c)`` below :data:`DECAY_FLOOR` are replaced by exact zeros. For long
+    times and high frequencies they underflow towards float32's subnormal range (below 1.2e-38),
+    and a matrix product with subnormal entries is many times slower on x86 CPUs: on the shipped
+    model at the working resolution the products ``Phi @ spec`` took most of the network's time
+    (docs/learning.md, "Subnormal numbers"). A term below 1e-30 of its spectral coefficient changes
+    no float32 output, so the result is the same to the last bit in the cases measured.
     """
 
     def __init__(self, channels: int, t_min: float = 1e-3, t_max: float = 1e-1):
@@ -36,7 +46,8 @@ class SpectralDiffusion(nn.Module):
     def forward(self, x, mass, evals, evecs):
         t = torch.clamp(self.time, min=1e-8)
         spec = evecs.transpose(0, 1) @ (mass[:, None] * x)  # (k, C)
-        spec = spec * torch.exp(-evals[:, None] * t[None, :])
+        decay = torch.exp(-evals[:, None] * t[None, :])
+        spec = torch.where(decay > DECAY_FLOOR, spec * decay, torch.zeros_like(spec))
         return evecs @ spec
 
 
