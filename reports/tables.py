@@ -141,6 +141,45 @@ def solver() -> str:
     return "\n".join(rows)
 
 
+def spectral_calibration() -> str:
+    """The true region's spectral bias and a calibrated cost (reports/eval/nested/spectral_calibration*.json)."""
+    cal = _load("reports/eval/nested/spectral_calibration.json")
+    ev = _load("reports/eval/nested/spectral_calibration_eval.json")
+    st = ev["settings"]
+    rows = [f"| nested validation (calibration on {cal['n']} pairs, evaluation on {ev['n']} others) | mean IoU | median s |",
+            "| --- | --- | --- |"]
+    labels = {"network": "network alone (threshold mask)",
+              "dual": "network + dual refinement (the cost as it is)",
+              "dual_scale": "network + dual, targets scaled by 1 + mean bias (the rule's variant)",
+              "dual_bias": "network + dual, targets scaled per index by 1 + b_i",
+              "dual_weights": "network + dual, inverse-variance weights 1 / s_i^2",
+              "dual_calibrated": "network + dual, both per-index corrections",
+              "dual_from_truth": "dual from the true region, the cost as it is",
+              "dual_scale_from_truth": "dual from the true region, targets scaled by 1 + mean bias"}
+    for key, label in labels.items():
+        rows.append(f"| {label} | {_f(st[key]['iou'])} | {st[key]['median_seconds']:.1f} |")
+    for key, label in (("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)")):
+        rows.append(f"| {label} | {_f(ev[key])} | |")
+    b = {m: float(sum(v["bias"]) / len(v["bias"])) for m, v in cal["metrics"].items()}
+    rows.append(f"| mean bias of the true region's eigenvalues, lambda_i / mu_i - 1 (LBO, SI) | "
+                f"{b['lbo']:.3f}, {b['si']:.3f} | |")
+    return "\n".join(rows)
+
+
+def onnx() -> str:
+    """Network inference per pair, torch eager vs onnxruntime (bench/results/onnx.json)."""
+    d = _load("bench/results/onnx.json")
+    rows = [f"| network alone per SHREC'16 pair, default model, {d['threads']} thread (`{d['command']}`) | pairs | "
+            "onnxruntime | torch eager | torch eager / onnxruntime | before the subnormal floor: onnxruntime | "
+            "before: torch eager |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for label, key in (("working resolution", "working"), ("original meshes (about 10k / 5k vertices)", "native")):
+        m = d["median"][key]
+        rows.append(f"| {label} | {m['n_pairs']} | {m['onnxruntime_s'] * 1e3:.0f} ms | {m['torch_eager_s'] * 1e3:.0f} ms | "
+                    f"{m['ratio_torch_over_ort']:.2f} | {m['onnxruntime_plain_exp_s'] * 1e3:.0f} ms | "
+                    f"{m['torch_eager_plain_exp_s'] * 1e3:.0f} ms |")
+    return "\n".join(rows)
+
+
 def density() -> str:
     """Paper Fig. 8 under the nested protocol, from reports/eval/nested/density.json (per-shape records beside it)."""
     s = _load("reports/eval/nested/density.json")["settings"]
@@ -421,7 +460,8 @@ TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinem
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
-          "multistart_selection": multistart_selection}
+          "multistart_selection": multistart_selection, "onnx": onnx,
+          "spectral_calibration": spectral_calibration}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
