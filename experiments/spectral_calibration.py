@@ -3,6 +3,7 @@
     python experiments/spectral_calibration.py calibrate     # -> reports/eval/nested/spectral_calibration.json
     python experiments/spectral_calibration.py run [--shard i/n]   # resumable refinements, per pair jsonl
     python experiments/spectral_calibration.py summary
+    python experiments/spectral_calibration.py cuts    # the same residuals on CUTS shapes (a diagnostic)
 
 ``experiments/region_descent.py`` found that descending the spectral cost *from the true region*
 ends at IoU 0.77 (k = 20, 1500 working vertices): the cost's minimum is not at the truth. Two
@@ -33,6 +34,10 @@ indices (one number per metric), unweighted. Decision rule, fixed before any ref
 ``dual_scale`` (the variant the calibration points to) is adopted only if its mean IoU from the
 network's masks beats the plain cost by at least 0.01 on the evaluation half; the per-index variants
 are reported beside it.
+
+``cuts`` measures the same residuals on SHREC'16 CUTS shapes of folds 1 and 2 (every fourth, 20
+shapes; a diagnostic, nothing is chosen from it), where the partial is a cut of a *deformed* pose
+with its own meshing, not a cut of the full mesh itself as in the validation pairs.
 """
 from __future__ import annotations
 
@@ -94,12 +99,33 @@ def calibrate() -> dict:
     out = {"command": "python experiments/spectral_calibration.py calibrate",
            "made_on": "nested validation pairs with index 2 and 3 in their class (engine plane cuts of the SHREC'16 "
                       "null shapes, configs/train/nested.yaml); no CUTS partial",
-           "n": len(rows), "pairs": [r["name"] for r in rows], "metrics": {}}
+           "n": len(rows), "pairs": [r["name"] for r in rows], "metrics": residual_stats(rows)}
+    CAL.write_text(json.dumps(out, indent=1) + "\n")
+    return out
+
+
+def residual_stats(rows) -> dict:
+    """{metric: bias, std, median per index, and their means} of the residual rows."""
+    out = {}
     for m in ("lbo", "si"):
         R = np.array([r[m] for r in rows])
-        out["metrics"][m] = {"bias": R.mean(0).tolist(), "std": R.std(0, ddof=1).tolist(),
-                             "median": np.median(R, 0).tolist()}
-    CAL.write_text(json.dumps(out, indent=1) + "\n")
+        sd = R.std(0, ddof=1)
+        out[m] = {"bias": R.mean(0).tolist(), "std": sd.tolist(), "median": np.median(R, 0).tolist(),
+                  "mean_bias": float(R.mean()), "mean_std": float(sd.mean())}
+    return out
+
+
+def cuts() -> dict:
+    from mmpartial.data.folds import fold_of
+    from mmpartial.data.shrec16 import list_cuts, load_shrec16
+
+    root = REPO.parent / "shared" / "data" / "shrec16"
+    names = [n for n in list_cuts(root) if fold_of(n) != 0][::4]
+    rows = [{"name": s.name, **true_region_residuals(s)} for s in load_shrec16(root, names)]
+    out = {"command": "python experiments/spectral_calibration.py cuts",
+           "made_on": "SHREC'16 CUTS shapes of folds 1 and 2, every fourth (a diagnostic; nothing chosen from it)",
+           "n": len(rows), "shapes": names, "metrics": residual_stats(rows)}
+    (OUT / "spectral_calibration_cuts.json").write_text(json.dumps(out, indent=1) + "\n")
     return out
 
 
@@ -212,13 +238,15 @@ def summary() -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("command", choices=["calibrate", "run", "summary"])
+    p.add_argument("command", choices=["calibrate", "run", "summary", "cuts"])
     p.add_argument("--shard", default="0/1")
     a = p.parse_args(argv)
     if a.command == "calibrate":
         out = calibrate()
         for m, v in out["metrics"].items():
             print(m, "bias", np.round(v["bias"], 3).tolist(), "\n  std", np.round(v["std"], 3).tolist())
+    elif a.command == "cuts":
+        print(json.dumps({m: {k: v[k] for k in ("mean_bias", "mean_std")} for m, v in cuts()["metrics"].items()}))
     elif a.command == "run":
         run(a.shard)
     else:

@@ -160,9 +160,12 @@ def spectral_calibration() -> str:
         rows.append(f"| {label} | {_f(st[key]['iou'])} | {st[key]['median_seconds']:.1f} |")
     for key, label in (("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)")):
         rows.append(f"| {label} | {_f(ev[key])} | |")
-    b = {m: float(sum(v["bias"]) / len(v["bias"])) for m, v in cal["metrics"].items()}
-    rows.append(f"| mean bias of the true region's eigenvalues, lambda_i / mu_i - 1 (LBO, SI) | "
-                f"{b['lbo']:.3f}, {b['si']:.3f} | |")
+    cuts = _load("reports/eval/nested/spectral_calibration_cuts.json")
+    for d, where in ((cal, f"validation calibration pairs ({cal['n']})"), (cuts, f"CUTS shapes of folds 1, 2 ({cuts['n']}; diagnostic)")):
+        m = d["metrics"]
+        rows.append(f"| true region's residual lambda_i / mu_i - 1 on {where}: mean bias LBO, SI; mean std LBO, SI | "
+                    f"{m['lbo']['mean_bias']:.3f}, {m['si']['mean_bias']:.3f}; {m['lbo']['mean_std']:.3f}, "
+                    f"{m['si']['mean_std']:.3f} | |")
     return "\n".join(rows)
 
 
