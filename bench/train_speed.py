@@ -9,6 +9,14 @@ seconds per training step (forward, backward, optimiser step; one pair per step)
 at the data's full resolution (no decimation) with the config's eigenbasis, so the ratio shows what
 the working resolution buys. Operator precompute is reported apart (cached after the first run).
 Writes ``bench/results/train_speed.json``.
+
+    python bench/train_speed.py --weights mmpartial/models/shipped/default.ckpt --subnormal-only \
+        --out bench/results/train_subnormal.json
+
+starts the network from trained weights (whose long diffusion times make ``exp(-lambda t)``
+underflow) and times the training step at the working resolution with ``SpectralDiffusion`` as it
+is (the subnormal floor) against the formula before session 8 (``bench/onnx.py``'s
+``plain_exp``), interleaved round by round in the same run.
 """
 from __future__ import annotations
 
@@ -59,6 +67,43 @@ def time_inference(module, ds, reps: int = 2) -> list[float]:
     return out
 
 
+def _module(cfg, weights):
+    module = OverlapModule(cfg.model, cfg.loss, cfg.optim, cfg.augment)
+    if weights:
+        from mmpartial.inference import load_checkpoint
+
+        net, _, _ = load_checkpoint(weights)
+        module.net.load_state_dict(net.state_dict())
+    return module
+
+
+def subnormal(args, cfg, samples, source, settings, cache, argv) -> int:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_onnx", REPO / "bench" / "onnx.py")
+    bench_onnx = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench_onnx)
+    ds = PairDataset(samples, settings, cache)
+    rounds = {"floor": [], "plain_exp": []}
+    for _ in range(3):
+        torch.manual_seed(0)
+        rounds["floor"] += time_training(_module(cfg, args.weights), ds, args.steps)
+        torch.manual_seed(0)
+        with bench_onnx.plain_exp():
+            rounds["plain_exp"] += time_training(_module(cfg, args.weights), ds, args.steps)
+    out = {"command": "python " + " ".join([os.path.relpath(__file__, REPO)] + (argv or sys.argv[1:])),
+           "config": os.path.relpath(args.config, REPO), "weights": args.weights, "source": source,
+           "machine": machine(), "settings": settings.__dict__,
+           "note": "training step (forward, backward, AdamW; one pair) from trained weights, SpectralDiffusion with "
+                   "the subnormal floor vs without it (before session 8); 3 interleaved rounds",
+           "train_step": {k: stats(v) for k, v in rounds.items()},
+           "speedup": float(np.median(rounds["plain_exp"]) / np.median(rounds["floor"]))}
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(out, indent=1))
+    print(json.dumps({k: out[k] for k in ("train_step", "speedup")}, indent=1))
+    return 0
+
+
 def stats(x) -> dict:
     return {"median_s": float(np.median(x)), "mean_s": float(np.mean(x)), "n": len(x)}
 
@@ -69,6 +114,9 @@ def main(argv=None) -> int:
     p.add_argument("--pairs", type=int, default=4)
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--out", default=str(REPO / "bench/results/train_speed.json"))
+    p.add_argument("--weights", default=None, help="start from this checkpoint's network weights")
+    p.add_argument("--subnormal-only", action="store_true",
+                   help="only the working resolution, with and without the subnormal floor")
     args = p.parse_args(argv)
     cfg = load_settings(args.config)
     if cfg.threads:
@@ -89,12 +137,14 @@ def main(argv=None) -> int:
     cache = operator_cache(data_cfg)
     settings = DataSettings(int(data_cfg.n_full), int(data_cfg.n_partial), int(data_cfg.k), int(data_cfg.n_samples))
     full_res = DataSettings(10**9, 10**9, settings.k, settings.n_samples)
+    if args.subnormal_only:
+        return subnormal(args, cfg, samples, source, settings, cache, argv)
     results = {}
     for label, st in (("working_resolution", settings), ("full_resolution_baseline", full_res)):
         t0 = time.perf_counter()
         ds = PairDataset(samples, st, cache)
         pre = time.perf_counter() - t0
-        module = OverlapModule(cfg.model, cfg.loss, cfg.optim, cfg.augment)
+        module = _module(cfg, args.weights)
         step = time_training(module, ds, args.steps)
         inf = time_inference(module, ds)
         results[label] = {

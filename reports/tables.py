@@ -141,6 +141,16 @@ def solver() -> str:
     return "\n".join(rows)
 
 
+def train_subnormal() -> str:
+    """Training step with and without the subnormal floor (bench/results/train_subnormal.json)."""
+    d = _load("bench/results/train_subnormal.json")
+    t = d["train_step"]
+    return "\n".join([f"| training step, one pair, from `{d['weights']}` (`{d['command']}`) | with the floor (now) | "
+                      "before | speed-up |", "| --- | --- | --- | --- |",
+                      f"| median over {t['floor']['n']} steps each, interleaved | {t['floor']['median_s']:.3f} s | "
+                      f"{t['plain_exp']['median_s']:.3f} s | {d['speedup']:.2f}x |"])
+
+
 def spectral_calibration() -> str:
     """The true region's spectral bias and a calibrated cost (reports/eval/nested/spectral_calibration*.json)."""
     cal = _load("reports/eval/nested/spectral_calibration.json")
@@ -464,7 +474,7 @@ TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinem
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
-          "spectral_calibration": spectral_calibration}
+          "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
