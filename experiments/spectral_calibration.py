@@ -37,7 +37,8 @@ are reported beside it.
 
 ``cuts`` measures the same residuals on SHREC'16 CUTS shapes of folds 1 and 2 (every fourth, 20
 shapes; a diagnostic, nothing is chosen from it), where the partial is a cut of a *deformed* pose
-with its own meshing, not a cut of the full mesh itself as in the validation pairs.
+with its own meshing, not a cut of the full mesh itself as in the validation pairs, and the dual
+refinement (defaults) started from the true region there.
 """
 from __future__ import annotations
 
@@ -121,10 +122,21 @@ def cuts() -> dict:
 
     root = REPO.parent / "shared" / "data" / "shrec16"
     names = [n for n in list_cuts(root) if fold_of(n) != 0][::4]
-    rows = [{"name": s.name, **true_region_residuals(s)} for s in load_shrec16(root, names)]
+    from mmpartial.align import refine
+    from mmpartial.operators import lumped_mass
+    from mmpartial.scores import iou
+
+    rows = []
+    for s in load_shrec16(root, names):
+        mask = refine(s.partial, s.full, s.gt_full).mask
+        rows.append({"name": s.name, **true_region_residuals(s),
+                     "dual_from_truth_iou": iou(mask, s.gt_full, lumped_mass(s.full.V, s.full.F))})
+        print(s.name, round(rows[-1]["dual_from_truth_iou"], 3), flush=True)
     out = {"command": "python experiments/spectral_calibration.py cuts",
            "made_on": "SHREC'16 CUTS shapes of folds 1 and 2, every fourth (a diagnostic; nothing chosen from it)",
-           "n": len(rows), "shapes": names, "metrics": residual_stats(rows)}
+           "n": len(rows), "shapes": names, "metrics": residual_stats(rows),
+           "dual_from_truth_iou": float(np.mean([r["dual_from_truth_iou"] for r in rows])),
+           "per_shape_dual_from_truth_iou": {r["name"]: r["dual_from_truth_iou"] for r in rows}}
     (OUT / "spectral_calibration_cuts.json").write_text(json.dumps(out, indent=1) + "\n")
     return out
 

@@ -176,6 +176,8 @@ def spectral_calibration() -> str:
         rows.append(f"| true region's residual lambda_i / mu_i - 1 on {where}: mean bias LBO, SI; mean std LBO, SI | "
                     f"{m['lbo']['mean_bias']:.3f}, {m['si']['mean_bias']:.3f}; {m['lbo']['mean_std']:.3f}, "
                     f"{m['si']['mean_std']:.3f} | |")
+    rows.append(f"| CUTS shapes of folds 1, 2 ({cuts['n']}; diagnostic): dual from the true region, the cost as it is | "
+                f"{_f(cuts['dual_from_truth_iou'])} | |")
     return "\n".join(rows)
 
 
