@@ -186,6 +186,28 @@ def test_centred_fast_path_is_used_and_certified(bumpy_disk):
     assert ldl.center_misses == 1 and ldl.center_hits == 0
 
 
+def test_centred_path_failure_falls_back_below_the_spectrum(bumpy_disk, monkeypatch):
+    """A factorisation error inside the centred fast path (e.g. an exactly zero pivot of the
+    indefinite matrix) is a miss, not a crash: the solve proceeds below the spectrum."""
+    b = bumpy_disk
+    vs = moving_steps(b, b.mass, n=3)
+    solver = HamiltonianSolver(b.W, b.mass, 20, pinned=b.boundary, factorization="ldl_v0")
+    solver.solve(vs[0])
+    real = spectra._ldl_center_solve
+
+    def broken(ldl, *a, **kw):
+        raise RuntimeError("zero pivot")
+
+    monkeypatch.setattr(spectra, "_ldl_center_solve", broken)
+    ev, _ = solver.solve(vs[1])
+    np.testing.assert_allclose(ev, scipy_reference(b, b.mass, vs[1], 20), rtol=1e-8)
+    assert solver._ldl.center_misses == 1 and solver._ldl.center_hits == 0
+    monkeypatch.setattr(spectra, "_ldl_center_solve", real)
+    ev, _ = solver.solve(vs[2])
+    np.testing.assert_allclose(ev, scipy_reference(b, b.mass, vs[2], 20), rtol=1e-8)
+    assert solver._ldl.center_hits + solver._ldl.center_misses == 2  # the fast path is tried again
+
+
 def test_lanczos_extreme_matches_dense():
     """The centred path's Lanczos: the k eigenvalues of largest |mu| of a symmetric indefinite
     matrix (both ends of the spectrum), against a dense solver; None when it cannot converge."""
