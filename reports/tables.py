@@ -37,6 +37,8 @@ GEN_LABELS = {  # setting of reports/generalisation/summary.json -> README label
     "loso_v2_default": "second recipe, leave-one-subject-out, the default pipeline",
     "loso_v3_network": "third recipe (+ null shapes, stretch 0.15), leave-one-subject-out, network alone",
     "loso_v3_default": "third recipe, leave-one-subject-out, the default pipeline",
+    "loso_v5_network": "fifth recipe (third, 12 epochs instead of 5), leave-one-subject-out, network alone",
+    "loso_v5_default": "fifth recipe, leave-one-subject-out, the default pipeline",
     "old_all_network": "previous default (`all.ckpt`, CUTS of all subjects), network alone",
     "shipped_network": "new default (all subjects' other draws and poses: not held out), network alone",
 }
@@ -60,7 +62,7 @@ def generalisation() -> str:
 
 
 def generalisation_recipes() -> str:
-    """Session-7 recipes against the third on the subjects each was run on (same pairs)."""
+    """Session-7 and -8 recipes against the third (and their parent) on the subjects each was run on (same pairs)."""
     s = _load("reports/generalisation/summary.json")["settings"]
     curves = _load("reports/generalisation/validation_curves.json")["best_val_iou"]
     rows = ["| leave-one-subject-out recipe | held out | best validation IoU (training side) | "
@@ -72,13 +74,16 @@ def generalisation_recipes() -> str:
         return sum(per[x][key] for x in subjects) / len(subjects)
 
     shown = None
+    base = {"loso_v6": ("loso_v5", "fifth (12 epochs), same subjects")}  # a recipe's own parent, beside the third
     for recipe, label in (("loso_v4", "fourth: third + 12 procedural training subjects"),
-                          ("loso_v5", "fifth: third, 12 epochs instead of 5")):
+                          ("loso_v5", "fifth: third, 12 epochs instead of 5"),
+                          ("loso_v6", "sixth: fifth, width 128 instead of 64")):
         if f"{recipe}_network" not in s:
             continue
         subjects = sorted(s[f"{recipe}_network"]["per_subject"])
-        pairs = [(recipe, label)] if subjects == shown else [("loso_v3", "third (null shapes, stretch 0.15), same subjects"),
-                                                              (recipe, label)]
+        pairs = [] if subjects == shown else [("loso_v3", "third (null shapes, stretch 0.15), same subjects")]
+        pairs += [base[recipe]] if recipe in base else []
+        pairs.append((recipe, label))
         shown = subjects
         for r, lab in pairs:
             val = sum(curves[f"{r}/train/{x}"] for x in subjects) / len(subjects)
@@ -319,7 +324,7 @@ def refine_k() -> str:
 def train_fit() -> str:
     """The leave-one-subject-out network on its own training pairs (reports/generalisation/train_fit.json)."""
     d = _load("reports/generalisation/train_fit.json")
-    rows = ["| third-recipe model, on its own training engine pairs | pairs | network alone | all-ones |",
+    rows = ["| leave-one-subject-out model (recipe_subject), on its own training engine pairs | pairs | network alone | all-ones |",
             "| --- | --- | --- | --- |"]
     for m, v in d["per_model"].items():
         rows.append(f"| `{m}` | {v['n']} | {_f(v['iou'])} | {_f(v['all_ones_iou'])} |")

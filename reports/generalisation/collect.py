@@ -48,9 +48,13 @@ SETTINGS = {
     "loso_v4_default": ("loso_v4/{subject}/learned-zoomout-eiou-union",
                         "leave-one-subject-out model, fourth recipe, the default pipeline"),
     "loso_v5_network": ("loso_v5/{subject}/learned-off",
-                        "leave-one-subject-out model, fifth recipe (third, 12 epochs; cat, centaur, david, dog), network alone"),
+                        "leave-one-subject-out model, fifth recipe (third, 12 epochs; all eight subjects), network alone"),
     "loso_v5_default": ("loso_v5/{subject}/learned-zoomout-eiou-union",
                         "leave-one-subject-out model, fifth recipe, the default pipeline"),
+    "loso_v6_network": ("loso_v6/{subject}/learned-off",
+                        "leave-one-subject-out model, sixth recipe (fifth, width 128; cat, david), network alone"),
+    "loso_v6_default": ("loso_v6/{subject}/learned-zoomout-eiou-union",
+                        "leave-one-subject-out model, sixth recipe, the default pipeline"),
     "old_all_network": ("ood-old/{subject}/learned-off",
                         "previous shipped model (all.ckpt, CUTS only; it trained on every subject's CUTS "
                         "partials, so this is not leave-one-subject-out), network alone"),
@@ -59,7 +63,7 @@ SETTINGS = {
                         "network alone"),
 }
 BASELINES = ("all_ones_iou", "random_region_iou")
-LOSO_RECIPES = ("loso", "loso_v2", "loso_v3", "loso_v4", "loso_v5")  # their trainings: runs/<recipe>/train/<s>
+LOSO_RECIPES = ("loso", "loso_v2", "loso_v3", "loso_v4", "loso_v5", "loso_v6")  # their trainings: runs/<recipe>/train/<s>
 LOSO_TRAININGS = tuple(f"{r}/train/" for r in LOSO_RECIPES)
 
 
