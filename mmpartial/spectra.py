@@ -211,15 +211,15 @@ def _lanczos_extreme(op, n, k, tol, v0, m_max=None, check_every=1, first_check=1
 
     Lanczos without restarts, fully reorthogonalised: the three-term recurrence, then one classical
     Gram-Schmidt pass over the whole basis (Golub & Van Loan's "complete reorthogonalization"; a
-    second full pass changed no eigenvalue beyond 1e-11 relative and cost 8-10 % of a solve at 10k
+    second full pass changed no eigenvalue beyond 1e-11 relative and cost 7-9 % of a solve at 10k
     vertices, bench/hamiltonian_solve.py), tested every ``check_every`` steps from step
     ``k + first_check`` on (k = 20 needed about 40) with ARPACK's criterion (Ritz estimate
     ``|beta_m s_mi| <= tol max(|mu_i|, eps^(2/3))``). Testing from step k + 12 on, every third step,
     once declared convergence before a wanted eigenvalue had appeared (the inertia count then
     rejected the result and the solve was redone below the spectrum); from k + 16 on, every step,
     did not, on the SHREC'16 null shapes horse, wolf, centaur, michael and victoria (not the bench's
-    shapes), at 1.5k vertices and at full resolution, both metrics. ``m_max`` (default ``3k + 20``) steps at most; a breakdown
-    (invariant subspace) also returns None: the caller then uses ARPACK.
+    shapes), at 1.5k vertices and at full resolution, both metrics. ``m_max`` (default ``3k + 20``)
+    steps at most; a breakdown (invariant subspace) also returns None: the caller then uses ARPACK.
     """
     from scipy.linalg import lapack
 
