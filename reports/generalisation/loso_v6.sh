@@ -6,8 +6,8 @@
 # Affordable since the subnormal fix of SpectralDiffusion (session 8: a 12-epoch model in about 8 min
 # on a quiet core). Decided before any of its numbers: width 128, everything else as loso_v5.sh;
 # held-out subjects cat and david, as for the fourth and fifth recipes' first measurements; then
-# centaur and dog (the next alphabetically) with the time left in the session.
-#   bash reports/generalisation/loso_v6.sh cat david centaur dog      (resumable)
+# centaur (the next alphabetically) with the time left in the session (dog was started and stopped).
+#   bash reports/generalisation/loso_v6.sh cat david centaur      (resumable)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source reports/generalisation/loso_common.sh
