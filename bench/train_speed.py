@@ -67,13 +67,19 @@ def time_inference(module, ds, reps: int = 2) -> list[float]:
     return out
 
 
-def _module(cfg, weights):
-    module = OverlapModule(cfg.model, cfg.loss, cfg.optim, cfg.augment)
-    if weights:
-        from mmpartial.inference import load_checkpoint
+def _weights(path):
+    """The network state dict of checkpoint ``path`` (None: train from scratch)."""
+    if not path:
+        return None
+    from mmpartial.inference import load_checkpoint
 
-        net, _, _ = load_checkpoint(weights)
-        module.net.load_state_dict(net.state_dict())
+    return load_checkpoint(path)[0].state_dict()
+
+
+def _module(cfg, state=None):
+    module = OverlapModule(cfg.model, cfg.loss, cfg.optim, cfg.augment)
+    if state is not None:
+        module.net.load_state_dict(state)
     return module
 
 
@@ -84,13 +90,14 @@ def subnormal(args, cfg, samples, source, settings, cache, argv) -> int:
     bench_onnx = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench_onnx)
     ds = PairDataset(samples, settings, cache)
+    state = _weights(args.weights)
     rounds = {"floor": [], "plain_exp": []}
     for _ in range(3):
         torch.manual_seed(0)
-        rounds["floor"] += time_training(_module(cfg, args.weights), ds, args.steps)
+        rounds["floor"] += time_training(_module(cfg, state), ds, args.steps)
         torch.manual_seed(0)
         with bench_onnx.plain_exp():
-            rounds["plain_exp"] += time_training(_module(cfg, args.weights), ds, args.steps)
+            rounds["plain_exp"] += time_training(_module(cfg, state), ds, args.steps)
     out = {"command": "python " + " ".join([os.path.relpath(__file__, REPO)] + (argv or sys.argv[1:])),
            "config": os.path.relpath(args.config, REPO), "weights": args.weights, "source": source,
            "machine": machine(), "settings": settings.__dict__,
@@ -140,11 +147,12 @@ def main(argv=None) -> int:
     if args.subnormal_only:
         return subnormal(args, cfg, samples, source, settings, cache, argv)
     results = {}
+    state = _weights(args.weights)
     for label, st in (("working_resolution", settings), ("full_resolution_baseline", full_res)):
         t0 = time.perf_counter()
         ds = PairDataset(samples, st, cache)
         pre = time.perf_counter() - t0
-        module = _module(cfg, args.weights)
+        module = _module(cfg, state)
         step = time_training(module, ds, args.steps)
         inf = time_inference(module, ds)
         results[label] = {

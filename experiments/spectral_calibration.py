@@ -143,7 +143,10 @@ def cuts() -> dict:
 
 @contextlib.contextmanager
 def calibrated(bias: bool, weights: bool):
-    """The refinement's cost with calibrated targets and / or inverse-variance weights (patched in)."""
+    """The refinement's cost with calibrated targets and / or inverse-variance weights (patched in).
+
+    The patched forward is the spectral and area terms of ``DualSpectralAlignment.forward`` with the
+    weights; it has no prior term (every run here uses ``prior_weight`` 0)."""
     import torch
 
     from mmpartial import align

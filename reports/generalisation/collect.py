@@ -52,7 +52,7 @@ SETTINGS = {
     "loso_v5_default": ("loso_v5/{subject}/learned-zoomout-eiou-union",
                         "leave-one-subject-out model, fifth recipe, the default pipeline"),
     "loso_v6_network": ("loso_v6/{subject}/learned-off",
-                        "leave-one-subject-out model, sixth recipe (fifth, width 128; cat, david), network alone"),
+                        "leave-one-subject-out model, sixth recipe (fifth, width 128; cat, centaur, david), network alone"),
     "loso_v6_default": ("loso_v6/{subject}/learned-zoomout-eiou-union",
                         "leave-one-subject-out model, sixth recipe, the default pipeline"),
     "old_all_network": ("ood-old/{subject}/learned-off",
