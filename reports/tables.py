@@ -476,12 +476,49 @@ def cuts_multistart() -> str:
     return "\n".join(out)
 
 
+def dual_after_zoomout() -> str:
+    """The dual refinement started from ZoomOut's mask (reports/eval/nested/dual_after_zoomout.json)."""
+    d = _load("reports/eval/nested/dual_after_zoomout.json")
+    st = d["settings"]
+    rows = [f"| nested validation, {d['n']} pairs (`{d['checkpoint']}`) | mean IoU | better / worse than ZoomOut by > 0.01 | "
+            "true region cheaper than the refined mask | median s |", "| --- | --- | --- | --- | --- |"]
+    labels = {"network": "network mask alone (threshold)", "zoomout": "network features + ZoomOut",
+              "zo_dual": "ZoomOut, then the dual refinement (defaults)",
+              "zo_dual_safeguard": "ZoomOut, then dual, kept only if the binary mask's cost falls (safeguard)",
+              "zo_dual_fine": "ZoomOut, then dual with k = 40 per metric at 4000 working vertices",
+              "zo_dual_fine_safeguard": "ZoomOut, then dual, k = 40 at 4000 vertices, with the safeguard"}
+    for key, label in labels.items():
+        v = st[key]
+        counts = (f"{v['better_than_zoomout_by_0.01']} / {v['worse_than_zoomout_by_0.01']}" if "better_than_zoomout_by_0.01" in v else "")
+        cheaper = f"{v['truth_cheaper_than_refined']} / {d['n']}" if "truth_cheaper_than_refined" in v else ""
+        rows.append(f"| {label} | {_f(v['iou'])} | {counts} | {cheaper} | {v['median_seconds']:.1f} |")
+    for key, label in (("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)")):
+        rows.append(f"| {label} | {_f(d[key])} | | | |")
+    return "\n".join(rows)
+
+
+def descriptor_robustness() -> str:
+    """Nearest-neighbour matching by input descriptor (reports/generalisation/descriptor_robustness.json)."""
+    d = _load("reports/generalisation/descriptor_robustness.json")
+    sets = d["sets"]
+    names = [k for k in sets["synthetic"] if k != "n"]
+    rows = [f"| descriptor / channel standardisation | procedural subjects ({sets['synthetic']['n']} pairs): mean distance | "
+            f"within {d['radius']} | real subjects' TOSCA poses ({sets['engine']['n']} pairs): mean distance | within {d['radius']} |",
+            "| --- | --- | --- | --- | --- |"]
+    for k in names:
+        a, b = sets["synthetic"][k], sets["engine"][k]
+        rows.append(f"| {k.replace('/', ', ')} | {_f(a['mean_distance'])} | {_f(a['within'])} | {_f(b['mean_distance'])} | "
+                    f"{_f(b['within'])} |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
-          "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal}
+          "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
+          "dual_after_zoomout": dual_after_zoomout, "descriptor_robustness": descriptor_robustness}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

@@ -10,7 +10,7 @@ from mmpartial.models.diffusionnet import DECAY_FLOOR, DiffusionNet, SpectralDif
 from mmpartial.models.geometry import (compute_operators, farthest_point_sample, gradient_operator,
                                        heat_kernel_signature, rescale, tangent_frames)
 from mmpartial.models.lightning import OverlapModule, balanced_bce, random_rotation, soft_dice
-from mmpartial.models.overlap import SHAPE_INPUTS, OverlapNet, hks
+from mmpartial.models.overlap import SHAPE_INPUTS, OverlapNet, hks, standardised
 from mmpartial.models.toy import toy_samples
 from mmpartial.primitives import grid, icosphere, torus
 
@@ -119,6 +119,20 @@ def test_hks_matches_numpy_reference():
     assert np.allclose(out.numpy(), ref)
 
 
+def test_standardised_inputs_have_zero_area_weighted_mean_unit_deviation_and_the_log_area():
+    rng = np.random.default_rng(0)
+    x = torch.tensor(rng.normal(3.0, 2.0, (50, 4)))
+    mass = torch.tensor(rng.uniform(0.1, 1.0, 50))
+    y = standardised(x, mass)
+    w = (mass / mass.sum())[:, None]
+    assert y.shape == (50, 5)
+    assert torch.allclose((w * y[:, :4]).sum(0), torch.zeros(4, dtype=y.dtype), atol=1e-10)
+    assert torch.allclose((w * y[:, :4] ** 2).sum(0), torch.ones(4, dtype=y.dtype), atol=1e-4)
+    assert torch.allclose(y[:, 4], torch.log(mass.sum()).expand(50))
+    # an offset and a scale of a channel (the partial's large-t HKS against the full shape's) vanish
+    assert torch.allclose(standardised(2.5 * x + 7.0, mass)[:, :4], y[:, :4], atol=1e-4)
+
+
 def test_tensor_shapes_through_the_model(pairs):
     pair = pairs[0]
     n_p, n_f = pair["xyz_p"].shape[0], pair["xyz_f"].shape[0]
@@ -209,7 +223,7 @@ def test_balanced_bce_and_dice_values():
 def test_exports_to_onnx_with_dynamic_vertex_counts(pairs, tmp_path):
     ort = pytest.importorskip("onnxruntime")
     torch.manual_seed(0)
-    net = OverlapNet(**{**SMALL, "features": "hks+xyz", "match_score": True}).eval()
+    net = OverlapNet(**{**SMALL, "features": "hks+xyz", "match_score": True, "input_norm": True}).eval()
     names = [f"{n}_p" for n in SHAPE_INPUTS] + [f"{n}_f" for n in SHAPE_INPUTS]
     args = tuple(pairs[0][n] for n in names)
     dyn = {n: {i: f"{n}_{i}" for i in range(a.dim())} for n, a in zip(names, args)}

@@ -54,6 +54,11 @@ def old_effective(cfg: dict) -> dict:
     return out
 
 
+# settings added after the typed settings, at their defaults the old recipe's behaviour (an absent key
+# in an old checkpoint means the same): left out of the comparison with the old code
+ADDED_SINCE = {"model": {"input_norm": False}}
+
+
 def new_effective(cfg: TrainConfig, like: dict) -> dict:
     d = cfg.data
     out = {"seed": cfg.seed, "threads": cfg.threads, "dataset": d.dataset, "cache": d.cache, "working": d.working(),
@@ -77,6 +82,9 @@ def test_configs_and_commands_give_the_old_effective_values(case):
     c = BEFORE["cases"][case]
     old = old_effective(c["resolved"])
     new = new_effective(load_settings(REPO / c["config"], c["overrides"]), old)
+    for sec, added in ADDED_SINCE.items():
+        for key, default in added.items():
+            assert new[sec].pop(key) == default, (sec, key)
     assert new == old
     # the dicts stored as hyper-parameters keep their keys, in the same order
     for sec in ("model", "loss", "optim", "augment"):
@@ -88,7 +96,10 @@ def test_the_defaults_are_the_documented_recipe():
     cfg = TrainConfig()
     shared = BEFORE["cases"]["default"]["resolved"]
     for sec in ("model", "loss", "optim", "augment", "trainer"):
-        assert {k: v for k, v in to_dict(getattr(cfg, sec)).items() if v is not None} == shared[sec], sec
+        d = {k: v for k, v in to_dict(getattr(cfg, sec)).items() if v is not None}
+        for key, default in ADDED_SINCE.get(sec, {}).items():
+            assert d.pop(key) == default, (sec, key)
+        assert d == shared[sec], sec
     assert cfg.data.validation == "engine" and cfg.data.prescale is False  # absent keys, as before
     assert to_dict(cfg.data.nested) == {**OLD_NESTED, "null": None,
                                         "partiality": to_dict(PartialitySettings.from_dict(OLD_NESTED["partiality"]))}

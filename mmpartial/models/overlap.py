@@ -46,6 +46,19 @@ def wks(evals, evecs, energies, sigma: float):
     return torch.log(h + 1e-6)
 
 
+def standardised(x, mass):
+    """(n, C + 1): the channels of ``x`` (n, C) standardised by their area-weighted mean and deviation
+    on this shape (vertex areas ``mass`` (n,); deviations floored at 0.01), and the shape's log area as
+    one more channel."""
+    area = mass.sum()
+    w = (mass / area)[:, None]
+    mean = (w * x).sum(dim=0, keepdim=True)
+    # the floor (0.01 in log-signature units) keeps nearly constant channels near 0 instead of
+    # amplifying their float32 rounding
+    std = torch.sqrt((w * (x - mean) ** 2).sum(dim=0, keepdim=True) + 1e-4)
+    return torch.cat([(x - mean) / std, torch.log(area).expand(x.shape[0], 1)], dim=1)
+
+
 class Attention(nn.Module):
     """Multi-head scaled dot-product attention, queries (Sq, C) on keys/values (Sk, C); pre-norm residual.
 
@@ -119,12 +132,18 @@ class OverlapNet(nn.Module):
         n_attention, heads: cross-attention layers and heads.
         dropout: in the DiffusionNet MLPs.
         match_score: add each sample's best cross-attention logit per head (see :class:`Attention`).
+        input_norm: standardise each input channel on each shape by its own area-weighted mean and
+            deviation, and add one channel, the shape's log area (0 for the full shape in the pair's
+            units, log area ratio for the partial). Without it, the large-t HKS channels are nearly
+            constant on a shape but offset between the partial and the full shape by the log area
+            ratio (``experiments/descriptor_robustness.py``: nearest-neighbour matching error 0.66
+            with the full shape's statistics against 0.39 with each shape's own).
     """
 
     def __init__(self, features: str = "hks", n_hks: int = 16, hks_t_min: float = 1e-3, hks_t_max: float = 1.0,
                  width: int = 64, n_blocks: int = 4, head_blocks: int = 2, n_attention: int = 2, heads: int = 4,
                  dropout: float = 0.0, diffusion_t_min: float = 1e-3, diffusion_t_max: float = 1e-1,
-                 match_score: bool = False):
+                 match_score: bool = False, input_norm: bool = False):
         super().__init__()
         if features not in FEATURES:
             raise ValueError(f"features must be one of {FEATURES}, got {features!r}")
@@ -134,7 +153,8 @@ class OverlapNet(nn.Module):
         energies = torch.linspace(math.log(1.0 / hks_t_max), math.log(1.0 / hks_t_min), n_hks)
         self.register_buffer("wks_energies", energies, persistent=False)  # old checkpoints load as before
         self.wks_sigma = 2.0 * float(energies[1] - energies[0]) if n_hks > 1 else 1.0
-        c_in = {"hks": n_hks, "wks": n_hks, "xyz": 3, "hks+xyz": n_hks + 3}[features]
+        self.input_norm = bool(input_norm)
+        c_in = {"hks": n_hks, "wks": n_hks, "xyz": 3, "hks+xyz": n_hks + 3}[features] + self.input_norm
         self.extractor = DiffusionNet(c_in, width, width, n_blocks, dropout, diffusion_t_min, diffusion_t_max)
         self.attention = nn.ModuleList(CrossAttentionLayer(width, heads, match_score) for _ in range(n_attention))
         self.head = DiffusionNet(2 * width, 1, width, head_blocks, dropout, diffusion_t_min, diffusion_t_max)
@@ -151,6 +171,8 @@ class OverlapNet(nn.Module):
 
     def _extract(self, xyz, mass, evals, evecs, rows, cols, gx, gy):
         x = self.input_features(xyz, evals, evecs)
+        if self.input_norm:
+            x = standardised(x, mass)
         return self.extractor(x, mass, evals, evecs, rows, cols, gx, gy)
 
     def forward(self, xyz_p, mass_p, evals_p, evecs_p, rows_p, cols_p, gx_p, gy_p, samples_p, knn_p, knnw_p,

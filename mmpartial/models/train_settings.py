@@ -169,6 +169,7 @@ class ModelSettings:
     diffusion_t_min: float = 0.001   # initial learned diffusion times, log-spaced over channels
     diffusion_t_max: float = 0.1
     match_score: bool = True         # add the best cross-attention logit per head as a feature
+    input_norm: bool = False         # per-shape standardised inputs + log area channel (session 9)
 
     def __post_init__(self):
         from .overlap import FEATURES
