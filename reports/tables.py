@@ -512,13 +512,28 @@ def descriptor_robustness() -> str:
     return "\n".join(rows)
 
 
+def multistart_coverage() -> str:
+    """SHOT choice and oracle against the number of farthest-point centres (reports/eval/multistart/coverage.json)."""
+    d = _load("reports/eval/multistart/coverage.json")
+    sets = d["sets"]
+    ns = sets["validation"]["n_centres"]
+    show = [i for i, n in enumerate(ns) if n in (1, 2, 3, 5, 8, 10)]
+    rows = ["| full search, first n centres (4 n + 1 starts) | " + " | ".join(f"n = {ns[i]}" for i in show) + " |",
+            "| --- |" + " --- |" * len(show)]
+    for key, label in (("validation", "nested validation"), ("cuts", "CUTS")):
+        v = sets[key]
+        for crit, what in (("shot", "SHOT choice"), ("oracle", "best start by ground truth (bound)")):
+            rows.append(f"| {label} ({v['n']}), {what} | " + " | ".join(_f(v[crit][i]) for i in show) + " |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "descriptor_robustness": descriptor_robustness}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "descriptor_robustness": descriptor_robustness}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

@@ -1,0 +1,98 @@
+"""Would more starts help the full multi-start? (issue 13: "better starts (coverage) more than a better
+selection")
+
+    python experiments/multistart_coverage.py      # -> reports/eval/multistart/coverage.json
+
+``experiments/multistart_selection.py`` recorded every one of the 41 converged starts of the full
+search (10 farthest-point centres x 2 widths x {ball, complement} + 1 descriptor start) on the 32
+nested validation pairs and the 120 CUTS shapes (``selection_per_pair.jsonl``). The centres are a
+farthest-point sequence, so its first n centres are the n-centre search. This recomputes the
+sequence (``mmpartial.multistart.multistart_inits``' rule on each pair's working mesh) and scores, for
+n = 1 ... 10 centres (plus the descriptor start), the SHOT choice among their starts and the oracle
+(the best start by ground truth: a bound, not a method). No start is re-run. If the oracle and the
+SHOT choice still rise steeply at 10 centres, more centres are worth their cost; if they flatten,
+coverage by more balls of the same kind is not what the search lacks. Validation decides; the CUTS
+curve is reported beside it.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from experiments.multistart_selection import LINES as RECORDS  # noqa: E402
+from experiments.multistart_selection import samples  # noqa: E402
+
+OUT = REPO / "reports" / "eval" / "multistart" / "coverage.json"
+
+
+def centre_order(partial, full) -> list[int]:
+    """The farthest-point centres of the full search on this pair's working mesh, in sequence order."""
+    from scipy.sparse.csgraph import dijkstra
+
+    from mmpartial.align import Refiner
+    from mmpartial.graph import edge_graph, farthest_points
+    from mmpartial.multistart import full_search
+    from mmpartial.pipeline import normalize_pair
+
+    p_n, f_n, _ = normalize_pair(partial, full)
+    b = Refiner(p_n, f_n, full_search()).work.bundle
+    G = edge_graph(b.V, b.F)
+
+    def dist(i):
+        d = dijkstra(G, directed=False, indices=i)
+        d[~np.isfinite(d)] = d[np.isfinite(d)].max()
+        return d
+
+    return [int(c) for c in farthest_points(dist, full_search().n_centres, first=int(np.argmax(b.V[:, 2])))]
+
+
+def centre_of(start: str):
+    """The centre vertex of a start name (``bump123_w0.6``, ``neg88_w1.2``), None for the descriptor start."""
+    if start == "descriptor":
+        return None
+    return int(start.split("_")[0].removeprefix("bump").removeprefix("neg"))
+
+
+def curves(record: dict, order: list[int]) -> dict:
+    """{"shot": [...], "oracle": [...]}: IoU with the first n centres' starts (+ descriptor), n = 1..len(order)."""
+    out = {"shot": [], "oracle": []}
+    for n in range(1, len(order) + 1):
+        keep = set(order[:n])
+        st = [s for s in record["starts"] if centre_of(s["start"]) is None or centre_of(s["start"]) in keep]
+        out["shot"].append(min(st, key=lambda s: s["shot"])["iou"])
+        out["oracle"].append(max(s["iou"] for s in st))
+    return out
+
+
+def main() -> int:
+    records = {(r["set"], r["name"]): r for r in map(json.loads, RECORDS.open())}
+    summary = {"command": "python experiments/multistart_coverage.py", "records": str(RECORDS.relative_to(REPO)),
+               "sets": {}}
+    for set_name in ("validation", "cuts"):
+        per = []
+        for name, partial, full, _ in samples(set_name):
+            rec = records.get((set_name, name))
+            if rec is None:
+                continue
+            order = centre_order(partial, full)
+            missing = {centre_of(s["start"]) for s in rec["starts"]} - set(order) - {None}
+            if missing:
+                raise RuntimeError(f"{name}: recorded centres {sorted(missing)} are not the recomputed sequence {order}")
+            per.append(curves(rec, order))
+            print(set_name, name, [round(x, 2) for x in per[-1]["oracle"]], flush=True)
+        summary["sets"][set_name] = {"n": len(per), "n_centres": list(range(1, len(per[0]["shot"]) + 1)),
+                                     **{k: [float(np.mean([p[k][i] for p in per])) for i in range(len(per[0][k]))]
+                                        for k in ("shot", "oracle")}}
+    OUT.write_text(json.dumps(summary, indent=1) + "\n")
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
