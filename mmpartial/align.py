@@ -74,12 +74,14 @@ class WorkShape:
         return values.copy() if self.decimation is None else self.decimation.to_coarse.interpolate(values)
 
 
-def work_shape(full: Mesh, n_work: int | None, alpha: float = 0.33, eps: float = 1e-8) -> WorkShape:
+def work_shape(full: Mesh, n_work: int | None, alpha: float = 0.33, eps: float = 1e-8,
+               curvature_smoothing: float = 0.0) -> WorkShape:
     """Decimate ``full`` to ``n_work`` vertices (None or >= n: keep it) and build its operators."""
     if n_work is None or n_work >= full.n_vertices:
-        return WorkShape(full, operator_bundle(full, alpha, eps), None, full)
+        return WorkShape(full, operator_bundle(full, alpha, eps, curvature_smoothing=curvature_smoothing), None, full)
     dec = decimate(full, n_vertices=n_work)
-    return WorkShape(dec.coarse, operator_bundle(dec.coarse, alpha, eps), dec, full)
+    return WorkShape(dec.coarse, operator_bundle(dec.coarse, alpha, eps, curvature_smoothing=curvature_smoothing),
+                     dec, full)
 
 
 def total_area(bundle) -> float:
@@ -87,7 +89,8 @@ def total_area(bundle) -> float:
 
 
 def partial_targets(partial: Mesh, counts: dict, full_work: WorkShape | None = None,
-                    partial_work: str = "density", alpha: float = 0.33, eps: float = 1e-8):
+                    partial_work: str = "density", alpha: float = 0.33, eps: float = 1e-8,
+                    curvature_smoothing: float = 0.0):
     """Targets of the alignment: ``({metric: (k,) Dirichlet eigenvalues}, mesh used, its bundle)``.
 
     With ``partial_work="density"`` and a decimated ``full_work``, the partial is first decimated to
@@ -101,7 +104,7 @@ def partial_targets(partial: Mesh, counts: dict, full_work: WorkShape | None = N
         target = int(round(density * face_areas(partial.V, partial.F).sum()))
         if target < partial.n_vertices:
             mesh = decimate(partial, n_vertices=max(target, 4 * max(counts.values()))).coarse
-    b = operator_bundle(mesh, alpha, eps)
+    b = operator_bundle(mesh, alpha, eps, curvature_smoothing=curvature_smoothing)
     return {m: b.spectrum(k, m, "dirichlet")[0].copy() for m, k in counts.items()}, mesh, b
 
 
@@ -375,9 +378,10 @@ class Refiner:
     def __init__(self, partial: Mesh, full: Mesh, config: RefineConfig | None = None, work: WorkShape | None = None):
         self.cfg = config or RefineConfig()
         t0 = time.perf_counter()
-        self.work = work if work is not None else work_shape(full, self.cfg.n_work, self.cfg.alpha, self.cfg.eps)
+        c = self.cfg
+        self.work = work if work is not None else work_shape(full, c.n_work, c.alpha, c.eps, c.curvature_smoothing)
         self.targets, self.partial_work, self.partial_bundle = partial_targets(
-            partial, self.cfg.metric_counts(), self.work, self.cfg.partial_work, self.cfg.alpha, self.cfg.eps)
+            partial, c.metric_counts(), self.work, c.partial_work, c.alpha, c.eps, c.curvature_smoothing)
 
         self.partial_area = float(face_areas(partial.V, partial.F).sum())
         self.module = DualSpectralAlignment(self.work.bundle, self.targets, self.cfg.c, self.cfg.eig_tol,

@@ -51,6 +51,8 @@ class RefineConfig:
     prior_weight: weight of the optional prior ``w * mean_A (u - (1 - p))^2`` that keeps the
         saturated potential near the network's probability ``p`` (0 disables it; needs ``p``).
     alpha, eps: SI metric.
+    curvature_smoothing: K is diffused over about sqrt(this) vertex spacings before the SI factor, on
+        both shapes (:func:`mmpartial.operators.smoothed_curvature`; 0: the paper's K).
     """
 
     mode: str = "dual"
@@ -86,6 +88,7 @@ class RefineConfig:
     prior_weight: float = 0.0
     alpha: float = 0.33
     eps: float = 1e-8
+    curvature_smoothing: float = 0.0
     n_jobs: int = 1
 
     def __post_init__(self):
@@ -106,6 +109,8 @@ class RefineConfig:
             raise ValueError(f"start must be one of {STARTS}, got {self.start!r}")
         if not self.prior_weight >= 0:
             raise ValueError(f"prior_weight must be >= 0, got {self.prior_weight!r}")
+        if not self.curvature_smoothing >= 0:
+            raise ValueError(f"curvature_smoothing must be >= 0, got {self.curvature_smoothing!r}")
         self.widths = tuple(self.widths)
 
     def metric_counts(self) -> dict:

@@ -169,6 +169,7 @@ class OperatorBundle:
     eps: float
     cache: OperatorCache | None = None
     laplacian: str = "cotan"
+    curvature_smoothing: float = 0.0
     _spectra: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -209,6 +210,8 @@ class OperatorBundle:
         params = {"k": k, "metric": metric, "bc": bc, "laplacian": self.laplacian, "impl": implementation_fingerprint()}
         if metric == "si":
             params.update(alpha=self.alpha, eps=self.eps)
+            if self.curvature_smoothing > 0:  # absent at 0: earlier entries stay valid
+                params["curvature_smoothing"] = float(self.curvature_smoothing)
         if self.cache is None:
             arrays = compute()
         else:
@@ -223,12 +226,17 @@ def operator_bundle(
     eps: float = ops.DEFAULT_EPS,
     cache: OperatorCache | str | os.PathLike | None = None,
     laplacian: str = "cotan",
+    curvature_smoothing: float = 0.0,
 ) -> OperatorBundle:
     """Build the :class:`OperatorBundle` of a validated mesh (spectra computed lazily).
 
     ``laplacian``: ``"cotan"`` (default; the paper's cotangent stiffness with barycentric mass) or
     ``"intrinsic"`` (:func:`mmpartial.operators.intrinsic_laplacian`, robust on meshes with slivers).
+    ``curvature_smoothing``: diffuse K before the SI factor (:func:`mmpartial.operators.smoothed_curvature`;
+    0: the paper's K).
     """
+    if not curvature_smoothing >= 0:
+        raise ValueError(f"curvature_smoothing must be >= 0, got {curvature_smoothing!r}")
     if laplacian not in ops.LAPLACIANS:
         raise ValueError(f"laplacian must be one of {ops.LAPLACIANS}, got {laplacian!r}")
     if cache is not None and not isinstance(cache, OperatorCache):
@@ -239,9 +247,9 @@ def operator_bundle(
     else:
         W, mass = ops.intrinsic_laplacian(V, F)
     boundary = ops.boundary_vertices(F, V.shape[0])
-    K = ops.gaussian_curvature(V, F, mass, boundary)
+    K = ops.smoothed_curvature(ops.gaussian_curvature(V, F, mass, boundary), W, mass, curvature_smoothing)
     s = ops.scale_invariant_factor(K, alpha, eps)
     return OperatorBundle(
         V=V, F=F, W=W, mass=mass, boundary=boundary, K=K, s=s, mass_si=s * mass,
-        alpha=alpha, eps=eps, cache=cache, laplacian=laplacian,
+        alpha=alpha, eps=eps, cache=cache, laplacian=laplacian, curvature_smoothing=float(curvature_smoothing),
     )

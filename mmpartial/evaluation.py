@@ -74,7 +74,7 @@ CORRUPTIONS = ("dilate", "erode", "blob")
 
 
 # RefineConfig fields added after records were first written; absent from the settings key at their default
-LATER_REFINE_DEFAULTS = {"start": "mask", "prior_weight": 0.0}
+LATER_REFINE_DEFAULTS = {"start": "mask", "prior_weight": 0.0, "curvature_smoothing": 0.0}
 
 
 class EvalError(ValueError):

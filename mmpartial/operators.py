@@ -9,6 +9,8 @@ Conventions (units for a mesh measured in length units L):
   cases; it is also what robust_laplacian and potpourri3d's ``vertex_areas`` use.
 * ``K`` (n,): Gaussian curvature (1/L^2) by angle defect over the vertex mass, then averaged over
   the closed 1-ring (total angle defect of the ring divided by the ring's mass).
+  With ``curvature_smoothing`` (the SI metric of noisy scans) it is then diffused by one heat step
+  (:func:`smoothed_curvature`).
 * ``s`` (n,): conformal factor of the scale-invariant metric ``g~ = s g``,
   ``s = (sqrt(eps + K^2))^alpha``. A conformal change of the metric leaves the 2D Dirichlet energy
   (hence ``W``) unchanged and scales areas: the SI mass is ``s * mass``. Discretely: scaling each
@@ -139,6 +141,27 @@ def gaussian_curvature(
     else:
         num, den = defect, mass
     return np.divide(num, den, out=np.zeros(n), where=den > 0)
+
+
+def diffused(values: np.ndarray, W: sp.csr_matrix, mass: np.ndarray, t: float) -> np.ndarray:
+    """(n,) ``values`` after one implicit heat step of time ``t`` (L^2):
+    ``(M + t W) y = M values`` (natural boundary). Keeps the area-weighted mean; damps features
+    shorter than about ``sqrt(t)``."""
+    from scipy.sparse.linalg import spsolve
+
+    if t <= 0:
+        return np.asarray(values, float).copy()
+    A = (sp.diags(mass) + t * W).tocsc()
+    return spsolve(A, mass * values)
+
+
+def smoothed_curvature(K: np.ndarray, W: sp.csr_matrix, mass: np.ndarray, smoothing: float) -> np.ndarray:
+    """(n,) Gaussian curvature ``K`` diffused over about ``sqrt(smoothing)`` vertex spacings: one heat
+    step (:func:`diffused`) of time ``smoothing * mean(mass)``. The angle defect of a noisy mesh
+    (a scan) is dominated by the noise, which moves the SI metric's conformal factor ``|K|^alpha``
+    far more than lengths and areas (``experiments/si_noise.py``); a time in units of the mean vertex
+    area makes the same ``smoothing`` act alike on two meshes of the same vertex density."""
+    return diffused(K, W, mass, float(smoothing) * float(np.mean(mass))) if smoothing > 0 else K
 
 
 def scale_invariant_factor(K: np.ndarray, alpha: float = DEFAULT_ALPHA, eps: float = DEFAULT_EPS) -> np.ndarray:

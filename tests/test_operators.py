@@ -250,3 +250,44 @@ def test_vertex_normals_of_sphere_point_outward():
     V, F = icosphere(2)
     N = ops.vertex_normals(V, F)
     assert np.allclose(np.einsum("ij,ij->i", N, V), 1.0, atol=2e-2)
+
+
+def test_heat_step_keeps_the_area_weighted_mean_and_damps_noise():
+    rng = np.random.default_rng(0)
+    V, F = icosphere(3)
+    W, mass = ops.stiffness(V, F), ops.lumped_mass(V, F)
+    x = rng.normal(size=V.shape[0])
+    y = ops.diffused(x, W, mass, 4.0 * mass.mean())
+    assert np.isclose((mass * y).sum(), (mass * x).sum())
+    assert y.std() < 0.5 * x.std()
+    assert np.array_equal(ops.diffused(x, W, mass, 0.0), x)
+
+
+def test_smoothed_curvature_of_a_noisy_sphere_is_nearer_the_truth():
+    """Noise of 0.1 edge length along the normals (the engine's scans) turns the angle defect into
+    noise; one heat step of a few vertex areas brings K back near 1 / r^2 = 1."""
+    rng = np.random.default_rng(1)
+    V, F = icosphere(4)
+    edge = ops.face_edge_lengths(V, F).mean()
+    Vn = V + ops.vertex_normals(V, F) * rng.normal(size=(V.shape[0], 1)) * 0.1 * edge
+    W, mass = ops.stiffness(Vn, F), ops.lumped_mass(Vn, F)
+    K = ops.gaussian_curvature(Vn, F, mass)
+    Ks = ops.smoothed_curvature(K, W, mass, 4.0)
+    assert np.abs(Ks - 1).mean() < 0.5 * np.abs(K - 1).mean()
+    assert ops.smoothed_curvature(K, W, mass, 0.0) is K
+
+
+def test_curvature_smoothing_changes_the_si_spectrum_and_its_cache_key(tmp_path):
+    from mmpartial.cache import OperatorCache, operator_bundle
+    from mmpartial.mesh import Mesh
+
+    rng = np.random.default_rng(2)
+    V, F = torus(24, 12)
+    mesh = Mesh.from_arrays(V + 0.01 * rng.normal(size=V.shape), F, name="noisy torus", quiet=True)
+    cache = OperatorCache(tmp_path)
+    plain = operator_bundle(mesh, cache=cache).spectrum(6, "si", "neumann")[0]
+    smooth = operator_bundle(mesh, cache=cache, curvature_smoothing=4.0).spectrum(6, "si", "neumann")[0]
+    again = operator_bundle(mesh, cache=cache).spectrum(6, "si", "neumann")[0]
+    assert not np.allclose(plain, smooth) and np.array_equal(plain, again)
+    with pytest.raises(ValueError, match="curvature_smoothing"):
+        operator_bundle(mesh, curvature_smoothing=-1.0)

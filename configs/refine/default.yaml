@@ -36,3 +36,4 @@ safeguard: false      # keep the initial mask when the refined one does not lowe
 band: null            # trust region: only the potential within band * sqrt(partial area) of the initial boundary moves (null: off)
 start: mask           # mask | probability: x starts from the binary initial mask or a blend by the network's probability
 prior_weight: 0.0     # w * mean_A (u - (1 - p))^2 keeps the potential near the network's probability (0: off)
+curvature_smoothing: 0.0  # diffuse K over about sqrt(this) vertex spacings before the SI factor (noisy scans; 0: the paper's K)

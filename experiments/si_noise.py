@@ -1,0 +1,95 @@
+"""How much does scanner-like noise move the partial's LBO and SI-LBO targets? (issues 12 and 13)
+
+    python experiments/si_noise.py        # -> reports/eval/nested/si_noise.json
+
+The scale-invariant metric's conformal factor is a power of the Gaussian curvature, which a mesh's
+noise changes far more than it changes lengths or areas. The engine's partials carry noise (0.1 of
+the mean edge length along the normals, as in training and in the out-of-distribution test sets),
+CUTS partials none, and the dual refinement helps engine cuts and holes but lowers scans and
+mixtures. This draws the training-side validation pairs of ``reports/generalisation/validate.py``
+twice with the same seeds, without noise and with it (the noise is drawn last: the partial's faces,
+vertices and correspondence are the same), and compares the dual refinement's targets (k = 20
+Dirichlet eigenvalues per metric of the partial at the working density, ``Refiner.targets``): per
+pair the mean over i of ``|lambda_i(noisy) / lambda_i(clean) - 1|``, per metric, for the paper's K
+and for K diffused by ``RefineConfig.curvature_smoothing`` in ``SMOOTHING``.
+
+The rule for the smoothing to try in the refinement, written before any of these numbers: the
+smallest value whose SI shift on the procedural subjects is at most ``RATIO`` times the LBO shift
+(at infinite smoothing K is constant and the SI metric a rescaled LBO, so any ratio is reachable; the
+smallest such value keeps most of the curvature's detail).
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "reports" / "generalisation"))
+
+OUT = REPO / "reports" / "eval" / "nested" / "si_noise.json"
+LINES = OUT.with_name("si_noise_per_pair.jsonl")
+PER_SUBJECT = {"synthetic": 4, "engine": 4}
+SMOOTHING = (0.0, 1.0, 2.0, 4.0, 8.0)
+RATIO = 1.5
+
+
+def targets(sample, smoothing: float) -> dict:
+    from mmpartial.align import RefineConfig, Refiner
+    from mmpartial.pipeline import normalize_pair
+
+    p_n, f_n, _ = normalize_pair(sample.partial, sample.full)
+    cfg = RefineConfig(curvature_smoothing=smoothing)
+    return {m: np.asarray(v) for m, v in Refiner(p_n, f_n, cfg).targets.items()}
+
+
+def shift(a: dict, b: dict) -> dict:
+    return {m: float(np.mean(np.abs(b[m] / a[m] - 1))) for m in a}
+
+
+def main() -> int:
+    from validate import SETTINGS
+
+    from mmpartial.cache import OperatorCache
+    from mmpartial.data.partiality import PartialitySettings
+    from mmpartial.data.sources import engine_pairs, load_subjects, synthetic_subjects
+
+    cache = OperatorCache()
+    data = REPO.parent / "shared" / "data"
+    subjects = {"synthetic": synthetic_subjects(1),
+                "engine": load_subjects(data / "tosca" / "tosca_hires_76.tar.xz", None, 6000, cache)}
+    rows = []
+    for set_name, subj in subjects.items():
+        draws = {}
+        for noise in (0.0, SETTINGS["noise"]):
+            st = PartialitySettings.from_dict({**SETTINGS, "noise": noise})
+            draws[noise] = engine_pairs(subj, PER_SUBJECT[set_name], 1000, settings=st, null_share=0.0)
+        for clean, noisy in zip(draws[0.0], draws[SETTINGS["noise"]]):
+            assert clean.name == noisy.name and clean.partial.n_vertices == noisy.partial.n_vertices
+            row = {"set": set_name, "name": clean.name, "kind": clean.meta["kind"]}
+            for t in SMOOTHING:
+                row[str(t)] = shift(targets(clean, t), targets(noisy, t))
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    LINES.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    out = {"command": "python experiments/si_noise.py", "noise": SETTINGS["noise"], "smoothing": list(SMOOTHING),
+           "sets": {}}
+    for set_name in subjects:
+        rs = [r for r in rows if r["set"] == set_name]
+        out["sets"][set_name] = {"n": len(rs), "by_smoothing": {
+            str(t): {"lbo": float(np.mean([r[str(t)]["lbo"] for r in rs])), "si": float(np.mean([r[str(t)]["si"] for r in rs])),
+                     "per_kind": {k: {m: float(np.mean([r[str(t)][m] for r in rs if r["kind"] == k])) for m in ("lbo", "si")}
+                                  for k in sorted({r["kind"] for r in rs})}} for t in SMOOTHING}}
+    syn = out["sets"]["synthetic"]["by_smoothing"]
+    ok = [t for t in SMOOTHING if syn[str(t)]["si"] <= RATIO * syn[str(t)]["lbo"]]
+    out["rule"] = f"the smallest smoothing whose SI shift on the procedural subjects is at most {RATIO} x the LBO shift"
+    out["chosen_smoothing"] = min(ok) if ok else None
+    OUT.write_text(json.dumps(out, indent=1) + "\n")
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
