@@ -527,13 +527,29 @@ def multistart_coverage() -> str:
     return "\n".join(rows)
 
 
+def si_noise() -> str:
+    """The dual refinement's targets with and without the engine's noise (reports/eval/nested/si_noise.json)."""
+    d = _load("reports/eval/nested/si_noise.json")
+    sets = d["sets"]
+    rows = [f"| curvature smoothing (`RefineConfig.curvature_smoothing`) | procedural subjects ({sets['synthetic']['n']}): "
+            f"LBO shift | SI shift | SI shift, scans | real subjects' poses ({sets['engine']['n']}): LBO shift | SI shift | "
+            "SI shift, scans |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for t in d["smoothing"]:
+        cells = []
+        for key in ("synthetic", "engine"):
+            v = sets[key]["by_smoothing"][str(t)]
+            cells += [_f(v["lbo"]), _f(v["si"]), _f(v["per_kind"]["scan"]["si"])]
+        rows.append(f"| {t:g}{' (the paper)' if t == 0 else ''} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "descriptor_robustness": descriptor_robustness}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "descriptor_robustness": descriptor_robustness}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
