@@ -17,6 +17,13 @@ The rule for the smoothing to try in the refinement, written before any of these
 smallest value whose SI shift on the procedural subjects is at most ``RATIO`` times the LBO shift
 (at infinite smoothing K is constant and the SI metric a rescaled LBO, so any ratio is reachable; the
 smallest such value keeps most of the curvature's detail).
+
+Denoising the partial instead (``DENOISE``: Taubin smoothing of its vertices, added after the first
+run found no curvature smoothing that passed): the shift of the denoised noisy partial's targets from
+the clean partial's, and, for the harm a denoiser does where there is no noise, of the smoothed clean
+partial's. The rule, written before these numbers: the smallest iteration count whose denoised SI
+shift on the procedural subjects is at most ``RATIO`` times the LBO shift of the noisy partial, and
+whose SI shift on the smoothed clean partials is at most ``CLEAN_HARM``, is worth a refinement run.
 """
 from __future__ import annotations
 
@@ -32,8 +39,10 @@ sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 OUT = REPO / "reports" / "eval" / "nested" / "si_noise.json"
 LINES = OUT.with_name("si_noise_per_pair.jsonl")
 PER_SUBJECT = {"synthetic": 4, "engine": 4}
+DENOISE = (5, 10, 20)  # Taubin iterations (trimesh.smoothing.filter_taubin, its defaults otherwise)
 SMOOTHING = (0.0, 1.0, 2.0, 4.0, 8.0)
 RATIO = 1.5
+CLEAN_HARM = 0.03
 
 
 def targets(sample, smoothing: float) -> dict:
@@ -43,6 +52,18 @@ def targets(sample, smoothing: float) -> dict:
     p_n, f_n, _ = normalize_pair(sample.partial, sample.full)
     cfg = RefineConfig(curvature_smoothing=smoothing)
     return {m: np.asarray(v) for m, v in Refiner(p_n, f_n, cfg).targets.items()}
+
+
+def taubin(sample, iterations: int):
+    """The sample with its partial smoothed by ``iterations`` Taubin steps (vertices moved, nothing else)."""
+    import dataclasses
+
+    import trimesh
+    from trimesh.smoothing import filter_taubin
+
+    tm = trimesh.Trimesh(sample.partial.V.copy(), sample.partial.F.copy(), process=False)
+    filter_taubin(tm, iterations=iterations)
+    return dataclasses.replace(sample, partial=dataclasses.replace(sample.partial, V=np.asarray(tm.vertices)))
 
 
 def shift(a: dict, b: dict) -> dict:
@@ -71,6 +92,10 @@ def main() -> int:
             row = {"set": set_name, "name": clean.name, "kind": clean.meta["kind"]}
             for t in SMOOTHING:
                 row[str(t)] = shift(targets(clean, t), targets(noisy, t))
+            t_clean = targets(clean, 0.0)
+            for it in DENOISE:  # the noisy partial denoised, against the clean one as it is; and the clean one smoothed
+                row[f"taubin{it}"] = shift(t_clean, targets(taubin(noisy, it), 0.0))
+                row[f"taubin{it}_clean"] = shift(t_clean, targets(taubin(clean, it), 0.0))
             rows.append(row)
             print(json.dumps(row), flush=True)
     LINES.write_text("".join(json.dumps(r) + "\n" for r in rows))
@@ -82,10 +107,21 @@ def main() -> int:
             str(t): {"lbo": float(np.mean([r[str(t)]["lbo"] for r in rs])), "si": float(np.mean([r[str(t)]["si"] for r in rs])),
                      "per_kind": {k: {m: float(np.mean([r[str(t)][m] for r in rs if r["kind"] == k])) for m in ("lbo", "si")}
                                   for k in sorted({r["kind"] for r in rs})}} for t in SMOOTHING}}
+    for set_name in subjects:
+        rs = [r for r in rows if r["set"] == set_name]
+        out["sets"][set_name]["denoise"] = {
+            f"taubin{it}{suffix}": {m: float(np.mean([r[f"taubin{it}{suffix}"][m] for r in rs])) for m in ("lbo", "si")}
+            for it in DENOISE for suffix in ("", "_clean")}
     syn = out["sets"]["synthetic"]["by_smoothing"]
     ok = [t for t in SMOOTHING if syn[str(t)]["si"] <= RATIO * syn[str(t)]["lbo"]]
     out["rule"] = f"the smallest smoothing whose SI shift on the procedural subjects is at most {RATIO} x the LBO shift"
     out["chosen_smoothing"] = min(ok) if ok else None
+    den = out["sets"]["synthetic"]["denoise"]
+    ok = [it for it in DENOISE if den[f"taubin{it}"]["si"] <= RATIO * syn["0.0"]["lbo"]
+          and den[f"taubin{it}_clean"]["si"] <= CLEAN_HARM]
+    out["denoise_rule"] = (f"the fewest Taubin iterations with SI shift <= {RATIO} x the noisy LBO shift on the procedural "
+                           f"subjects and SI shift of the smoothed clean partials <= {CLEAN_HARM}")
+    out["chosen_denoise"] = min(ok) if ok else None
     OUT.write_text(json.dumps(out, indent=1) + "\n")
     print(json.dumps(out, indent=1))
     return 0
