@@ -22,7 +22,6 @@ least ``MIN_GAIN`` above ZoomOut's on these pairs. Per pair: ``dual_after_zoomou
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -34,6 +33,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from experiments.refine_k import CHECKPOINT, _index_in_class, pairs  # noqa: E402
+from experiments.records import done, run_summary_main  # noqa: E402
+from experiments.records import shard as shard_of  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "dual_after_zoomout_per_pair.jsonl"
@@ -56,15 +57,15 @@ def run(shard: str) -> None:
     from mmpartial.pipeline import PipelineConfig, localize_pair
     from mmpartial.scores import iou, trivial_baselines
 
-    i, n = (int(x) for x in shard.split("/"))
-    done = {(r["name"], r["setting"]) for r in map(json.loads, LINES.open())} if LINES.is_file() else set()
+    i, n = shard_of(shard)
+    finished = done(LINES, "name", "setting")
     init = TorchInitializer(CHECKPOINT)
     base = dict(mask_rule="threshold", union=False)
     with LINES.open("a") as f:
         for j, s in enumerate(pairs()):
             if j % n != i or _index_in_class(s.name) >= PER_CLASS:
                 continue
-            if all((s.name, v) in done for v in ["network", "zoomout", *variants()]):
+            if all((s.name, v) in finished for v in ["network", "zoomout", *variants()]):
                 continue
             mass = lumped_mass(s.full.V, s.full.F)
             b = trivial_baselines(s, mass=mass, n_draws=5)
@@ -73,7 +74,7 @@ def run(shard: str) -> None:
                 row = {"name": s.name, "setting": setting, "iou": iou(r.mask, s.gt_full, mass),
                        "seconds": seconds, "all_ones_iou": b["all_ones_iou"],
                        "random_region_iou": b["random_region_iou"], **(extra or {})}
-                if (s.name, setting) not in done:
+                if (s.name, setting) not in finished:
                     print(json.dumps(row), file=f, flush=True)
                 print(s.name, setting, round(row["iou"], 3), round(seconds, 1), flush=True)
 
@@ -85,7 +86,7 @@ def run(shard: str) -> None:
             t_zo = time.perf_counter() - t0
             record("zoomout", zo, t_zo)
             for name, over in variants().items():
-                if (s.name, name) in done:
+                if (s.name, name) in finished:
                     continue
                 cfg = PipelineConfig(init="given", refine="dual", refinement=RefineConfig(**over), **base)
                 t0 = time.perf_counter()
@@ -128,15 +129,7 @@ def summary() -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("command", choices=["run", "summary"])
-    p.add_argument("--shard", default="0/1")
-    a = p.parse_args(argv)
-    if a.command == "run":
-        run(a.shard)
-    else:
-        print(json.dumps(summary(), indent=1))
-    return 0
+    return run_summary_main(__doc__, run, summary, argv)
 
 
 if __name__ == "__main__":
