@@ -36,6 +36,7 @@ sys.path.insert(0, str(REPO))
 from experiments.multistart_selection import samples  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "multistart" / "boundary.json"
+LINES = OUT.with_name("boundary_per_pair.jsonl")  # per pair: lengths, each start's IoU, each rule's choice
 MASKS = REPO / "runs" / "multistart_selection"
 MIN_GAIN = 0.03
 RULES = (("boundary",), ("boundary_cal",), ("boundary", "area"), ("boundary_cal", "area"), ("boundary", "shot"),
@@ -108,6 +109,15 @@ def evaluate(pairs: dict, b: float) -> dict:
     return res
 
 
+def per_pair_lines(which: str, pairs: dict, b: float) -> list[str]:
+    out = []
+    for name, (rec, L_p, L_t, L) in pairs.items():
+        out.append(json.dumps({"set": which, "name": name, "partial_boundary": L_p, "truth_boundary": L_t,
+                               "start_boundary": L, "start_iou": [s["iou"] for s in rec["starts"]],
+                               "chosen": {"+".join(r): choose(rec, L, L_p, b, r) for r in RULES}}))
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--set", choices=["validation", "cuts"], default="validation")
@@ -119,6 +129,7 @@ def main(argv=None) -> int:
         ratios = [Lt / Lp for _, Lp, Lt, _ in val.values() if Lp > 0]
         b = float(np.median(ratios))
         out["b"] = b
+        LINES.write_text("".join(line + "\n" for line in per_pair_lines("validation", val, b)))
         out["b_made_on"] = "median L(truth) / L_partial over the nested validation pairs"
         out["validation"] = evaluate(val, b)
         best = max(out["validation"]["rules"], key=out["validation"]["rules"].get)
@@ -129,7 +140,10 @@ def main(argv=None) -> int:
     else:
         if not out.get("passed"):
             raise SystemExit("the validation rule did not pass: no CUTS run")
-        out["cuts"] = evaluate(pair_lengths("cuts"), out["b"])
+        cuts = pair_lengths("cuts")
+        out["cuts"] = evaluate(cuts, out["b"])
+        keep = [line for line in LINES.read_text().splitlines() if json.loads(line)["set"] != "cuts"]
+        LINES.write_text("".join(line + "\n" for line in keep + per_pair_lines("cuts", cuts, out["b"])))
     OUT.write_text(json.dumps(out, indent=1) + "\n")
     print(json.dumps(out, indent=1))
     return 0

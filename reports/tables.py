@@ -543,13 +543,53 @@ def si_noise() -> str:
     return "\n".join(rows)
 
 
+def multistart_boundary() -> str:
+    """Choosing among the converged starts by boundary length (reports/eval/multistart/boundary.json)."""
+    d = _load("reports/eval/multistart/boundary.json")
+    v = d["validation"]
+    labels = {"boundary": "boundary length nearest the partial's", "boundary_cal": "calibrated boundary length",
+              "area": "area", "shot": "SHOT"}
+    rows = [f"| which converged start (41, full search; nested validation, {v['n']} pairs) | mean IoU |", "| --- | --- |",
+            f"| SHOT (the paper's choice; this run) | {_f(v['shot'])} |"]
+    for rule, iou in v["rules"].items():
+        parts = [labels.get(c, c) for c in rule.split("+")]
+        rows.append(f"| {parts[0] if len(parts) == 1 else 'rank sum: ' + ' + '.join(parts)} | {_f(iou)} |")
+    rows += [f"| best start by ground truth (bound) | {_f(v['oracle'])} |", f"| all-ones mask (baseline) | {_f(v['all_ones'])} |",
+             f"| calibration b of the calibrated length (median truth / partial on these pairs) | {d['b']:.2f} |"]
+    return "\n".join(rows)
+
+
+def refine_mode_noise() -> str:
+    """Dual against LBO-only refinement with and without noise (reports/eval/nested/refine_mode_noise.json)."""
+    d = _load("reports/eval/nested/refine_mode_noise.json")
+    labels = {"off": "shipped model's mask alone (threshold)", "zoomout": "+ ZoomOut", "dual": "+ dual refinement (20 + 20)",
+              "lbo": "+ LBO-only refinement (40)"}
+    levels = sorted(d["noise"], key=float)
+    kinds = sorted(d["noise"][levels[0]]["per_kind"])
+    head = " | ".join(f"noise {float(lv):g}: mean | " + " | ".join(kinds) for lv in levels)
+    n = d["noise"][levels[0]]["n"]
+    rows = [f"| same {n} validation pairs, drawn without / with noise | {head} |",
+            "| --- |" + " --- |" * (len(levels) * (1 + len(kinds)))]
+    for key, label in labels.items():
+        cells = []
+        for lv in levels:
+            v = d["noise"][lv]
+            cells += [_f(v["iou"][key])] + [_f(v["per_kind"][k][key]) for k in kinds]
+        rows.append(f"| {label} | " + " | ".join(cells) + " |")
+    cells = []
+    for lv in levels:
+        cells += [_f(d["noise"][lv]["all_ones_iou"])] + [""] * len(kinds)
+    rows.append("| all-ones mask (baseline) | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "descriptor_robustness": descriptor_robustness}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "descriptor_robustness": descriptor_robustness}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
