@@ -62,7 +62,7 @@ def generalisation() -> str:
 
 
 def generalisation_recipes() -> str:
-    """Session-7 and -8 recipes against the third (and their parent) on the subjects each was run on (same pairs)."""
+    """Session-7 to -9 recipes against the third (and their parent) on the subjects each was run on (same pairs)."""
     s = _load("reports/generalisation/summary.json")["settings"]
     curves = _load("reports/generalisation/validation_curves.json")["best_val_iou"]
     rows = ["| leave-one-subject-out recipe | held out | best validation IoU (training side) | "
@@ -73,11 +73,13 @@ def generalisation_recipes() -> str:
         per = s[setting]["per_subject"]
         return sum(per[x][key] for x in subjects) / len(subjects)
 
-    shown = None
-    base = {"loso_v6": ("loso_v5", "fifth (12 epochs), same subjects")}  # a recipe's own parent, beside the third
+    shown, printed = None, set()
+    base = {"loso_v6": ("loso_v5", "fifth (12 epochs), same subjects"),  # a recipe's own parent, beside the third
+            "loso_v7": ("loso_v5", "fifth (12 epochs), same subjects")}
     for recipe, label in (("loso_v4", "fourth: third + 12 procedural training subjects"),
                           ("loso_v5", "fifth: third, 12 epochs instead of 5"),
-                          ("loso_v6", "sixth: fifth, width 128 instead of 64")):
+                          ("loso_v6", "sixth: fifth, width 128 instead of 64"),
+                          ("loso_v7", "seventh: fifth, per-shape standardised inputs (`model.input_norm`)")):
         if f"{recipe}_network" not in s:
             continue
         subjects = sorted(s[f"{recipe}_network"]["per_subject"])
@@ -86,6 +88,9 @@ def generalisation_recipes() -> str:
         pairs.append((recipe, label))
         shown = subjects
         for r, lab in pairs:
+            if (r, tuple(subjects)) in printed:  # a parent already in the rows just above
+                continue
+            printed.add((r, tuple(subjects)))
             val = sum(curves[f"{r}/train/{x}"] for x in subjects) / len(subjects)
             rows.append(f"| {lab} | {', '.join(subjects)} | {_f(val)} | {_f(mean(r + '_network', subjects))} | "
                         f"{_f(mean(r + '_default', subjects))} | {_f(mean(r + '_network', subjects, 'all_ones_iou'))} |")
@@ -583,13 +588,30 @@ def refine_mode_noise() -> str:
     return "\n".join(rows)
 
 
+def area_weight() -> str:
+    """The dual refinement with a stronger area term (reports/eval/nested/area_weight.json)."""
+    d = _load("reports/eval/nested/area_weight.json")
+    sets = d["sets"]
+    kinds = sorted(sets["noisy"]["by_weight"][str(d["weights"][0])]["per_kind"])
+    rows = [f"| dual refinement, area weight | noisy validation ({sets['noisy']['n']}): mean IoU | " +
+            " | ".join(f"{k}: IoU (region / truth area)" for k in kinds) +
+            f" | nested validation, clean cuts ({sets['clean']['n']}): mean IoU |", "| --- |" + " --- |" * (len(kinds) + 2)]
+    for w in d["weights"]:
+        v, c = sets["noisy"]["by_weight"][str(w)], sets["clean"]["by_weight"][str(w)]
+        cells = [f"{_f(v['per_kind'][k]['iou'])} ({v['per_kind'][k]['area_over_truth']:.2f})" for k in kinds]
+        rows.append(f"| {w:g}{' (default)' if w == 1 else ''} | {_f(v['iou'])} | " + " | ".join(cells) + f" | {_f(c['iou'])} |")
+    rows.append(f"| network mask alone (the start) | {_f(sets['noisy']['network_iou'])} |" + " |" * len(kinds) +
+                f" {_f(sets['clean']['network_iou'])} |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "descriptor_robustness": descriptor_robustness}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "descriptor_robustness": descriptor_robustness}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

@@ -12,7 +12,10 @@ patterns under ``--runs``, one folder per test subject) and the engine metadata 
   subject x kind, with the baselines on the same pairs, and the pair counts;
 * ``cumulative_iou.png``: one curve per setting, baselines dashed.
 
-A setting with no records yet is left out (and listed under ``missing``).
+A setting with no records under ``--runs`` keeps the rows the previous ``per_shape.jsonl`` holds for
+it (listed under ``kept``; ``runs/`` is not committed, so a fresh checkout has only the runs made
+since), or is left out when there are none (``missing``); validation curves are merged likewise.
+``--fresh`` rebuilds from ``--runs`` alone.
 """
 from __future__ import annotations
 
@@ -55,6 +58,11 @@ SETTINGS = {
                         "leave-one-subject-out model, sixth recipe (fifth, width 128; cat, centaur, david), network alone"),
     "loso_v6_default": ("loso_v6/{subject}/learned-zoomout-eiou-union",
                         "leave-one-subject-out model, sixth recipe, the default pipeline"),
+    "loso_v7_network": ("loso_v7/{subject}/learned-off",
+                        "leave-one-subject-out model, seventh recipe (fifth, per-shape standardised inputs; cat, "
+                        "centaur, david), network alone"),
+    "loso_v7_default": ("loso_v7/{subject}/learned-zoomout-eiou-union",
+                        "leave-one-subject-out model, seventh recipe, the default pipeline"),
     "old_all_network": ("ood-old/{subject}/learned-off",
                         "previous shipped model (all.ckpt, CUTS only; it trained on every subject's CUTS "
                         "partials, so this is not leave-one-subject-out), network alone"),
@@ -63,7 +71,7 @@ SETTINGS = {
                         "network alone"),
 }
 BASELINES = ("all_ones_iou", "random_region_iou")
-LOSO_RECIPES = ("loso", "loso_v2", "loso_v3", "loso_v4", "loso_v5", "loso_v6")  # their trainings: runs/<recipe>/train/<s>
+LOSO_RECIPES = ("loso", "loso_v2", "loso_v3", "loso_v4", "loso_v5", "loso_v6", "loso_v7")  # their trainings: runs/<recipe>/train/<s>
 LOSO_TRAININGS = tuple(f"{r}/train/" for r in LOSO_RECIPES)
 
 
@@ -104,6 +112,17 @@ def load_setting(runs: Path, pattern: str, meta: dict) -> list[dict]:
     return rows
 
 
+def previous_rows(path: Path) -> dict:
+    """{setting: rows} of an existing ``per_shape.jsonl`` (empty when there is none)."""
+    out = {}
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            if line.strip():
+                r = json.loads(line)
+                out.setdefault(r.pop("setting"), []).append(r)
+    return out
+
+
 def validation_curves(runs_root: Path) -> dict:
     """Validation IoU per epoch of every training under ``runs/`` that the protocol used: the design
     study (procedural validation subjects), the shipped recipe and the leave-one-subject-out models
@@ -125,14 +144,19 @@ def main(argv=None) -> int:
     p.add_argument("--runs", default=str(REPO / "runs" / "eval"))
     p.add_argument("--sets", default=str(REPO / "runs" / "ood"))
     p.add_argument("--out", default=str(REPO / "reports" / "generalisation"))
+    p.add_argument("--fresh", action="store_true", help="rebuild from --runs alone (drop what only the old files hold)")
     a = p.parse_args(argv)
     runs, out = Path(a.runs), Path(a.out)
     meta = load_meta(Path(a.sets))
     keys = ("iou", "precision", "recall") + BASELINES
-    summary = {"command": "python reports/generalisation/collect.py", "settings": {}, "missing": []}
+    summary = {"command": "python reports/generalisation/collect.py", "settings": {}, "missing": [], "kept": []}
+    previous = {} if a.fresh else previous_rows(out / "per_shape.jsonl")
     curves, lines = {}, []
     for setting, (pattern, what) in SETTINGS.items():
         rows = load_setting(runs, pattern, meta)
+        if not rows and setting in previous:
+            rows = previous[setting]
+            summary["kept"].append(setting)
         if not rows:
             summary["missing"].append(setting)
             continue
@@ -153,6 +177,9 @@ def main(argv=None) -> int:
     (out / "per_shape.jsonl").write_text("\n".join(lines) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     curves_v = validation_curves(runs.parent)
+    old_curves = out / "validation_curves.json"
+    if not a.fresh and old_curves.is_file():
+        curves_v = {**json.loads(old_curves.read_text())["curves"], **curves_v}
     best = {name: max(r["val_iou"] for r in rows) for name, rows in curves_v.items() if rows}
     recipes = {}
     for name, v in best.items():
