@@ -1,7 +1,8 @@
 """Would more starts help the full multi-start? (issue 13: "better starts (coverage) more than a better
 selection")
 
-    python experiments/multistart_coverage.py      # -> reports/eval/multistart/coverage.json
+    python experiments/multistart_coverage.py        # -> reports/eval/multistart/coverage.json, coverage.png
+    python experiments/multistart_coverage.py plot   # redraw coverage.png from the JSON
 
 ``experiments/multistart_selection.py`` recorded every one of the 41 converged starts of the full
 search (10 farthest-point centres x 2 widths x {ball, complement} + 1 descriptor start) on the 32
@@ -29,6 +30,7 @@ from experiments.multistart_selection import LINES as RECORDS  # noqa: E402
 from experiments.multistart_selection import samples  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "multistart" / "coverage.json"
+PNG = OUT.with_suffix(".png")
 
 
 def centre_order(partial, full) -> list[int]:
@@ -70,7 +72,30 @@ def curves(record: dict, order: list[int]) -> dict:
     return out
 
 
-def main() -> int:
+def plot(summary: dict, path: Path) -> None:
+    """SHOT choice and oracle against the number of centres, one colour per set."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    for (name, v), colour in zip(summary["sets"].items(), ("tab:blue", "tab:orange")):
+        ax.plot(v["n_centres"], v["oracle"], "--", color=colour, label=f"{name} ({v['n']}): best start (bound)")
+        ax.plot(v["n_centres"], v["shot"], "-o", color=colour, ms=3, label=f"{name}: SHOT choice")
+    ax.set_xlabel("farthest-point centres (4 n + 1 starts)")
+    ax.set_ylabel("mean IoU")
+    ax.set_title("full multi-start: more starts raise the bound, not the choice", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    if argv and argv[0] == "plot":  # redraw from the committed JSON
+        plot(json.loads(OUT.read_text()), PNG)
+        return 0
     records = {(r["set"], r["name"]): r for r in map(json.loads, RECORDS.open())}
     summary = {"command": "python experiments/multistart_coverage.py", "records": str(RECORDS.relative_to(REPO)),
                "sets": {}}
@@ -90,9 +115,10 @@ def main() -> int:
                                      **{k: [float(np.mean([p[k][i] for p in per])) for i in range(len(per[0][k]))]
                                         for k in ("shot", "oracle")}}
     OUT.write_text(json.dumps(summary, indent=1) + "\n")
+    plot(summary, PNG)
     print(json.dumps(summary, indent=1))
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(main(sys.argv[1:]))
