@@ -605,13 +605,32 @@ def area_weight() -> str:
     return "\n".join(rows)
 
 
+def dual_acceptance() -> str:
+    """Accepting the dual refinement by its agreement with the network's mask (reports/eval/nested/dual_acceptance.json)."""
+    d = _load("reports/eval/nested/dual_acceptance.json")
+    sets = d["sets"]
+    names = [k for k in ("validation", "cuts") if k in sets]
+    label = {"validation": "nested validation", "cuts": "CUTS, nested checkpoints"}
+    rows = ["| refined mask kept if its IoU with the network's mask >= tau | " +
+            " | ".join(f"{label[k]} ({sets[k]['n']}): mean IoU | refined kept" for k in names) + " |",
+            "| --- |" + " --- | --- |" * len(names)]
+    for t in d["taus"]:
+        what = {0.0: "0 (always: the plain refinement)"}.get(t, "never (the network's mask)" if t > 1 else f"{t:g}")
+        if t == d["chosen_tau"]:
+            what += " (chosen on validation)"
+        rows.append(f"| {what} | " + " | ".join(f"{_f(sets[k]['by_tau'][str(t)])} | {sets[k]['refined_kept'][str(t)]}"
+                                                for k in names) + " |")
+    rows.append("| all-ones mask (baseline) | " + " | ".join(f"{_f(sets[k]['all_ones_iou'])} | " for k in names) + " |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "descriptor_robustness": descriptor_robustness}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "descriptor_robustness": descriptor_robustness}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
