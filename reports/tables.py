@@ -624,13 +624,28 @@ def dual_acceptance() -> str:
     return "\n".join(rows)
 
 
+def dual_area_cut() -> str:
+    """The dual refinement's mask at the partial's area (reports/eval/nested/dual_area_cut.json)."""
+    d = _load("reports/eval/nested/dual_area_cut.json")
+    noisy, clean = d["sets"]["noisy"], d["sets"]["clean"]
+    kinds = sorted(noisy["per_kind"])
+    rows = [f"| mask of the dual refinement | noisy validation ({noisy['n']}) | " + " | ".join(kinds) +
+            f" | nested validation, clean cuts ({clean['n']}) |", "| --- |" + " --- |" * (len(kinds) + 2)]
+    labels = {"network": "network mask alone (the start)", "threshold": "threshold u < 0.65 (default)",
+              "area": "the partial's area, highest quality", "grow": "the partial's area, grown connected"}
+    for key, label in labels.items():
+        rows.append(f"| {label} | {_f(noisy[key])} | " + " | ".join(_f(noisy["per_kind"][k][key]) for k in kinds) +
+                    f" | {_f(clean[key])} |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "descriptor_robustness": descriptor_robustness}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "descriptor_robustness": descriptor_robustness}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

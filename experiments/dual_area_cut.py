@@ -1,0 +1,134 @@
+"""The dual refinement's mask at the partial's area (issue 13, item 4; issue 12: scans).
+
+    python experiments/dual_area_cut.py run --set noisy|clean [--shard i/n]   # resumable
+    python experiments/dual_area_cut.py run --set cuts [--shard i/n]          # only if a variant passed
+    python experiments/dual_area_cut.py summary                              # -> reports/eval/nested/dual_area_cut.json
+
+``area_weight.py``: refined scan regions shrink to a median 0.74 of the truth's area (cuts grow to
+1.23), and a stronger area term does not stop it. The refined potential still *ranks* the vertices;
+the mask is its threshold ``u < 0.65``. Two variants take the partial's area instead, a number the
+user's pair gives (area(partial) / area(full), the same units): ``area``, the highest-quality
+vertices holding that fraction (:func:`mmpartial.graph.area_cut`), and ``grow``, a connected region
+of that fraction grown best-first from the best vertex (:func:`mmpartial.graph.grow_by_score`);
+quality is ``1 - u``. One refinement per pair serves all three masks.
+
+Sets: ``noisy`` (the 56 noisy pairs of ``refine_mode_noise.py``, shipped model), ``clean`` (the 32
+nested validation pairs, nested fold-0 checkpoint); ``cuts`` (120, each fold's nested checkpoint)
+only reports. The rule, written before any run: a variant goes to CUTS only if it beats the
+threshold mask by at least ``GAIN`` on ``noisy`` and loses at most ``LOSS`` on ``clean``.
+Per pair: ``dual_area_cut_per_pair.jsonl``.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "reports" / "generalisation"))
+
+from experiments.records import done, shard  # noqa: E402
+
+OUT = REPO / "reports" / "eval" / "nested"
+LINES = OUT / "dual_area_cut_per_pair.jsonl"
+SUMMARY = OUT / "dual_area_cut.json"
+VARIANTS = ("area", "grow")
+GAIN, LOSS = 0.02, 0.005
+
+
+def samples(which: str):
+    """(name, kind, checkpoint, partial, full, gt_full) in a fixed order."""
+    if which == "noisy":
+        from experiments.refine_mode_noise import draws
+        from mmpartial.inference import SHIPPED_DIR
+
+        for noise, s in draws():
+            if noise > 0:
+                yield s.name, s.meta["kind"], SHIPPED_DIR / "default.ckpt", s.partial, s.full, s.gt_full
+    elif which == "clean":
+        from experiments.refine_k import CHECKPOINT, pairs
+
+        for s in pairs():
+            yield s.name, "cut", CHECKPOINT, s.partial, s.full, s.gt_full
+    else:
+        from mmpartial.data.shrec16 import list_cuts, load_sample
+
+        root = REPO.parent / "shared" / "data" / "shrec16"
+        for n in list_cuts(root):
+            s = load_sample(root, n)
+            yield n, "cut", REPO / "checkpoints" / f"nested_fold{s.fold}.ckpt", s.partial, s.full, s.gt_full
+
+
+def run(which: str, spec: str) -> None:
+    from mmpartial.graph import area_cut, grow_by_score
+    from mmpartial.inference import make_initializer
+    from mmpartial.operators import lumped_mass
+    from mmpartial.pipeline import PipelineConfig, localize_pair
+    from mmpartial.scores import iou
+
+    i, n = shard(spec)
+    finished = done(LINES, "set", "name")
+    cfg = PipelineConfig(refine="dual", mask_rule="threshold", union=False)
+    inits = {}
+    with LINES.open("a") as f:
+        for j, (name, kind, ckpt, partial, full, gt) in enumerate(samples(which)):
+            if j % n != i or (which, name) in finished:
+                continue
+            init = inits.setdefault(str(ckpt), make_initializer(ckpt))
+            mass = lumped_mass(full.V, full.F)
+            t0 = time.perf_counter()
+            r = localize_pair(partial, full, cfg, initializer=init)
+            frac = min(r.area_ratio, 1.0)
+            masks = {"threshold": r.mask, "area": area_cut(r.quality, mass, frac),
+                     "grow": grow_by_score(full.F, r.quality, mass, frac)}
+            row = {"set": which, "name": name, "kind": kind, "network_iou": iou(r.start, gt, mass),
+                   **{f"{k}_iou": iou(m, gt, mass) for k, m in masks.items()},
+                   "area_ratio": r.area_ratio, "truth_area": float(mass[gt].sum() / mass.sum()),
+                   "threshold_area": float(mass[r.mask].sum() / mass.sum()), "seconds": time.perf_counter() - t0}
+            print(json.dumps(row), file=f, flush=True)
+            print(which, name, {k: round(row[f"{k}_iou"], 3) for k in ("network", "threshold", *VARIANTS)}, flush=True)
+
+
+def summary() -> dict:
+    rows = [json.loads(line) for line in LINES.open()]
+    out = {"command": "python experiments/dual_area_cut.py run --set noisy|clean|cuts && ... summary", "sets": {}}
+    keys = ("network", "threshold", *VARIANTS)
+    for which in ("noisy", "clean", "cuts"):
+        rs = [r for r in rows if r["set"] == which]
+        if not rs:
+            continue
+        kinds = sorted({r["kind"] for r in rs})
+        out["sets"][which] = {"n": len(rs), **{k: float(np.mean([r[f"{k}_iou"] for r in rs])) for k in keys},
+                              "per_kind": {kd: {k: float(np.mean([r[f"{k}_iou"] for r in rs if r["kind"] == kd]))
+                                                for k in keys} for kd in kinds}}
+    noisy, clean = out["sets"]["noisy"], out["sets"]["clean"]
+    passed = [v for v in VARIANTS if noisy[v] - noisy["threshold"] >= GAIN and clean[v] - clean["threshold"] >= -LOSS]
+    out["rule"] = f"a variant goes to CUTS only if +{GAIN} over the threshold mask on noisy and >= -{LOSS} on clean"
+    out["passed"] = passed
+    SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
+    return out
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("command", choices=["run", "summary"])
+    p.add_argument("--set", choices=["noisy", "clean", "cuts"], default="noisy")
+    p.add_argument("--shard", default="0/1")
+    a = p.parse_args(argv)
+    if a.command == "run":
+        if a.set == "cuts" and not json.loads(SUMMARY.read_text()).get("passed"):
+            raise SystemExit("no variant passed on validation: no CUTS run")
+        run(a.set, a.shard)
+    else:
+        print(json.dumps(summary(), indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
