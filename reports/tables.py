@@ -639,13 +639,27 @@ def dual_area_cut() -> str:
     return "\n".join(rows)
 
 
+def tta_resolution() -> str:
+    """Network probabilities averaged over working resolutions (reports/eval/nested/tta_resolution.json)."""
+    d = _load("reports/eval/nested/tta_resolution.json")
+    sets = d["sets"]
+    label = {"procedural": "procedural subjects (never seen)", "noisy": "real and procedural subjects, noisy",
+             "clean": "nested validation, clean cuts"}
+    rows = ["| network alone, training-side validation | one pass: threshold | average of 3: threshold | one pass: expected-IoU "
+            "| average of 3: expected-IoU | all-ones |", "| --- | --- | --- | --- | --- | --- |"]
+    for k, v in sets.items():
+        rows.append(f"| {label[k]} ({v['n']}) | {_f(v['one_threshold'])} | {_f(v['avg_threshold'])} | {_f(v['one_eiou'])} | "
+                    f"{_f(v['avg_eiou'])} | {_f(v['all_ones_iou'])} |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "descriptor_robustness": descriptor_robustness}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "descriptor_robustness": descriptor_robustness}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
