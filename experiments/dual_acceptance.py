@@ -27,29 +27,14 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from experiments.records import done, shard  # noqa: E402
+from experiments.pair_sets import samples  # noqa: E402
+from experiments.records import done, run_summary_main, shard  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "dual_acceptance_per_pair.jsonl"
 SUMMARY = OUT / "dual_acceptance.json"
 TAUS = (0.0, 0.5, 0.6, 0.7, 0.8, 0.9, 1.01)
 MIN_GAIN = 0.01
-
-
-def samples(which: str):
-    """(name, checkpoint, partial, full, gt_full) in a fixed order."""
-    if which == "validation":
-        from experiments.refine_k import CHECKPOINT, pairs
-
-        for s in pairs():
-            yield s.name, CHECKPOINT, s.partial, s.full, s.gt_full
-    else:
-        from mmpartial.data.shrec16 import list_cuts, load_sample
-
-        root = REPO.parent / "shared" / "data" / "shrec16"
-        for n in list_cuts(root):
-            s = load_sample(root, n)
-            yield n, REPO / "checkpoints" / f"nested_fold{s.fold}.ckpt", s.partial, s.full, s.gt_full
 
 
 def run(which: str, spec: str) -> None:
@@ -63,7 +48,7 @@ def run(which: str, spec: str) -> None:
     cfg = PipelineConfig(refine="dual", mask_rule="threshold", union=False)
     inits = {}
     with LINES.open("a") as f:
-        for j, (name, ckpt, partial, full, gt) in enumerate(samples(which)):
+        for j, (name, _, ckpt, partial, full, gt) in enumerate(samples("clean" if which == "validation" else which)):
             if j % n != i or (which, name) in finished:
                 continue
             init = inits.setdefault(ckpt, TorchInitializer(ckpt))
@@ -107,21 +92,14 @@ def summary() -> dict:
     return out
 
 
-def main(argv=None) -> int:
-    import argparse
+def allowed(which: str):
+    if which == "cuts" and not json.loads(SUMMARY.read_text()).get("cuts_run_warranted"):
+        return "the validation rule did not warrant a CUTS run"
+    return None
 
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("command", choices=["run", "summary"])
-    p.add_argument("--set", choices=["validation", "cuts"], default="validation")
-    p.add_argument("--shard", default="0/1")
-    a = p.parse_args(argv)
-    if a.command == "run":
-        if a.set == "cuts" and not json.loads(SUMMARY.read_text()).get("cuts_run_warranted"):
-            raise SystemExit("the validation rule did not warrant a CUTS run")
-        run(a.set, a.shard)
-    else:
-        print(json.dumps(summary(), indent=1))
-    return 0
+
+def main(argv=None) -> int:
+    return run_summary_main(__doc__, run, summary, argv, sets=("validation", "cuts"), allowed=allowed)
 
 
 if __name__ == "__main__":

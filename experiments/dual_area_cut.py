@@ -29,38 +29,15 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
-from experiments.records import done, shard  # noqa: E402
+from experiments.pair_sets import samples  # noqa: E402
+from experiments.records import done, run_summary_main, shard  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "dual_area_cut_per_pair.jsonl"
 SUMMARY = OUT / "dual_area_cut.json"
 VARIANTS = ("area", "grow")
 GAIN, LOSS = 0.02, 0.005
-
-
-def samples(which: str):
-    """(name, kind, checkpoint, partial, full, gt_full) in a fixed order."""
-    if which == "noisy":
-        from experiments.refine_mode_noise import draws
-        from mmpartial.inference import SHIPPED_DIR
-
-        for noise, s in draws():
-            if noise > 0:
-                yield s.name, s.meta["kind"], SHIPPED_DIR / "default.ckpt", s.partial, s.full, s.gt_full
-    elif which == "clean":
-        from experiments.refine_k import CHECKPOINT, pairs
-
-        for s in pairs():
-            yield s.name, "cut", CHECKPOINT, s.partial, s.full, s.gt_full
-    else:
-        from mmpartial.data.shrec16 import list_cuts, load_sample
-
-        root = REPO.parent / "shared" / "data" / "shrec16"
-        for n in list_cuts(root):
-            s = load_sample(root, n)
-            yield n, "cut", REPO / "checkpoints" / f"nested_fold{s.fold}.ckpt", s.partial, s.full, s.gt_full
 
 
 def run(which: str, spec: str) -> None:
@@ -113,21 +90,14 @@ def summary() -> dict:
     return out
 
 
-def main(argv=None) -> int:
-    import argparse
+def allowed(which: str):
+    if which == "cuts" and not json.loads(SUMMARY.read_text()).get("passed"):
+        return "no variant passed on validation: no CUTS run"
+    return None
 
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("command", choices=["run", "summary"])
-    p.add_argument("--set", choices=["noisy", "clean", "cuts"], default="noisy")
-    p.add_argument("--shard", default="0/1")
-    a = p.parse_args(argv)
-    if a.command == "run":
-        if a.set == "cuts" and not json.loads(SUMMARY.read_text()).get("passed"):
-            raise SystemExit("no variant passed on validation: no CUTS run")
-        run(a.set, a.shard)
-    else:
-        print(json.dumps(summary(), indent=1))
-    return 0
+
+def main(argv=None) -> int:
+    return run_summary_main(__doc__, run, summary, argv, sets=("noisy", "clean", "cuts"), allowed=allowed)
 
 
 if __name__ == "__main__":

@@ -25,14 +25,25 @@ def done(lines: Path, *fields: str) -> set:
     return {tuple(r[f] for f in fields) for r in map(json.loads, lines.open())}
 
 
-def run_summary_main(doc: str, run, summary, argv=None) -> int:
-    """``SCRIPT run [--shard i/n]`` calls ``run(shard)``; ``SCRIPT summary`` prints ``summary()``."""
+def run_summary_main(doc: str, run, summary, argv=None, sets=None, allowed=None) -> int:
+    """``SCRIPT run [--shard i/n]`` calls ``run(shard)``; ``SCRIPT summary`` prints ``summary()``.
+
+    With ``sets`` (names), ``run --set NAME`` calls ``run(NAME, shard)``; ``allowed(NAME)``, when
+    given, returns None or the reason a set may not run yet (a test set before validation chose)."""
     p = argparse.ArgumentParser(description=doc.split("\n\n")[0])
     p.add_argument("command", choices=["run", "summary"])
     p.add_argument("--shard", default="0/1")
+    if sets:
+        p.add_argument("--set", choices=list(sets), default=sets[0])
     a = p.parse_args(argv)
-    if a.command == "run":
-        run(a.shard)
-    else:
+    if a.command == "summary":
         print(json.dumps(summary(), indent=1))
+        return 0
+    if not sets:
+        run(a.shard)
+        return 0
+    reason = allowed(a.set) if allowed else None
+    if reason:
+        raise SystemExit(reason)
+    run(a.set, a.shard)
     return 0

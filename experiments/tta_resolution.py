@@ -32,39 +32,15 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
-from experiments.records import done, shard  # noqa: E402
+from experiments.pair_sets import samples  # noqa: E402
+from experiments.records import done, run_summary_main, shard  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "tta_resolution_per_pair.jsonl"
 SUMMARY = OUT / "tta_resolution.json"
 FACTORS = (1.0, 0.8, 1.2)  # of the checkpoint's own working resolution; the first is its own
 RULE = {"procedural": 0.02, "noisy": 0.01, "clean": 0.0}
-
-
-def samples(which: str):
-    """(name, kind, checkpoint, partial, full, gt_full) in a fixed order."""
-    from mmpartial.inference import SHIPPED_DIR
-
-    if which == "procedural":
-        from validate import validation_sets
-
-        from mmpartial.cache import OperatorCache
-
-        for s in validation_sets(REPO.parent / "shared" / "data", OperatorCache())["synthetic"]:
-            yield s.name, s.meta["kind"], SHIPPED_DIR / "default.ckpt", s.partial, s.full, s.gt_full
-    elif which == "noisy":
-        from experiments.refine_mode_noise import draws
-
-        for noise, s in draws():
-            if noise > 0:
-                yield s.name, s.meta["kind"], SHIPPED_DIR / "default.ckpt", s.partial, s.full, s.gt_full
-    else:
-        from experiments.refine_k import CHECKPOINT, pairs
-
-        for s in pairs():
-            yield s.name, "cut", CHECKPOINT, s.partial, s.full, s.gt_full
 
 
 def run(which: str, spec: str) -> None:
@@ -118,18 +94,7 @@ def summary() -> dict:
 
 
 def main(argv=None) -> int:
-    import argparse
-
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("command", choices=["run", "summary"])
-    p.add_argument("--set", choices=list(RULE), default="procedural")
-    p.add_argument("--shard", default="0/1")
-    a = p.parse_args(argv)
-    if a.command == "run":
-        run(a.set, a.shard)
-    else:
-        print(json.dumps(summary(), indent=1))
-    return 0
+    return run_summary_main(__doc__, run, summary, argv, sets=tuple(RULE))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,54 @@
+"""The pair sets the session-9 studies run on, each as (name, kind, checkpoint, partial, full, gt_full):
+
+* ``procedural``: engine partials of the 6 procedural subjects (``reports/generalisation/validate.py``'s
+  synthetic set, 8 per subject, seed 1000), shipped model: subjects it never saw;
+* ``noisy``: engine partials of every kind, with the engine's noise, 4 per subject of the procedural
+  and the 8 real subjects (``refine_mode_noise.draws``), shipped model;
+* ``clean``: the 32 nested validation pairs (noise-free engine cuts of the SHREC'16 null shapes),
+  nested fold-0 checkpoint;
+* ``cuts``: the 120 SHREC'16 CUTS shapes, each with its fold's nested checkpoint (a test set: it
+  reports, it chooses nothing).
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "reports" / "generalisation"))
+
+SETS = ("procedural", "noisy", "clean", "cuts")
+
+
+def samples(which: str):
+    """The pairs of set ``which`` in a fixed order (see the module docstring)."""
+    from mmpartial.inference import SHIPPED_DIR
+
+    shipped = SHIPPED_DIR / "default.ckpt"
+    if which == "procedural":
+        from validate import validation_sets
+
+        from mmpartial.cache import OperatorCache
+
+        for s in validation_sets(REPO.parent / "shared" / "data", OperatorCache())["synthetic"]:
+            yield s.name, s.meta["kind"], shipped, s.partial, s.full, s.gt_full
+    elif which == "noisy":
+        from experiments.refine_mode_noise import draws
+
+        for noise, s in draws():
+            if noise > 0:
+                yield s.name, s.meta["kind"], shipped, s.partial, s.full, s.gt_full
+    elif which == "clean":
+        from experiments.refine_k import CHECKPOINT, pairs
+
+        for s in pairs():
+            yield s.name, "cut", CHECKPOINT, s.partial, s.full, s.gt_full
+    elif which == "cuts":
+        from mmpartial.data.shrec16 import list_cuts, load_sample
+
+        root = REPO.parent / "shared" / "data" / "shrec16"
+        for n in list_cuts(root):
+            s = load_sample(root, n)
+            yield n, "cut", REPO / "checkpoints" / f"nested_fold{s.fold}.ckpt", s.partial, s.full, s.gt_full
+    else:
+        raise ValueError(f"unknown pair set {which!r}; known: {SETS}")
