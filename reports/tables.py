@@ -653,13 +653,25 @@ def tta_resolution() -> str:
     return "\n".join(rows)
 
 
+def dual_from_truth() -> str:
+    """The dual refinement started from the true region, per kind (reports/eval/nested/dual_from_truth.json)."""
+    d = _load("reports/eval/nested/dual_from_truth.json")
+    rows = [f"| dual from the true region, noisy validation ({d['n']}) | mean IoU | region / truth area (median) | "
+            "refined mask cheaper than the truth |", "| --- | --- | --- | --- |"]
+    for k, v in d["per_kind"].items():
+        rows.append(f"| {k} ({v['n']}) | {_f(v['iou'])} | {v['median_area_over_truth']:.2f} | "
+                    f"{v['refined_cheaper_than_truth']} / {v['n']} |")
+    rows.append(f"| all | {_f(d['iou'])} | | |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "descriptor_robustness": descriptor_robustness}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "descriptor_robustness": descriptor_robustness}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
