@@ -665,13 +665,27 @@ def dual_from_truth() -> str:
     return "\n".join(rows)
 
 
+def dual_after_default() -> str:
+    """The dual refinement from the default pipeline's region (reports/eval/nested/dual_after_default.json)."""
+    d = _load("reports/eval/nested/dual_after_default.json")
+    sets = d["sets"]
+    label = {"procedural": "procedural subjects", "noisy": "noisy pairs", "clean": "clean nested cuts"}
+    rows = ["| region | " + " | ".join(f"{label[k]} ({v['n']})" for k, v in sets.items()) + " |",
+            "| --- |" + " --- |" * len(sets)]
+    for key, lab in (("default", "the default pipeline (expected-IoU mask ∪ ZoomOut)"),
+                     ("then_dual", "then the dual refinement"), ("then_dual_union", "then dual, ∪ the default region"),
+                     ("all_ones", "all-ones mask (baseline)")):
+        rows.append(f"| {lab} | " + " | ".join(_f(v[key]) for v in sets.values()) + " |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "descriptor_robustness": descriptor_robustness}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "descriptor_robustness": descriptor_robustness}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
