@@ -679,13 +679,28 @@ def dual_after_default() -> str:
     return "\n".join(rows)
 
 
+def multistart_network_choice() -> str:
+    """The full multi-start's starts chosen by agreement with the network (reports/eval/nested/multistart_network_choice.json)."""
+    d = _load("reports/eval/nested/multistart_network_choice.json")
+    kinds = sorted(d["per_kind"])
+    rows = [f"| procedural subjects, never seen ({d['n']} pairs) | mean IoU | " + " | ".join(kinds) + " |",
+            "| --- | --- |" + " --- |" * len(kinds)]
+    for key, label in (("network", "network mask alone (threshold)"), ("default", "the default pipeline"),
+                       ("shot", "full multi-start, SHOT's choice"),
+                       ("network_choice", "full multi-start, the start that agrees best with the network"),
+                       ("oracle", "full multi-start, best start by ground truth (bound)"),
+                       ("all_ones", "all-ones mask (baseline)")):
+        rows.append(f"| {label} | {_f(d[key])} | " + " | ".join(_f(d["per_kind"][k][key]) for k in kinds) + " |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "descriptor_robustness": descriptor_robustness}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
