@@ -10,9 +10,9 @@ shrinking the region, against only the area term ``w (area(region) / area(partia
 ``w = RefineConfig.area_weight = 1``. This records the refined region's area beside the partial's
 and the truth's, with ``w`` = 1 (default) and 10 (fixed before any run), on
 
-* ``noisy``: the 56 pairs of ``refine_mode_noise.py`` with noise (shipped model's threshold mask);
-* ``clean``: the 16 nested validation pairs of ``refine_k.py`` (the CUTS-like guard; nested fold-0
-  checkpoint).
+* ``noisy``: the 56 noisy pairs of :mod:`experiments.pair_sets` (shipped model's threshold mask);
+* ``clean``: the 16 nested validation pairs of ``refine_k.py`` (the first 2 of each class of
+  :mod:`experiments.pair_sets`' ``clean``; the CUTS-like guard; nested fold-0 checkpoint).
 
 The rule, written before any run: ``w = 10`` becomes the default if it raises the dual refinement's
 mean IoU on ``noisy`` by at least 0.02 and lowers it on ``clean`` by at most 0.005. Per pair:
@@ -29,12 +29,10 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
-from experiments.records import done, run_summary_main  # noqa: E402
-from experiments.records import shard as shard_of  # noqa: E402
-from experiments.refine_k import CHECKPOINT, _index_in_class  # noqa: E402
-from experiments.refine_k import pairs as nested_pairs  # noqa: E402
+from experiments.pair_sets import initializer, samples  # noqa: E402
+from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.refine_k import _index_in_class  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "area_weight_per_pair.jsonl"
@@ -43,48 +41,41 @@ WEIGHTS = (1.0, 10.0)
 GAIN, LOSS = 0.02, 0.005
 
 
-def sets():
-    """(set name, model, samples) in a fixed order."""
-    from experiments.refine_mode_noise import draws
-    from mmpartial.inference import SHIPPED_DIR
-
-    yield "noisy", SHIPPED_DIR / "default.ckpt", [s for noise, s in draws() if noise > 0]
-    yield "clean", CHECKPOINT, [s for s in nested_pairs() if _index_in_class(s.name) < 2]
+def pairs():
+    """(set name, name, kind, checkpoint, partial, full, gt_full): the noisy pairs, then the first 2
+    nested validation pairs of each class."""
+    for which in ("noisy", "clean"):
+        for t in samples(which):
+            if which == "noisy" or _index_in_class(t[0]) < 2:
+                yield (which, *t)
 
 
 def run(spec: str) -> None:
     from mmpartial.align import RefineConfig
-    from mmpartial.inference import make_initializer
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import PipelineConfig, localize_pair
     from mmpartial.scores import iou
 
-    i, n = shard_of(spec)
     finished = done(LINES, "set", "name", "area_weight")
-    j = -1
+    complete = {(a, b) for a, b, _ in finished if all((a, b, w) in finished for w in WEIGHTS)}
     with LINES.open("a") as f:
-        for set_name, model, samples in sets():
-            init = make_initializer(model)
-            for s in samples:
-                j += 1
-                if j % n != i or all((set_name, s.name, w) in finished for w in WEIGHTS):
+        for set_name, name, kind, ckpt, partial, full, gt in pending(pairs(), spec, complete, lambda t: t[:2]):
+            init = initializer(ckpt)
+            mass = lumped_mass(full.V, full.F)
+            for w in WEIGHTS:
+                if (set_name, name, w) in finished:
                     continue
-                mass = lumped_mass(s.full.V, s.full.F)
-                for w in WEIGHTS:
-                    if (set_name, s.name, w) in finished:
-                        continue
-                    cfg = PipelineConfig(refine="dual", mask_rule="threshold", union=False,
-                                         refinement=RefineConfig(area_weight=w))
-                    t0 = time.perf_counter()
-                    r = localize_pair(s.partial, s.full, cfg, initializer=init)
-                    row = {"set": set_name, "name": s.name, "kind": (s.meta or {}).get("kind", "cut"), "area_weight": w,
-                           "iou": iou(r.mask, s.gt_full, mass), "init_iou": iou(r.start, s.gt_full, mass),
-                           "area": float(mass[r.mask].sum() / mass.sum()), "partial_area": r.area_ratio,
-                           "truth_area": float(mass[s.gt_full].sum() / mass.sum()),
-                           "seconds": time.perf_counter() - t0}
-                    print(json.dumps(row), file=f, flush=True)
-                    print(set_name, s.name, w, round(row["iou"], 3), round(row["area"], 2), round(row["truth_area"], 2),
-                          flush=True)
+                cfg = PipelineConfig(refine="dual", mask_rule="threshold", union=False,
+                                     refinement=RefineConfig(area_weight=w))
+                t0 = time.perf_counter()
+                r = localize_pair(partial, full, cfg, initializer=init)
+                row = {"set": set_name, "name": name, "kind": kind, "area_weight": w,
+                       "iou": iou(r.mask, gt, mass), "init_iou": iou(r.start, gt, mass),
+                       "area": float(mass[r.mask].sum() / mass.sum()), "partial_area": r.area_ratio,
+                       "truth_area": float(mass[gt].sum() / mass.sum()), "seconds": time.perf_counter() - t0}
+                print(json.dumps(row), file=f, flush=True)
+                print(set_name, name, w, round(row["iou"], 3), round(row["area"], 2), round(row["truth_area"], 2),
+                      flush=True)
 
 
 def summary() -> dict:

@@ -24,8 +24,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from experiments.pair_sets import samples  # noqa: E402
-from experiments.records import done, run_summary_main, shard  # noqa: E402
+from experiments.pair_sets import initializer, samples  # noqa: E402
+from experiments.records import done, pending, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "dual_after_default_per_pair.jsonl"
@@ -36,19 +36,14 @@ KEYS = ("default", "then_dual", "then_dual_union", "all_ones")
 
 
 def run(which: str, spec: str) -> None:
-    from mmpartial.inference import make_initializer
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import PipelineConfig, localize_pair
     from mmpartial.scores import iou
 
-    i, n = shard(spec)
     finished = done(LINES, "set", "name")
-    inits = {}
     with LINES.open("a") as f:
-        for j, (name, kind, ckpt, partial, full, gt) in enumerate(samples(which)):
-            if j % n != i or (which, name) in finished:
-                continue
-            init = inits.setdefault(str(ckpt), make_initializer(ckpt))
+        for name, kind, ckpt, partial, full, gt in pending(samples(which), spec, finished, lambda t: (which, t[0])):
+            init = initializer(ckpt)
             mass = lumped_mass(full.V, full.F)
             t0 = time.perf_counter()
             d = localize_pair(partial, full, PipelineConfig(), initializer=init)

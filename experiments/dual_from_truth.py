@@ -24,7 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from experiments.pair_sets import samples  # noqa: E402
-from experiments.records import done, run_summary_main, shard  # noqa: E402
+from experiments.records import done, pending, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "dual_from_truth_per_pair.jsonl"
@@ -36,13 +36,10 @@ def run(spec: str) -> None:
     from mmpartial.pipeline import PipelineConfig, localize_pair
     from mmpartial.scores import iou
 
-    i, n = shard(spec)
     finished = done(LINES, "name")
     cfg = PipelineConfig(init="given", refine="dual", union=False)
     with LINES.open("a") as f:
-        for j, (name, kind, _, partial, full, gt) in enumerate(samples("noisy")):
-            if j % n != i or (name,) in finished:
-                continue
+        for name, kind, _, partial, full, gt in pending(samples("noisy"), spec, finished, lambda t: (t[0],)):
             mass = lumped_mass(full.V, full.F)
             t0 = time.perf_counter()
             r = localize_pair(partial, full, cfg, init_mask=gt, gt_mask=gt)

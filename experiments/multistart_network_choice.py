@@ -24,8 +24,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from experiments.pair_sets import samples  # noqa: E402
-from experiments.records import done, run_summary_main, shard  # noqa: E402
+from experiments.pair_sets import initializer, samples  # noqa: E402
+from experiments.records import done, pending, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "multistart_network_choice_per_pair.jsonl"
@@ -41,18 +41,13 @@ def soft_iou(p: np.ndarray, m: np.ndarray, mass: np.ndarray) -> float:
 
 def run(spec: str) -> None:
     from experiments.multistart_selection import run_pair
-    from mmpartial.inference import make_initializer
     from mmpartial.pipeline import PipelineConfig, localize_pair
     from mmpartial.scores import iou
 
-    i, n = shard(spec)
     finished = done(LINES, "name")
-    inits = {}
     with LINES.open("a") as f:
-        for j, (name, kind, ckpt, partial, full, gt) in enumerate(samples("procedural")):
-            if j % n != i or (name,) in finished:
-                continue
-            init = inits.setdefault(str(ckpt), make_initializer(ckpt))
+        for name, kind, ckpt, partial, full, gt in pending(samples("procedural"), spec, finished, lambda t: (t[0],)):
+            init = initializer(ckpt)
             rec, masks, mass = run_pair(name, partial, full, gt)
             d = localize_pair(partial, full, PipelineConfig(), initializer=init)
             p = d.prob

@@ -11,6 +11,7 @@
 """
 from __future__ import annotations
 
+import functools
 import sys
 from pathlib import Path
 
@@ -18,6 +19,14 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
 SETS = ("procedural", "noisy", "clean", "cuts")
+
+
+@functools.lru_cache(maxsize=None)
+def initializer(checkpoint):
+    """The network of ``checkpoint``, loaded once per process."""
+    from mmpartial.inference import make_initializer
+
+    return make_initializer(checkpoint)
 
 
 def samples(which: str):
@@ -33,11 +42,12 @@ def samples(which: str):
         for s in validation_sets(REPO.parent / "shared" / "data", OperatorCache())["synthetic"]:
             yield s.name, s.meta["kind"], shipped, s.partial, s.full, s.gt_full
     elif which == "noisy":
+        from validate import SETTINGS
+
         from experiments.refine_mode_noise import draws
 
-        for noise, s in draws():
-            if noise > 0:
-                yield s.name, s.meta["kind"], shipped, s.partial, s.full, s.gt_full
+        for _, s in draws(levels=(SETTINGS["noise"],)):
+            yield s.name, s.meta["kind"], shipped, s.partial, s.full, s.gt_full
     elif which == "clean":
         from experiments.refine_k import CHECKPOINT, pairs
 

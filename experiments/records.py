@@ -25,6 +25,15 @@ def done(lines: Path, *fields: str) -> set:
     return {tuple(r[f] for f in fields) for r in map(json.loads, lines.open())}
 
 
+def pending(items, spec: str, finished: set, key):
+    """The items of this shard (``spec`` "i/n": item j goes to shard j mod n) whose ``key(item)`` is
+    not yet among ``finished`` records."""
+    i, n = shard(spec)
+    for j, item in enumerate(items):
+        if j % n == i and key(item) not in finished:
+            yield item
+
+
 def run_summary_main(doc: str, run, summary, argv=None, sets=None, allowed=None) -> int:
     """``SCRIPT run [--shard i/n]`` calls ``run(shard)``; ``SCRIPT summary`` prints ``summary()``.
 

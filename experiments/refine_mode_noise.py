@@ -35,8 +35,9 @@ PER_SUBJECT = 4
 MARGIN = 0.02
 
 
-def draws():
-    """(noise level, sample) for both noise levels, pairs in a fixed order."""
+def draws(levels=None):
+    """(noise level, sample) for each level of ``levels`` (default: none and the engine's), pairs in a
+    fixed order; the draws of a level do not depend on which other levels are made."""
     from validate import SETTINGS
 
     from mmpartial.cache import OperatorCache
@@ -46,7 +47,7 @@ def draws():
     data = REPO.parent / "shared" / "data"
     subjects = [synthetic_subjects(1), load_subjects(data / "tosca" / "tosca_hires_76.tar.xz", None, 6000, OperatorCache())]
     for subj in subjects:
-        for noise in (0.0, SETTINGS["noise"]):
+        for noise in (0.0, SETTINGS["noise"]) if levels is None else levels:
             st = PartialitySettings.from_dict({**SETTINGS, "noise": noise})
             for s in engine_pairs(subj, PER_SUBJECT, 1000, settings=st, null_share=0.0):
                 yield noise, s

@@ -27,6 +27,7 @@ whose SI shift on the smoothed clean partials is at most ``CLEAN_HARM``, is wort
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -45,19 +46,30 @@ RATIO = 1.5
 CLEAN_HARM = 0.03
 
 
-def targets(sample, smoothing: float) -> dict:
-    from mmpartial.align import RefineConfig, Refiner
+def working(sample):
+    """(partial, the full shape's working shape, c), both shapes in the pair's normalised units
+    (scaled by ``c``): what the refinement's targets depend on (the working shape only sets the
+    partial's working density)."""
+    from mmpartial.align import RefineConfig, work_shape
     from mmpartial.pipeline import normalize_pair
 
-    p_n, f_n, _ = normalize_pair(sample.partial, sample.full)
-    cfg = RefineConfig(curvature_smoothing=smoothing)
-    return {m: np.asarray(v) for m, v in Refiner(p_n, f_n, cfg).targets.items()}
+    p_n, f_n, c = normalize_pair(sample.partial, sample.full)
+    cfg = RefineConfig()
+    return p_n, work_shape(f_n, cfg.n_work, cfg.alpha, cfg.eps), c
+
+
+def targets(partial, work, smoothing: float) -> dict:
+    """{metric: (k,)} the dual refinement's targets of ``partial`` (``Refiner.targets`` with
+    ``curvature_smoothing=smoothing``) against the working shape ``work``."""
+    from mmpartial.align import RefineConfig, partial_targets
+
+    c = RefineConfig(curvature_smoothing=smoothing)
+    t, _, _ = partial_targets(partial, c.metric_counts(), work, c.partial_work, c.alpha, c.eps, c.curvature_smoothing)
+    return {m: np.asarray(v) for m, v in t.items()}
 
 
 def taubin(sample, iterations: int):
     """The sample with its partial smoothed by ``iterations`` Taubin steps (vertices moved, nothing else)."""
-    import dataclasses
-
     import trimesh
     from trimesh.smoothing import filter_taubin
 
@@ -90,12 +102,17 @@ def main() -> int:
         for clean, noisy in zip(draws[0.0], draws[SETTINGS["noise"]]):
             assert clean.name == noisy.name and clean.partial.n_vertices == noisy.partial.n_vertices
             row = {"set": set_name, "name": clean.name, "kind": clean.meta["kind"]}
+            pc, work, c = working(clean)  # the same full shape for both draws: one working shape
+
+            def norm(sample):
+                return dataclasses.replace(sample.partial, V=sample.partial.V * c)
+
             for t in SMOOTHING:
-                row[str(t)] = shift(targets(clean, t), targets(noisy, t))
-            t_clean = targets(clean, 0.0)
+                row[str(t)] = shift(targets(pc, work, t), targets(norm(noisy), work, t))
+            t_clean = targets(pc, work, 0.0)
             for it in DENOISE:  # the noisy partial denoised, against the clean one as it is; and the clean one smoothed
-                row[f"taubin{it}"] = shift(t_clean, targets(taubin(noisy, it), 0.0))
-                row[f"taubin{it}_clean"] = shift(t_clean, targets(taubin(clean, it), 0.0))
+                row[f"taubin{it}"] = shift(t_clean, targets(norm(taubin(noisy, it)), work, 0.0))
+                row[f"taubin{it}_clean"] = shift(t_clean, targets(norm(taubin(clean, it)), work, 0.0))
             rows.append(row)
             print(json.dumps(row), flush=True)
     LINES.write_text("".join(json.dumps(r) + "\n" for r in rows))

@@ -33,8 +33,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from experiments.pair_sets import samples  # noqa: E402
-from experiments.records import done, run_summary_main, shard  # noqa: E402
+from experiments.pair_sets import initializer, samples  # noqa: E402
+from experiments.records import done, pending, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "tta_resolution_per_pair.jsonl"
@@ -45,18 +45,13 @@ RULE = {"procedural": 0.02, "noisy": 0.01, "clean": 0.0}
 
 def run(which: str, spec: str) -> None:
     from mmpartial.graph import expected_iou_cut
-    from mmpartial.inference import make_initializer
     from mmpartial.operators import lumped_mass
     from mmpartial.scores import iou
 
-    i, n = shard(spec)
     finished = done(LINES, "set", "name")
-    inits = {}
     with LINES.open("a") as f:
-        for j, (name, kind, ckpt, partial, full, gt) in enumerate(samples(which)):
-            if j % n != i or (which, name) in finished:
-                continue
-            init = inits.setdefault(str(ckpt), make_initializer(ckpt))
+        for name, kind, ckpt, partial, full, gt in pending(samples(which), spec, finished, lambda t: (which, t[0])):
+            init = initializer(ckpt)
             base = init.settings
             mass = lumped_mass(full.V, full.F)
             t0 = time.perf_counter()
