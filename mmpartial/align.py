@@ -422,7 +422,13 @@ class Refiner:
         mask = np.asarray(mask, dtype=bool)
         if not mask.any():
             return float("inf")
-        x = x_from_mask(self.work.mask_to_work(mask), -8.0, 8.0)
+        return self.work_mask_cost(self.work.mask_to_work(mask))
+
+    def work_mask_cost(self, work_mask: np.ndarray) -> float:
+        """:meth:`mask_cost` of a mask (n_work,) bool on the working shape."""
+        if not np.any(work_mask):
+            return float("inf")
+        x = x_from_mask(np.asarray(work_mask, dtype=bool), -8.0, 8.0)
         with torch.no_grad():
             return float(self.module(torch.tensor(x, dtype=self.module.x.dtype)))
 
