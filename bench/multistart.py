@@ -1,14 +1,19 @@
-"""The paper's full multi-start (all 41 starts optimised to convergence, then SHOT selection) against
-the default, truncated search, in one run, on SHREC'16 CUTS shapes (issue 13, item 3).
+"""The default axiomatic search (region proposals, session 10) against the paper's full multi-start
+(all 41 starts optimised to convergence, then SHOT selection) and its truncated search, in one run, on
+SHREC'16 CUTS shapes (issue 13, item 3).
 
     python bench/multistart.py [--shapes 4] [--jobs 2] [--out bench/results/multistart.json]
 
 Searches (same shapes, same run, same machine):
 
-* ``default``: the shipped ``RefineConfig`` (every start screened for ``screen_iter`` = 5
-  iterations, the best ``n_keep`` = 2 continued for ``ms_max_iter`` = 80), one process;
-* ``full``: every start optimised to convergence (``screen_iter`` = ``max_iter``, the stopping rule
-  ``stall_window`` / ``stall_rtol`` ends each), all 41 kept, SHOT selection; ``--jobs`` processes.
+* ``default``: the shipped ``RefineConfig``, ``search="proposals"`` (about 200 binary regions
+  ranked by cost, the cheapest 8 refined to the stopping rule); ``--jobs`` processes;
+* ``balls``: the paper's starts, truncated (``search="balls"``: every start screened for
+  ``screen_iter`` = 5 iterations, the best ``n_keep`` = 2 continued for ``ms_max_iter`` = 80), one
+  process (the default before session 10);
+* ``full``: the paper's starts, each optimised to convergence (``screen_iter`` = ``max_iter``, the
+  stopping rule ``stall_window`` / ``stall_rtol`` ends each), all 41 kept, SHOT selection; ``--jobs``
+  processes.
 
 Per shape: wall time, IoU (area-weighted) and the IoU of the all-ones mask. The shapes are the
 first of each class in fold 0 (a speed measurement: nothing is chosen on them).
@@ -40,7 +45,8 @@ from mmpartial.scores import iou  # noqa: E402
 
 def searches(jobs: int) -> dict:
     base = RefineConfig()
-    return {"default": base, "full": dataclasses.replace(full_search(base), n_jobs=jobs)}
+    return {"default": dataclasses.replace(base, n_jobs=jobs), "balls": dataclasses.replace(base, search="balls"),
+            "full": dataclasses.replace(full_search(base), n_jobs=jobs)}
 
 
 def main(argv=None) -> int:
@@ -72,8 +78,9 @@ def main(argv=None) -> int:
         print(n, {k: (round(v["iou"], 3), round(v["seconds"], 1)) for k, v in row.items() if isinstance(v, dict)},
               flush=True)
     summary = {k: {"mean_iou": float(np.mean([r[k]["iou"] for r in rows])),
-                   "median_seconds": float(np.median([r[k]["seconds"] for r in rows]))} for k in ("default", "full")}
+                   "median_seconds": float(np.median([r[k]["seconds"] for r in rows]))} for k in searches(1)}
     summary["time_ratio_full_over_default"] = summary["full"]["median_seconds"] / summary["default"]["median_seconds"]
+    summary["time_ratio_full_over_balls"] = summary["full"]["median_seconds"] / summary["balls"]["median_seconds"]
     summary["mean_all_ones_iou"] = float(np.mean([r["all_ones_iou"] for r in rows]))
     result = {"command": "python bench/multistart.py " + " ".join(argv if argv is not None else sys.argv[1:]),
               "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),

@@ -128,8 +128,7 @@ def summarise(rows: list) -> dict:
                                                               r["refined"][:k]) for r in rows])) for k in KS}}
     out["median_seconds"]["proposals only"] = float(np.median([r["proposal_seconds"] for r in rows]))
     out["rules"] = {rule: float(np.mean([rule_iou(r, rule) for r in rows])) for rule in RULES}
-    out["bounds"] = {rule.split("@")[0] + ("" if rule.endswith("@0") else ""): float(np.mean([rule_iou(r, rule)
-                     for r in rows])) for rule in BOUNDS}
+    out["bounds"] = {rule.split("@")[0]: float(np.mean([rule_iou(r, rule) for r in rows])) for rule in BOUNDS}
     return out
 
 

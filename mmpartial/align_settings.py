@@ -7,6 +7,7 @@ from dataclasses import dataclass
 MODES = ("dual", "lbo", "si")
 OPTIMIZERS = ("trust-krylov", "trust-ncg", "lbfgs", "adam")
 STARTS = ("mask", "probability")
+SEARCHES = ("proposals", "balls")
 
 
 @dataclass
@@ -36,6 +37,13 @@ class RefineConfig:
     n_centres, widths, screen_iter, n_keep, ms_max_iter: multi-start (n_centres farthest-point
         centres x len(widths) area multiples x {bump, negative} + 1 descriptor start); every start
         runs screen_iter iterations, the n_keep lowest-cost ones continue for ms_max_iter.
+    search: the axiomatic search (no initial mask): "proposals" (:mod:`mmpartial.proposals`: binary
+        candidate regions of the partial's area ranked by their dual-spectra cost, the
+        ``proposal_refined`` cheapest refined, the lowest final cost kept; chosen on the nested
+        validation pairs, ``experiments/proposals.py``) or "balls" (the paper's multi-start below).
+    proposal_dims, proposal_directions, proposal_balls: ``proposal_directions`` spectral half-spaces
+        in each embedding of the first m in ``proposal_dims`` eigenfunctions, and ``proposal_balls``
+        geodesic balls.
     shot_radius: SHOT support radius as a fraction of sqrt(full area).
     select: "shot" (paper: SHOT projected on eigenfunctions) or "cost" for the final choice.
     area_weight: weight of the optional area term ``w (area(region) / area(partial) - 1)^2``, with
@@ -80,6 +88,11 @@ class RefineConfig:
     n_keep: int = 2
     ms_max_iter: int = 80
     select: str = "shot"
+    search: str = "proposals"
+    proposal_dims: tuple = (2, 3, 5, 8)
+    proposal_directions: int = 40
+    proposal_balls: int = 40
+    proposal_refined: int = 8
     shot_radius: float = 0.08
     area_weight: float = 1.0
     safeguard: bool = False
@@ -111,6 +124,16 @@ class RefineConfig:
             raise ValueError(f"prior_weight must be >= 0, got {self.prior_weight!r}")
         if not self.curvature_smoothing >= 0:
             raise ValueError(f"curvature_smoothing must be >= 0, got {self.curvature_smoothing!r}")
+        if self.search not in SEARCHES:
+            raise ValueError(f"search must be one of {SEARCHES}, got {self.search!r}")
+        self.proposal_dims = tuple(int(m) for m in self.proposal_dims)
+        if any(m < 1 for m in self.proposal_dims) or min(self.proposal_directions, self.proposal_balls) < 0 \
+                or self.proposal_refined < 1:
+            raise ValueError("need proposal_dims >= 1, proposal_directions and proposal_balls >= 0 and "
+                             f"proposal_refined >= 1, got {self.proposal_dims}, {self.proposal_directions}, "
+                             f"{self.proposal_balls}, {self.proposal_refined}")
+        if self.search == "proposals" and self.proposal_directions * len(self.proposal_dims) + self.proposal_balls < 1:
+            raise ValueError("search 'proposals' needs at least one proposal (directions or balls)")
         self.widths = tuple(self.widths)
 
     def metric_counts(self) -> dict:

@@ -75,6 +75,9 @@ CORRUPTIONS = ("dilate", "erode", "blob")
 
 # RefineConfig fields added after records were first written; absent from the settings key at their default
 LATER_REFINE_DEFAULTS = {"start": "mask", "prior_weight": 0.0, "curvature_smoothing": 0.0}
+# the axiomatic search's settings (session 10): they change only init "multistart", whose records before
+# them ran the paper's search ("balls"), so the key keeps them only for a multistart that is not that one
+SEARCH_FIELDS = ("search", "proposal_dims", "proposal_directions", "proposal_balls", "proposal_refined")
 
 
 class EvalError(ValueError):
@@ -276,6 +279,9 @@ def settings_key(cfg: EvalSettings) -> str:
         for k, v in LATER_REFINE_DEFAULTS.items():  # settings added later, at their default: keys unchanged
             if resolved.get(k) == v:
                 resolved.pop(k)
+        if cfg.init != "multistart" or resolved.get("search") == "balls":
+            for k in SEARCH_FIELDS:
+                resolved.pop(k, None)
         keep["refine_resolved"] = resolved
     return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()[:16]
 

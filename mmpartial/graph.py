@@ -70,6 +70,19 @@ def edge_graph(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
     return sp.csr_matrix((w, (A.row, A.col)), shape=A.shape)
 
 
+def edge_distances(V: np.ndarray, F: np.ndarray) -> Callable[[int], np.ndarray]:
+    """``dist(i)`` -> (n,) edge-path distances (mesh units) from vertex i; vertices it cannot reach
+    get the largest finite distance (so farthest-point sampling stays on i's piece)."""
+    G = edge_graph(V, F)
+
+    def dist(i: int) -> np.ndarray:
+        d = dijkstra(G, directed=False, indices=i)
+        d[~np.isfinite(d)] = d[np.isfinite(d)].max()
+        return d
+
+    return dist
+
+
 def _as_graph(A_or_F, n: int) -> sp.spmatrix:
     return A_or_F if sp.issparse(A_or_F) else adjacency(A_or_F, n)
 

@@ -1,4 +1,7 @@
-"""The paper's axiomatic multi-start: the dual alignment without an initial mask.
+"""The axiomatic search: the dual alignment without an initial mask.
+
+:func:`multistart` runs ``RefineConfig.search``: "proposals" (:mod:`mmpartial.proposals`, the
+default) or "balls", the paper's multi-start described here.
 
 Starts (:func:`multistart_inits`): soft geodesic balls at farthest-point centres of the working
 shape, in two area multiples of the partial's area, their complements, and one start from SHOT
@@ -14,12 +17,10 @@ import time
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import dijkstra
 
 from .align import RefineConfig, RefineResult, Refiner, WorkShape, total_area, x_from_mask
-from .graph import adjacency, edge_graph, farthest_points
+from .graph import adjacency, edge_distances, farthest_points
 from .mesh import Mesh
-from .operators import face_areas
 from .shot import mesh_shot
 
 
@@ -41,14 +42,8 @@ def multistart_inits(work: WorkShape, partial_area: float, cfg: RefineConfig, de
     """List of (name, x0) starts: bumps at farthest-point centres (two widths, area multiples of the
     partial's area), their negatives, and an optional descriptor-based start (soft (n,) in [0, 1])."""
     b = work.bundle
-    G = edge_graph(b.V, b.F)
+    dist = edge_distances(b.V, b.F)
     total = total_area(b)
-
-    def dist(i):
-        d = dijkstra(G, directed=False, indices=i)
-        d[~np.isfinite(d)] = d[np.isfinite(d)].max()
-        return d
-
     centres = farthest_points(dist, cfg.n_centres, first=int(np.argmax(b.V[:, 2])))
     starts = []
     for ci in centres:
@@ -98,7 +93,7 @@ def full_search(cfg: RefineConfig | None = None) -> RefineConfig:
     """``cfg`` (default: the defaults) with the paper's full search: every start optimised until the
     stopping rule or ``max_iter`` ends it (``screen_iter = max_iter``), all kept, none continued."""
     cfg = cfg or RefineConfig()
-    return dataclasses.replace(cfg, screen_iter=cfg.max_iter, n_keep=n_starts(cfg), ms_max_iter=1)
+    return dataclasses.replace(cfg, search="balls", screen_iter=cfg.max_iter, n_keep=n_starts(cfg), ms_max_iter=1)
 
 
 def _run_start(refiner: Refiner, x0, iters):
@@ -107,7 +102,9 @@ def _run_start(refiner: Refiner, x0, iters):
 
 def multistart(partial: Mesh, full: Mesh, config: RefineConfig | None = None, refiner: Refiner | None = None,
                progress=None, gt_mask: np.ndarray | None = None) -> RefineResult:
-    """Axiomatic refinement without an initial mask: the paper's multi-start, with screening.
+    """Axiomatic refinement without an initial mask, by ``cfg.search``: "proposals" (the default,
+    :func:`mmpartial.proposals.proposal_search`) or "balls", the paper's multi-start with screening
+    (:func:`ball_search`):
 
     All starts run ``screen_iter`` iterations; the ``n_keep`` lowest-cost ones continue for
     ``max_iter``; the final one is chosen by ``cfg.select``: "shot" compares SHOT descriptors of the
@@ -117,13 +114,22 @@ def multistart(partial: Mesh, full: Mesh, config: RefineConfig | None = None, re
     (n_full,) bool, for evaluation only: its binary-mask cost is reported (``gt_mask_cost``).
     """
 
-    t0 = time.perf_counter()
     r = refiner or Refiner(partial, full, config)
+    if r.cfg.search == "proposals":
+        from .proposals import proposal_search
+
+        return proposal_search(r, gt_mask=gt_mask)
+    return ball_search(r, gt_mask=gt_mask)
+
+
+def ball_search(r: Refiner, gt_mask: np.ndarray | None = None) -> RefineResult:
+    """The paper's multi-start (``search="balls"``) on refiner ``r``'s pair; see :func:`multistart`."""
+    t0 = time.perf_counter()
     cfg = r.cfg
     b, pb = r.work.bundle, r.partial_bundle
     e0 = r.module.eigen_seconds()
     full_area = total_area(b)
-    p_area = float(face_areas(partial.V, partial.F).sum())
+    p_area = r.partial_area
     radius = cfg.shot_radius * np.sqrt(full_area)
     desc_full = mesh_shot(b.V, b.F, radius=radius)
     desc_part = mesh_shot(pb.V, pb.F, radius=radius)

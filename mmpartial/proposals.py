@@ -24,9 +24,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components, dijkstra
 
-from .graph import adjacency, edge_graph, farthest_points
+from .align import x_from_mask
+from .graph import adjacency, area_cut, components, edge_distances, farthest_points
 
 
 @dataclass
@@ -41,14 +41,9 @@ class Proposal:
 def area_region(f: np.ndarray, mass: np.ndarray, area: float, A) -> np.ndarray:
     """(n,) bool: the vertices of largest ``f`` (n,) whose areas ``mass`` (n,) sum to ``area``, cut to
     the largest connected component of the adjacency ``A`` (n, n)."""
-    order = np.argsort(-f, kind="stable")
-    j = min(int(np.searchsorted(np.cumsum(mass[order]), area)), f.size - 1)
-    mask = np.zeros(f.size, dtype=bool)
-    mask[order[: j + 1]] = True
-    _, lab = connected_components(A[mask][:, mask], directed=False)
-    keep = np.zeros_like(mask)
-    keep[np.flatnonzero(mask)[lab == np.bincount(lab).argmax()]] = True
-    return keep
+    mask = area_cut(f, mass, area / float(mass.sum()))
+    labels = components(A, mask)
+    return labels == np.bincount(labels[mask]).argmax()
 
 
 def spectral_functions(evals: np.ndarray, evecs: np.ndarray, dims, n_per: int, seed: int = 0):
@@ -65,13 +60,7 @@ def spectral_functions(evals: np.ndarray, evecs: np.ndarray, dims, n_per: int, s
 
 def ball_functions(V: np.ndarray, F: np.ndarray, n: int):
     """[(name, -d (n_v,))]: negated edge-path distances from ``n`` farthest-point centres."""
-    G = edge_graph(V, F)
-
-    def dist(i):
-        d = dijkstra(G, directed=False, indices=i)
-        d[~np.isfinite(d)] = d[np.isfinite(d)].max()
-        return d
-
+    dist = edge_distances(V, F)
     return [(f"ball{c}", -dist(c)) for c in farthest_points(dist, n, first=int(np.argmax(V[:, 2])))]
 
 
@@ -98,40 +87,40 @@ def proposals(refiner, dims=(2, 3, 5, 8), n_directions: int = 40, n_balls: int =
     return sorted(out, key=lambda p: p.cost)
 
 
-def proposal_search(refiner, n_refine: int = 5, select: str = "mask_cost", gt_mask=None, **kwargs):
-    """The cheapest ``n_refine`` proposals refined by ``refiner`` (its config's stopping rule), then the
-    one of least ``select`` cost: "mask_cost" (the refined binary mask's cost; each proposal's own
-    region stays a candidate, so refinement can only be kept where it lowers the cost) or "cost" (the
-    optimisation's final cost). ``kwargs`` go to :func:`proposals`. Returns a
-    :class:`mmpartial.align.RefineResult` whose ``starts`` lists every refined proposal.
-    """
-    from .align import RefineResult, x_from_mask
+def _optimise(refiner, work_mask):
+    cfg = refiner.cfg
+    return refiner.optimise(x_from_mask(work_mask, cfg.x_in, cfg.x_out))
 
-    if select not in ("mask_cost", "cost"):
-        raise ValueError(f"select must be 'mask_cost' or 'cost', got {select!r}")
+
+def proposal_search(refiner, gt_mask=None):
+    """The axiomatic search by proposals: the ``cfg.proposal_refined`` cheapest of :func:`proposals`
+    refined by ``refiner`` (its config's stopping rule; in ``cfg.n_jobs`` processes when > 1), then
+    the one of lowest final cost (the rule chosen on the nested validation pairs,
+    ``experiments/proposals.py``). ``gt_mask`` (n_full,) bool, for evaluation only: its binary-mask
+    cost is reported. Returns a :class:`mmpartial.align.RefineResult` whose ``starts`` lists every
+    refined proposal (name, proposal cost, final cost, x).
+    """
+    from .align import RefineResult
+
     t0 = time.perf_counter()
     cfg = refiner.cfg
-    props = proposals(refiner, **kwargs)
-    info = []
-    for p in props[:n_refine]:
-        res = refiner.optimise(x_from_mask(p.work_mask, cfg.x_in, cfg.x_out))
-        mask, _ = refiner.to_mask(res.x)
-        info.append({"start": p.name, "proposal_cost": p.cost, "cost": res.cost, "x": res.x, "mask": mask,
-                     "mask_cost": refiner.mask_cost(mask), "n_iter": res.n_iter, "n_eval": res.n_eval})
-    if select == "cost":
-        best = min(info, key=lambda d: d["cost"])
-        mask = best["mask"]
+    e0 = refiner.module.eigen_seconds()
+    props = proposals(refiner, cfg.proposal_dims, cfg.proposal_directions, cfg.proposal_balls)[: cfg.proposal_refined]
+    if cfg.n_jobs > 1:
+        from joblib import Parallel, delayed
+
+        results = Parallel(n_jobs=cfg.n_jobs)(delayed(_optimise)(refiner, p.work_mask) for p in props)
     else:
-        best = min(info, key=lambda d: min(d["mask_cost"], d["proposal_cost"]))
-        mask = best["mask"]
-        if best["proposal_cost"] <= best["mask_cost"]:
-            mask = refiner.work.values_to_full(
-                np.where(props[[p.name for p in props].index(best["start"])].work_mask, 1.0, 0.0)) >= 0.5
-    for d in info:
-        d["chosen"] = d is best
-    out = RefineResult(mask=mask, x=best["x"], u_full=refiner.to_mask(best["x"])[1], cost=best["cost"],
-                       seconds=time.perf_counter() - t0 + refiner.setup_seconds, eigen_seconds=0.0,
-                       n_iter=sum(d["n_iter"] for d in info), n_eval=sum(d["n_eval"] for d in info),
+        results = [_optimise(refiner, p.work_mask) for p in props]
+    info = [{"start": p.name, "proposal_cost": p.cost, "cost": res.cost, "x": res.x} for p, res in zip(props, results)]
+    best = min(range(len(info)), key=lambda i: info[i]["cost"])
+    for i, d in enumerate(info):
+        d["chosen"] = i == best
+    mask, u_full = refiner.to_mask(info[best]["x"])
+    out = RefineResult(mask=mask, x=info[best]["x"], u_full=u_full, cost=info[best]["cost"],
+                       seconds=time.perf_counter() - t0 + refiner.setup_seconds,
+                       eigen_seconds=refiner.module.eigen_seconds() - e0,
+                       n_iter=sum(r.n_iter for r in results), n_eval=sum(r.n_eval for r in results),
                        starts=info, config=dataclasses.asdict(cfg), mask_cost=refiner.mask_cost(mask))
     if gt_mask is not None:
         out.gt_mask_cost = refiner.mask_cost(gt_mask)

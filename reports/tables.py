@@ -435,16 +435,22 @@ def cuts_nested() -> str:
 
 
 MULTISTART_ROWS = (  # setting of reports/eval/multistart, label, paper's number
-    ("multistart-dual", "41 starts, dual (20 + 20), default search (5 screening iterations, 2 continued)", "≈ 0.75"),
+    ("multistart-dual", "41 starts, dual (20 + 20), the default search before session 10 (5 screening iterations, 2 continued)",
+     "≈ 0.75"),
     ("multistart-lbo", "41 starts, LBO only (40), default search", "0.71"),
     ("multistart-si", "41 starts, SI only (40), default search", "0.70"),
     ("multistart-dual-wide", "41 starts, dual, wider search (10 screening iterations, 6 continued)", "≈ 0.75"),
     ("multistart-dual-full", "41 starts, dual, full search (every start to convergence)", "≈ 0.75"),
     ("multistart-lbo-full", "41 starts, LBO only (40), full search", "0.71"),
     ("multistart-si-full", "41 starts, SI only (40), full search", "0.70"),
+    ("proposals-dual", "**region proposals, dual (the default search since session 10)**: 200 ranked by cost, 8 refined",
+     "≈ 0.75"),
+    ("proposals-lbo", "region proposals, LBO only (40)", "0.71"),
+    ("proposals-si", "region proposals, SI only (40)", "0.70"),
 )
 SAME_BUDGET_DUAL = {"multistart-lbo": "multistart-dual", "multistart-si": "multistart-dual",
-                    "multistart-lbo-full": "multistart-dual-full", "multistart-si-full": "multistart-dual-full"}
+                    "multistart-lbo-full": "multistart-dual-full", "multistart-si-full": "multistart-dual-full",
+                    "proposals-lbo": "proposals-dual", "proposals-si": "proposals-dual"}
 
 
 def _same_shapes_mean(other: dict, mine: list, mean) -> str:
@@ -456,7 +462,7 @@ def _same_shapes_mean(other: dict, mine: list, mean) -> str:
 def cuts_multistart() -> str:
     """The axiomatic multi-start on CUTS from its per-shape records (reports/eval/multistart)."""
     rows = _records("reports/eval/multistart/per_shape.jsonl")
-    out = ["| setting (no network) | shapes | mean IoU | fold 0 | fold 1 | fold 2 | default dual search, same shapes "
+    out = ["| setting (no network) | shapes | mean IoU | fold 0 | fold 1 | fold 2 | 41-start dual search (5 screening iterations), same shapes "
            "| dual at the same search budget, same shapes | all-ones, same shapes | true region cheaper than the chosen "
            "one | median s | paper |",
            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]

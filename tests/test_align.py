@@ -172,7 +172,8 @@ def test_refine_rejects_bad_masks(pair):
 
 def test_multistart_smoke(pair):
     full, partial, region = pair
-    cfg = RefineConfig(k=5, n_work=None, n_centres=2, widths=(1.0,), screen_iter=2, n_keep=2, ms_max_iter=5)
+    cfg = RefineConfig(k=5, n_work=None, search="balls", n_centres=2, widths=(1.0,), screen_iter=2, n_keep=2,
+                       ms_max_iter=5)
     res = multistart(partial, full, cfg)
     assert res.mask.shape == (full.n_vertices,) and res.mask.any()
     assert len(res.starts) == 2 and sum(d["chosen"] for d in res.starts) == 1
@@ -203,7 +204,7 @@ def test_cli_refine(pair, tmp_path):
 @pytest.mark.slow
 def test_multistart_parallel_matches_serial(pair):
     full, partial, _ = pair
-    kw = dict(k=5, n_work=None, n_centres=2, widths=(1.0,), screen_iter=2, n_keep=2, ms_max_iter=5)
+    kw = dict(k=5, n_work=None, search="balls", n_centres=2, widths=(1.0,), screen_iter=2, n_keep=2, ms_max_iter=5)
     serial = multistart(partial, full, RefineConfig(**kw, n_jobs=1))
     parallel = multistart(partial, full, RefineConfig(**kw, n_jobs=2))
     assert [d["start"] for d in serial.starts] == [d["start"] for d in parallel.starts]

@@ -166,8 +166,8 @@ def test_multistart_needs_no_model(pair, tmp_path):
     d, s = pair
     out = tmp_path / "ms"
     summ = localize(d / "partial.off", d / "full.off", out, init="multistart", gt=d / "gt.npy", quiet=True, cache=None,
-                    refine_overrides={"n_centres": 2, "screen_iter": 2, "n_keep": 1, "ms_max_iter": 3, "max_iter": 3,
-                                      "n_work": 400, "k": 8})
+                    refine_overrides={"proposal_directions": 4, "proposal_balls": 2, "proposal_refined": 2,
+                                      "max_iter": 3, "n_work": 400, "k": 8})
     assert summ["init_scores"] is None and 0 <= summ["iou"] <= 1 and np.load(out / "mask.npy").any()
     with pytest.raises(LocalizeError, match="multistart"):
         localize(d / "partial.off", d / "full.off", tmp_path / "ms2", init="multistart", refine="off", quiet=True)
@@ -178,8 +178,8 @@ def test_demo_without_a_model_falls_back_to_multistart(tmp_path, monkeypatch, ca
 
     monkeypatch.setattr(mmpartial.inference, "shipped_model", lambda *a, **k: None)
     out = tmp_path / "demo"
-    argv = ["demo", "--out", str(out), "--n-vertices", "600", *FAST, "--set", "n_centres=2", "--set", "screen_iter=2",
-            "--set", "n_keep=1", "--set", "ms_max_iter=3"]
+    argv = ["demo", "--out", str(out), "--n-vertices", "600", *FAST, "--set", "proposal_directions=4",
+            "--set", "proposal_balls=2", "--set", "proposal_refined=2"]
     assert cli_main(argv) == 0
     cap = capsys.readouterr()
     assert "no shipped model" in cap.err and "IoU" in cap.out

@@ -22,6 +22,11 @@ threshold: 0.65       # region = u < threshold, u = (tanh(x) + 1) / 2; tuned on 
 min_component: 0.6    # drop mask components / fill holes smaller than this fraction of the largest (1.0: keep the largest only); tuned
 rings: 0              # ring grow (> 0) / shrink (< 0) after cleanup
 area_weight: 1.0      # weight of the area term (region area vs partial area); 0 = paper's cost
+search: proposals     # axiomatic search: proposals (binary regions ranked by cost, the cheapest refined; experiments/proposals.py) | balls (the paper's multi-start)
+proposal_dims: [2, 3, 5, 8]   # proposals: spectral half-spaces in the first m eigenfunctions' embedding
+proposal_directions: 40       # proposals: random directions per embedding
+proposal_balls: 40            # proposals: geodesic balls at farthest-point centres
+proposal_refined: 8           # proposals: the cheapest refined; the lowest final cost kept
 n_centres: 10         # multi-start: farthest-point centres
 widths: [0.6, 1.2]    # multi-start: bump areas as multiples of the partial's area
 screen_iter: 5        # multi-start: iterations per start before screening

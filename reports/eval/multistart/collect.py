@@ -26,7 +26,7 @@ sys.path.insert(0, str(HERE.parent / "nested"))
 from collect import check_summary, records, summarise  # noqa: E402  (reports/eval/nested/collect.py)
 
 SETTINGS = ("multistart-dual", "multistart-lbo", "multistart-si", "multistart-dual-full", "multistart-lbo-full",
-            "multistart-si-full", "multistart-dual-wide")
+            "multistart-si-full", "multistart-dual-wide", "proposals-dual", "proposals-lbo", "proposals-si")
 SEARCH = {
     "multistart-dual": "RefineConfig defaults: 41 starts screened 5 iterations, the best 2 continued 80, SHOT selection",
     "multistart-lbo": "as multistart-dual, mode lbo (40 LBO eigenvalues)",
@@ -35,6 +35,10 @@ SEARCH = {
     "multistart-lbo-full": "as multistart-dual-full, mode lbo (40 LBO eigenvalues)",
     "multistart-si-full": "as multistart-dual-full, mode si (40 SI eigenvalues)",
     "multistart-dual-wide": "41 starts screened 10 iterations, the best 6 continued 80, SHOT selection",
+    "proposals-dual": "region proposals (session 10 default): 200 binary regions ranked by cost, the cheapest 8 refined, "
+                      "the lowest final cost",
+    "proposals-lbo": "as proposals-dual, mode lbo (40 LBO eigenvalues)",
+    "proposals-si": "as proposals-dual, mode si (40 SI eigenvalues)",
 }
 
 

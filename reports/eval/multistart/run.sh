@@ -2,7 +2,8 @@
 # The axiomatic multi-start on all 120 SHREC'16 CUTS shapes with the current solver and stopping rule,
 # with per-shape records (issues 13 and 16): the default truncated search in the three modes (the
 # paper's ranking dual > LBO ~ SI at the same budget), the wider search, and the full search (every
-# one of the 41 starts optimised until the stopping rule ends it, then SHOT selection; issue 13 item 3).
+# one of the 41 starts optimised until the stopping rule ends it, then SHOT selection; issue 13 item 3),
+# and (session 10) the region proposals that replaced it as the default search, in the three modes.
 #   bash reports/eval/multistart/run.sh [setting ...]     # resumable: evaluated shapes are skipped
 #   FOLD=0 bash reports/eval/multistart/run.sh multistart-lbo multistart-si    # one fold's 40 shapes
 #   FOLD=0 LIMIT=1 bash reports/eval/multistart/run.sh multistart-dual-full     # its first shape per class
@@ -18,14 +19,19 @@ FOLD=${FOLD:-all}
 LIMIT=${LIMIT:+--limit_per_class $LIMIT}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 runs=runs/eval/multistart
+BALLS="--refine_settings.search balls"  # the paper's multi-start (the default search before session 10)
 declare -A args=(
-  [multistart-dual]="--refine dual"
-  [multistart-lbo]="--refine lbo"
-  [multistart-si]="--refine si"
-  [multistart-dual-wide]="--refine dual --refine_settings.screen_iter 10 --refine_settings.n_keep 6"
-  [multistart-dual-full]="--refine dual --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
-  [multistart-lbo-full]="--refine lbo --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
-  [multistart-si-full]="--refine si --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
+  [multistart-dual]="--refine dual $BALLS"
+  [multistart-lbo]="--refine lbo $BALLS"
+  [multistart-si]="--refine si $BALLS"
+  [multistart-dual-wide]="--refine dual $BALLS --refine_settings.screen_iter 10 --refine_settings.n_keep 6"
+  [multistart-dual-full]="--refine dual $BALLS --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
+  [multistart-lbo-full]="--refine lbo $BALLS --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
+  [multistart-si-full]="--refine si $BALLS --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
+  # session 10: the default search, region proposals (mmpartial/proposals.py), in the three modes
+  [proposals-dual]="--refine dual"
+  [proposals-lbo]="--refine lbo"
+  [proposals-si]="--refine si"
 )
 order=(multistart-dual multistart-lbo multistart-si multistart-dual-full multistart-dual-wide)
 [ $# -gt 0 ] && order=("$@")
