@@ -570,6 +570,36 @@ def multistart_boundary() -> str:
     return "\n".join(rows)
 
 
+def proposals() -> str:
+    """Region proposals ranked by cost as the axiomatic search (reports/eval/multistart/proposals.json)."""
+    d = _load("reports/eval/multistart/proposals.json")
+    v, c = d["sets"]["validation"], d["sets"]["cuts"]
+    ms = _load("reports/eval/multistart/selection.json")["sets"]
+    labels = {"proposal": "the cheapest proposal, not refined"}
+    for k in (1, 3, 5, 8):
+        labels[f"refined_cost@{k}"] = f"the {k} cheapest refined, lowest final cost"
+        labels[f"refined_mask_cost@{k}"] = f"the {k} cheapest refined, lowest binary-mask cost (refined or not)"
+    chosen = d["chosen"]["rule"]
+    rows = [f"| proposals (about 200 binary regions of the partial's area) | nested validation, {v['n']} pairs (chooses) | "
+            f"CUTS, {c['n']} shapes (reports) |", "| --- | --- | --- |"]
+    for rule, label in labels.items():
+        mark = " **(chosen)**" if rule == chosen else ""
+        rows.append(f"| {label}{mark} | {_f(v['rules'][rule])} | {_f(c['rules'][rule])} |")
+    rows += [f"| best candidate by ground truth (bound) | {_f(v['bounds']['oracle_candidates'])} | "
+             f"{_f(c['bounds']['oracle_candidates'])} |",
+             f"| best of the 8 refined by ground truth (bound) | {_f(v['bounds']['oracle_refined'])} | "
+             f"{_f(c['bounds']['oracle_refined'])} |",
+             f"| the paper's 41 starts, each to convergence, SHOT (`selection.json`, the same pairs) | "
+             f"{_f(ms['validation']['rules']['shot'])} | {_f(ms['cuts']['rules']['shot'])} |",
+             f"| all-ones mask (baseline) | {_f(v['all_ones'])} | {_f(c['all_ones'])} |",
+             f"| random region (baseline) | {_f(v['random_region'])} | {_f(c['random_region'])} |",
+             f"| median seconds a pair, one process: the paper's full search | {ms['validation']['median_seconds']:.1f} | "
+             f"{ms['cuts']['median_seconds']:.1f} |",
+             f"| median seconds a pair, one process: the chosen rule | {v['median_seconds']['refine 8']:.1f} | "
+             f"{c['median_seconds']['refine 8']:.1f} |"]
+    return "\n".join(rows)
+
+
 def refine_mode_noise() -> str:
     """Dual against LBO-only refinement with and without noise (reports/eval/nested/refine_mode_noise.json)."""
     d = _load("reports/eval/nested/refine_mode_noise.json")
@@ -706,7 +736,7 @@ TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinem
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
