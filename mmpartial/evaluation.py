@@ -280,8 +280,9 @@ def settings_key(cfg: EvalSettings) -> str:
             if resolved.get(k) == v:
                 resolved.pop(k)
         if cfg.init != "multistart" or resolved.get("search") == "balls":
-            for k in SEARCH_FIELDS:
+            for k in SEARCH_FIELDS:  # in both the resolved settings and the overrides as given
                 resolved.pop(k, None)
+                keep["refine_settings"].pop(k, None)
         keep["refine_resolved"] = resolved
     return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()[:16]
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .align import x_from_mask
+from .align import RefineResult, x_from_mask
 from .graph import adjacency, area_cut, components, edge_distances, farthest_points
 
 
@@ -100,8 +100,6 @@ def proposal_search(refiner, gt_mask=None):
     cost is reported. Returns a :class:`mmpartial.align.RefineResult` whose ``starts`` lists every
     refined proposal (name, proposal cost, final cost, x).
     """
-    from .align import RefineResult
-
     t0 = time.perf_counter()
     cfg = refiner.cfg
     e0 = refiner.module.eigen_seconds()

@@ -39,6 +39,7 @@ GEN_LABELS = {  # setting of reports/generalisation/summary.json -> README label
     "loso_v3_default": "third recipe, leave-one-subject-out, the default pipeline",
     "loso_v5_network": "fifth recipe (third, 12 epochs instead of 5), leave-one-subject-out, network alone",
     "loso_v5_default": "fifth recipe, leave-one-subject-out, the default pipeline",
+    "axiomatic_proposals": "the axiomatic search, region proposals (`--init multistart`; no network, nothing trained)",
     "old_all_network": "previous default (`all.ckpt`, CUTS of all subjects), network alone",
     "shipped_network": "new default (all subjects' other draws and poses: not held out), network alone",
 }
@@ -715,6 +716,28 @@ def dual_after_default() -> str:
     return "\n".join(rows)
 
 
+def proposals_ood() -> str:
+    """The proposal search out of distribution, alone and beside the network (reports/eval/nested/proposals_ood.json)."""
+    d = _load("reports/eval/nested/proposals_ood.json")
+    sets = d["sets"]
+    label = {"procedural": "procedural subjects", "noisy": "noisy pairs", "clean": "clean nested cuts"}
+    kinds = ("cut", "holes", "scan", "mixed")
+    head = " | ".join(f"{label[k]} ({v['n']})" for k, v in sets.items())
+    rows = [f"| region | {head} | per kind, procedural + noisy: " + " / ".join(kinds) + " |",
+            "| --- |" + " --- |" * (len(sets) + 1)]
+    for key, lab in (("default", "the default pipeline (expected-IoU mask ∪ ZoomOut)"),
+                     ("proposals", "the proposal search (`--init multistart`, no network)"),
+                     ("cheaper", "the one of lower binary-mask cost"), ("union", "both regions"),
+                     ("all_ones", "all-ones mask (baseline)"), ("random_region", "random region (baseline)")):
+        per = []
+        for k in kinds:
+            cells = [(v["per_kind"][k]["n"], v["per_kind"][k][key]) for s_, v in sets.items()
+                     if s_ != "clean" and k in v["per_kind"]]
+            per.append(_f(sum(n * x for n, x in cells) / sum(n for n, _ in cells)) if cells else "")
+        rows.append(f"| {lab} | " + " | ".join(_f(v[key]) for v in sets.values()) + " | " + " / ".join(per) + " |")
+    return "\n".join(rows)
+
+
 def multistart_network_choice() -> str:
     """The full multi-start's starts chosen by agreement with the network (reports/eval/nested/multistart_network_choice.json)."""
     d = _load("reports/eval/nested/multistart_network_choice.json")
@@ -736,7 +759,7 @@ TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinem
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals, "proposals_ood": proposals_ood}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 

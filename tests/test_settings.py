@@ -134,3 +134,19 @@ def test_a_section_given_in_part_keeps_its_field_default(tmp_path):
     p.write_text("inner: {null: 3}\n")
     with pytest.raises(SettingsError, match=r"n\.yaml: a key inner\.null is YAML's null"):
         load(WithOwnDefault, p)
+
+
+def test_search_settings_enter_the_key_only_for_a_multistart_that_is_not_the_papers():
+    """Records of the paper's multi-start (made before ``search`` existed) keep their keys; a proposal
+    search gets keys of its own; a network-initialised refinement ignores the search settings."""
+    from mmpartial.evaluation import load_settings, settings_key
+
+    def key(*flags):
+        return settings_key(load_settings(REPO / "configs/eval/default.yaml", list(flags)))
+
+    balls = key("--init", "multistart", "--refine_settings.search", "balls")
+    assert balls == key("--init", "multistart", "--refine_settings.search", "balls",
+                        "--refine_settings.proposal_refined", "3")
+    assert key("--init", "multistart") != balls
+    assert key("--init", "multistart") != key("--init", "multistart", "--refine_settings.proposal_refined", "3")
+    assert key("--refine_settings.search", "balls") == key() == key("--refine_settings.proposal_balls", "7")

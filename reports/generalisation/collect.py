@@ -63,6 +63,9 @@ SETTINGS = {
                         "centaur, david), network alone"),
     "loso_v7_default": ("loso_v7/{subject}/learned-zoomout-eiou-union",
                         "leave-one-subject-out model, seventh recipe, the default pipeline"),
+    "axiomatic_proposals": ("axiomatic/{subject}/multistart-dual",
+                            "the axiomatic search (region proposals, session 10's default; no network, nothing "
+                            "trained, so every subject is unseen)"),
     "old_all_network": ("ood-old/{subject}/learned-off",
                         "previous shipped model (all.ckpt, CUTS only; it trained on every subject's CUTS "
                         "partials, so this is not leave-one-subject-out), network alone"),
