@@ -37,7 +37,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.records import done, pending, run_summary_main, validation_gate  # noqa: E402
 
 SETS = ("validation", "cuts")
 OUT = REPO / "reports" / "eval" / "multistart"
@@ -150,13 +150,6 @@ def summary() -> dict:
     return out
 
 
-def allowed(which: str):
-    if which == "validation":
-        return None
-    if not SUMMARY.is_file() or not json.loads(SUMMARY.read_text()).get("chosen", {}).get("passes"):
-        return "cuts runs only after the validation pairs chose a rule that passes (run summary first)"
-    return None
-
-
 if __name__ == "__main__":
-    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, allowed=allowed))
+    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS,
+                                      allowed=validation_gate(SUMMARY, "chosen", "passes")))

@@ -56,3 +56,19 @@ def run_summary_main(doc: str, run, summary, argv=None, sets=None, allowed=None)
         raise SystemExit(reason)
     run(a.set, a.shard)
     return 0
+
+
+def validation_gate(summary: Path, *keys: str, test: str = "cuts"):
+    """An ``allowed`` for :func:`run_summary_main`: set ``test`` runs only once the JSON ``summary``
+    holds a true value at ``keys`` (the validation's verdict, written by the script's ``summary``)."""
+
+    def allowed(which: str):
+        if which != test:
+            return None
+        value = json.loads(summary.read_text()) if summary.is_file() else {}
+        for k in keys:
+            value = value.get(k, {}) if isinstance(value, dict) else {}
+        return None if value is True else f"{test} runs only after the validation passed ({summary.name}: " \
+                                           f"{'.'.join(keys)} is not true; run summary first)"
+
+    return allowed
