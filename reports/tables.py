@@ -586,6 +586,12 @@ def proposals() -> str:
     for rule, label in labels.items():
         mark = " **(chosen)**" if rule == chosen else ""
         rows.append(f"| {label}{mark} | {_f(v['rules'][rule])} | {_f(c['rules'][rule])} |")
+    sharp = _load("reports/eval/multistart/proposals_sharp.json")
+    sv, sc = sharp["sets"]["validation"], sharp["sets"].get("cuts", {})
+    for rule, label in (("sharp", "the 20 cheapest re-ranked by the sharper cost (k = 40, 4000 vertices), not refined"),
+                        ("sharp_refined", "the same, refined")):
+        rows.append(f"| {label} (`proposals_sharp.json`; no CUTS run: below the +0.02 bar) | {_f(sv[rule])} | "
+                    f"{_f(sc.get(rule))} |")
     rows += [f"| best candidate by ground truth (bound) | {_f(v['bounds']['oracle_candidates'])} | "
              f"{_f(c['bounds']['oracle_candidates'])} |",
              f"| best of the 8 refined by ground truth (bound) | {_f(v['bounds']['oracle_refined'])} | "
@@ -738,6 +744,22 @@ def proposals_ood() -> str:
     return "\n".join(rows)
 
 
+def multistart_speed() -> str:
+    """The axiomatic searches timed in one run (bench/results/multistart.json)."""
+    d = _load("bench/results/multistart.json")
+    sm, n = d["summary"], len(d["shapes"])
+    rows = [f"| axiomatic search, {n} CUTS shapes (`{d['command']}`) | median s a shape | mean IoU | "
+            "ratio to the proposal search's time |", "| --- | --- | --- | --- |"]
+    labels = {"default": "region proposals (the default; refinements in 2 processes)",
+              "balls": "the paper's 41 starts, truncated (5 screening iterations, 2 continued; one process)",
+              "full": "the paper's 41 starts, each to convergence, SHOT (2 processes)"}
+    for key, label in labels.items():
+        rows.append(f"| {label} | {sm[key]['median_seconds']:.1f} | {_f(sm[key]['mean_iou'])} | "
+                    f"{sm[key]['median_seconds'] / sm['default']['median_seconds']:.2f} |")
+    rows.append(f"| all-ones mask (baseline) | | {_f(sm['mean_all_ones_iou'])} | |")
+    return "\n".join(rows)
+
+
 def multistart_network_choice() -> str:
     """The full multi-start's starts chosen by agreement with the network (reports/eval/nested/multistart_network_choice.json)."""
     d = _load("reports/eval/nested/multistart_network_choice.json")
@@ -759,7 +781,8 @@ TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinem
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals, "proposals_ood": proposals_ood}
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals, "proposals_ood": proposals_ood,
+          "multistart_speed": multistart_speed}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
 
