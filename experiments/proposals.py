@@ -56,10 +56,10 @@ def samples(which):
 
 
 def run_pair(name, partial, full, gt, mode="dual") -> dict:
-    from mmpartial.align import RefineConfig, Refiner, x_from_mask
+    from mmpartial.align import RefineConfig, Refiner
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import normalize_pair
-    from mmpartial.proposals import proposals
+    from mmpartial.proposals import proposals, refine_proposal
     from mmpartial.scores import iou, trivial_baselines
 
     mass = lumped_mass(full.V, full.F)
@@ -76,7 +76,7 @@ def run_pair(name, partial, full, gt, mode="dual") -> dict:
     refined = []
     for p, c in zip(props[:N_REFINED], cands):
         t1 = time.perf_counter()
-        res = r.optimise(x_from_mask(p.work_mask, r.cfg.x_in, r.cfg.x_out))
+        res = refine_proposal(r, p.work_mask)
         mask, _ = r.to_mask(res.x)
         refined.append({"c": p.name, "proposal_cost": p.cost, "proposal_iou": c["iou"], "cost": res.cost,
                         "mask_cost": r.mask_cost(mask), "iou": iou(mask, gt, mass), "n_iter": res.n_iter,

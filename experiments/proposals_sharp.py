@@ -44,10 +44,10 @@ RULES = ("sharp", "sharp_refined")
 
 
 def run_pair(name, partial, full, gt) -> dict:
-    from mmpartial.align import RefineConfig, Refiner, x_from_mask
+    from mmpartial.align import RefineConfig, Refiner
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import normalize_pair
-    from mmpartial.proposals import proposals
+    from mmpartial.proposals import proposals, refine_proposal
     from mmpartial.scores import iou
 
     mass = lumped_mass(full.V, full.F)
@@ -61,7 +61,7 @@ def run_pair(name, partial, full, gt) -> dict:
         m = r.work.values_to_full(p.work_mask.astype(np.float64)) >= 0.5
         cands.append({"c": p.name, "cost": p.cost, "sharp_cost": sharp.mask_cost(m), "iou": iou(m, gt, mass)})
     best = min(range(len(top)), key=lambda i: cands[i]["sharp_cost"])
-    res = r.optimise(x_from_mask(top[best].work_mask, r.cfg.x_in, r.cfg.x_out))
+    res = refine_proposal(r, top[best].work_mask)
     mask, _ = r.to_mask(res.x)
     return {"name": name, "candidates": cands, "sharp": cands[best]["iou"], "sharp_refined": iou(mask, gt, mass),
             "seconds": time.perf_counter() - t0}

@@ -185,6 +185,11 @@ class DualSpectralAlignment(torch.nn.Module):
         self.prior_u = torch.tensor(np.clip(u0, 0.0, 1.0), dtype=self.x.dtype, device=self.x.device)
         self.prior_weight = float(weight)
 
+    def forget(self) -> None:
+        """Drop every solver's warm start (:meth:`mmpartial.spectra.HamiltonianSolver.forget`)."""
+        for s in self.solvers.values():
+            s.forget()
+
     def eigen_seconds(self) -> float:
         return sum(s.seconds for s in self.solvers.values())
 

@@ -87,8 +87,12 @@ def proposals(refiner, dims=(2, 3, 5, 8), n_directions: int = 40, n_balls: int =
     return sorted(out, key=lambda p: p.cost)
 
 
-def _optimise(refiner, work_mask):
+def refine_proposal(refiner, work_mask: np.ndarray):
+    """One proposal (n_work,) bool refined from the binary start, with the solvers' warm starts
+    dropped first, so that the result depends neither on the solves before it nor on the process it
+    runs in. Returns :class:`mmpartial.align.OptResult`."""
     cfg = refiner.cfg
+    refiner.module.forget()
     return refiner.optimise(x_from_mask(work_mask, cfg.x_in, cfg.x_out))
 
 
@@ -107,9 +111,9 @@ def proposal_search(refiner, gt_mask=None):
     if cfg.n_jobs > 1:
         from joblib import Parallel, delayed
 
-        results = Parallel(n_jobs=cfg.n_jobs)(delayed(_optimise)(refiner, p.work_mask) for p in props)
+        results = Parallel(n_jobs=cfg.n_jobs)(delayed(refine_proposal)(refiner, p.work_mask) for p in props)
     else:
-        results = [_optimise(refiner, p.work_mask) for p in props]
+        results = [refine_proposal(refiner, p.work_mask) for p in props]
     info = [{"start": p.name, "proposal_cost": p.cost, "cost": res.cost, "x": res.x} for p, res in zip(props, results)]
     best = min(range(len(info)), key=lambda i: info[i]["cost"])
     for i, d in enumerate(info):

@@ -135,6 +135,13 @@ class LDLFactor:
             raise SpectralError("could not locate the diagonal of the LDL pattern")
         self._solvers = {}
 
+    def __getstate__(self):
+        """Pickles without the qdldl Solvers (they cannot be pickled): a copy sent to another process
+        (joblib) redoes each slot's analysis once, on its first :meth:`factor`."""
+        state = self.__dict__.copy()
+        state["_solvers"] = {}
+        return state
+
     def factor(self, diag: np.ndarray, slot: str = "main"):
         """qdldl Solver of the pattern with diagonal ``diag`` (n,); one Solver (analysis) per slot."""
         import qdldl
@@ -639,6 +646,11 @@ class HamiltonianSolver:
         self._prev = None
         # ordering + symbolic analysis once (qdldl AMD); each solve refactors numerically only
         self._ldl = LDLFactor(self.Wff) if factorization.startswith("ldl") else None
+
+    def forget(self) -> None:
+        """Drop the warm start: the next solve starts from the fixed default vector, as the first
+        did, so that a result does not depend on which solves ran before it."""
+        self._prev = None
 
     def solve(self, v: np.ndarray):
         """Eigenpairs for potential ``v`` (n,): evals (k,), evecs (n, k), mass-orthonormal."""

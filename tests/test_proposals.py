@@ -69,3 +69,14 @@ def test_search_settings_are_checked():
         RefineConfig(proposal_refined=0)
     with pytest.raises(ValueError, match="at least one proposal"):
         RefineConfig(proposal_directions=0, proposal_balls=0)
+
+
+@pytest.mark.slow
+def test_proposal_search_in_two_processes_matches_one(pair):
+    """The refiner, with the qdldl analyses its cost evaluations left, is sent to joblib workers
+    (the analyses are redone there, ``LDLFactor.__getstate__``) and gives the same costs."""
+    full, partial, region = pair
+    serial = multistart(partial, full, RefineConfig(**SMALL, n_jobs=1))
+    parallel = multistart(partial, full, RefineConfig(**SMALL, n_jobs=2))
+    assert [d["start"] for d in serial.starts] == [d["start"] for d in parallel.starts]
+    np.testing.assert_allclose([d["cost"] for d in serial.starts], [d["cost"] for d in parallel.starts], rtol=1e-4)
