@@ -9,7 +9,9 @@ result and of the ground truth, seconds, baselines) and ``summary.json`` (means,
 median seconds and ``truth_cheaper_than_result``: shapes whose ground-truth region costs less than the
 chosen one, so the search and not the cost failed there), recomputed from the lines by the nested
 collector's ``summarise``; ``--check`` recomputes and compares. A setting is in the summary once its
-folder exists; ``complete`` says whether it has all 120 shapes.
+folder exists; ``complete`` says whether it has all 120 shapes. A setting with no folder under
+``--runs`` keeps the rows the committed ``per_shape.jsonl`` holds for it (listed under ``kept``;
+``runs/`` is not committed); ``--fresh`` rebuilds from ``--runs`` alone.
 """
 from __future__ import annotations
 
@@ -55,18 +57,28 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--runs", default=str(REPO / "runs" / "eval" / "multistart"))
     p.add_argument("--check", action="store_true")
+    p.add_argument("--fresh", action="store_true", help="rebuild from --runs alone (default: keep the committed "
+                                                          "rows of settings with no runs there)")
     a = p.parse_args(argv)
     if a.check:
         return check_summary(HERE / "summary.json", HERE / "per_shape.jsonl", build)
     rows = records(Path(a.runs), "axiomatic", SETTINGS)
-    (HERE / "per_shape.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    fresh = {r["setting"] for r in rows}
+    lines = HERE / "per_shape.jsonl"
+    kept = [r for r in map(json.loads, lines.open()) if r["setting"] not in fresh] if lines.is_file() and not a.fresh \
+        else []
+    rows = sorted(kept + rows, key=lambda r: (SETTINGS.index(r["setting"]), r["shape"]))
+    lines.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    previous = json.loads((HERE / "summary.json").read_text()).get("eval_commits", {}) if kept else {}
     commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
     summary = {"protocol": "SHREC'16 CUTS, all 120 partial shapes (3 folds); axiomatic: no network, no checkpoint; "
                            "area-weighted IoU on the original full shape",
                "commands": "bash reports/eval/multistart/run.sh && python reports/eval/multistart/collect.py",
                "settings": build(rows),
-               "eval_commits": {s: json.loads(f.read_text()).get("commit") for s in SETTINGS
-                                for f in [Path(a.runs) / s / "summary.json"] if f.is_file()},
+               "eval_commits": {**{s: c for s, c in previous.items() if s not in fresh},
+                                **{s: json.loads(f.read_text()).get("commit") for s in SETTINGS
+                                   for f in [Path(a.runs) / s / "summary.json"] if f.is_file()}},
+               "kept": sorted({r["setting"] for r in kept}),
                "commit_at_collect": commit.strip()}
     (HERE / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     print(json.dumps({s: (v["n"], round(v["mean"]["iou"], 3)) for s, v in summary["settings"].items()}))
