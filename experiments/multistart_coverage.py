@@ -35,23 +35,15 @@ PNG = OUT.with_suffix(".png")
 
 def centre_order(partial, full) -> list[int]:
     """The farthest-point centres of the full search on this pair's working mesh, in sequence order."""
-    from scipy.sparse.csgraph import dijkstra
 
     from mmpartial.align import Refiner
-    from mmpartial.graph import edge_graph, farthest_points
+    from mmpartial.graph import geodesic_centres
     from mmpartial.multistart import full_search
     from mmpartial.pipeline import normalize_pair
 
     p_n, f_n, _ = normalize_pair(partial, full)
     b = Refiner(p_n, f_n, full_search()).work.bundle
-    G = edge_graph(b.V, b.F)
-
-    def dist(i):
-        d = dijkstra(G, directed=False, indices=i)
-        d[~np.isfinite(d)] = d[np.isfinite(d)].max()
-        return d
-
-    return [int(c) for c in farthest_points(dist, full_search().n_centres, first=int(np.argmax(b.V[:, 2])))]
+    return [int(c) for c in geodesic_centres(b.V, b.F, full_search().n_centres)[0]]
 
 
 def centre_of(start: str):

@@ -271,6 +271,21 @@ def farthest_points(distance: Callable[[int], np.ndarray], k: int, first: int = 
     return np.asarray(picks, dtype=np.int64)
 
 
+def geodesic_centres(V: np.ndarray, F: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(centres (n,) int64, distances (n, n_v)): farthest-point centres on the edge graph, the first
+    the highest vertex (largest z), and each centre's edge-path distances (:func:`edge_distances`,
+    mesh units), every Dijkstra run once."""
+    dist, rows = edge_distances(V, F), {}
+
+    def memo(i: int) -> np.ndarray:
+        if i not in rows:
+            rows[i] = dist(i)
+        return rows[i]
+
+    centres = farthest_points(memo, n, first=int(np.argmax(V[:, 2])))
+    return centres, np.stack([rows[int(c)] for c in centres])
+
+
 def expected_iou_cut(prob: np.ndarray, mass: np.ndarray) -> np.ndarray:
     """(n,) bool: the highest-probability set that maximises the expected area-weighted IoU.
 

@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .align import RefineConfig, RefineResult, Refiner, WorkShape, total_area, x_from_mask
-from .graph import adjacency, edge_distances, farthest_points
+from .graph import adjacency, geodesic_centres
 from .mesh import Mesh
 from .shot import mesh_shot
 
@@ -42,12 +42,9 @@ def multistart_inits(work: WorkShape, partial_area: float, cfg: RefineConfig, de
     """List of (name, x0) starts: bumps at farthest-point centres (two widths, area multiples of the
     partial's area), their negatives, and an optional descriptor-based start (soft (n,) in [0, 1])."""
     b = work.bundle
-    dist = edge_distances(b.V, b.F)
     total = total_area(b)
-    centres = farthest_points(dist, cfg.n_centres, first=int(np.argmax(b.V[:, 2])))
     starts = []
-    for ci in centres:
-        d = dist(ci)
+    for ci, d in zip(*geodesic_centres(b.V, b.F, cfg.n_centres)):
         for w in cfg.widths:
             soft, _ = ball_membership(d, b.mass, min(w * partial_area, 0.95 * total))
             starts.append((f"bump{ci}_w{w}", x_from_mask(None, cfg.start_x_in, cfg.x_out, soft=soft)))

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .align import RefineResult, x_from_mask
-from .graph import adjacency, area_cut, components, edge_distances, farthest_points
+from .graph import adjacency, area_cut, components, geodesic_centres
 
 
 @dataclass
@@ -59,18 +59,21 @@ def spectral_functions(evals: np.ndarray, evecs: np.ndarray, dims, n_per: int, s
 
 
 def ball_functions(V: np.ndarray, F: np.ndarray, n: int):
-    """[(name, -d (n_v,))]: negated edge-path distances from ``n`` farthest-point centres."""
-    dist = edge_distances(V, F)
-    return [(f"ball{c}", -dist(c)) for c in farthest_points(dist, n, first=int(np.argmax(V[:, 2])))]
+    """[(name, -d (n_v,))]: negated edge-path distances from ``n`` farthest-point centres
+    (:func:`mmpartial.graph.geodesic_centres`, the multi-start's centres)."""
+    return [(f"ball{c}", -d) for c, d in zip(*geodesic_centres(V, F, n))]
 
 
-def proposals(refiner, dims=(2, 3, 5, 8), n_directions: int = 40, n_balls: int = 40, seed: int = 0):
+def proposals(refiner, seed: int = 0):
     """Candidate regions of ``refiner``'s pair (:class:`mmpartial.align.Refiner`), cheapest first.
 
     Every region has the partial's area (capped at 95 % of the full shape's); its cost is the
-    refiner's binary-mask cost on the working shape. ``dims`` / ``n_directions``: spectral
-    half-spaces (module docstring); ``n_balls``: geodesic balls. Returns a list of :class:`Proposal`.
+    refiner's binary-mask cost on the working shape. The refiner's config says how many:
+    ``proposal_directions`` spectral half-spaces in each embedding of ``proposal_dims`` (module
+    docstring) and ``proposal_balls`` geodesic balls. Returns a list of :class:`Proposal`.
     """
+    cfg = refiner.cfg
+    dims, n_directions, n_balls = cfg.proposal_dims, cfg.proposal_directions, cfg.proposal_balls
     b, mesh = refiner.work.bundle, refiner.work.mesh
     area = min(refiner.partial_area, 0.95 * float(b.mass.sum()))
     A = adjacency(mesh.F, mesh.n_vertices).tocsr()
@@ -107,7 +110,7 @@ def proposal_search(refiner, gt_mask=None):
     t0 = time.perf_counter()
     cfg = refiner.cfg
     e0 = refiner.module.eigen_seconds()
-    props = proposals(refiner, cfg.proposal_dims, cfg.proposal_directions, cfg.proposal_balls)[: cfg.proposal_refined]
+    props = proposals(refiner)[: cfg.proposal_refined]
     if cfg.n_jobs > 1:
         from joblib import Parallel, delayed
 

@@ -41,7 +41,7 @@ def test_spectral_functions_are_seeded():
 def test_proposals_are_ranked_by_their_binary_mask_cost(pair):
     full, partial, region = pair
     r = Refiner(partial, full, RefineConfig(**SMALL))
-    props = proposals(r, (2, 3), 6, 4)
+    props = proposals(r)  # SMALL: dims (2, 3), 6 directions, 4 balls
     assert len(props) == 2 * 6 + 4
     costs = [p.cost for p in props]
     assert costs == sorted(costs)
