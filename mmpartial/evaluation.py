@@ -17,6 +17,8 @@ Settings (:class:`EvalSettings`, which holds the defaults; a YAML file such as `
   templates with ``{fold}``;
 * ``union``: the final region is the refined one together with the initial mask
   (:class:`mmpartial.pipeline.PipelineConfig`);
+* ``views``: ``single`` places a single-view partial (a range scan) by the rigid view fit of
+  :mod:`mmpartial.views` before anything else (its records say ``single_view``), ``off``: never;
 * ``mask_rule``: how the network's probability becomes the initial mask: ``threshold`` (``>=
   threshold``) or ``expected_iou`` (:func:`mmpartial.graph.expected_iou_cut`);
 * ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode;
@@ -60,7 +62,7 @@ from .data.pairs import PairFormatError, load_pairs
 from .data.shrec16 import list_cuts, load_shrec16, parse_name
 from .data.synthetic import make_benchmark
 from .fmaps import ZoomOutConfig
-from .pipeline import MASK_RULES, SPECTRAL, PipelineConfig, PipelineError, localize_pair
+from .pipeline import MASK_RULES, SPECTRAL, VIEWS, PipelineConfig, PipelineError, localize_pair
 from .scores import full_mass, plot_cumulative_iou, score_sample, trivial_baselines
 from .settings import build, gather, load
 
@@ -136,6 +138,7 @@ class EvalSettings:
     threshold: float = 0.5
     mask_rule: str = "threshold"
     union: bool = False
+    views: str = "off"
     normalize: str = "area"
     gt_corrupt: GtCorrupt = field(default_factory=GtCorrupt)
     refine_config: str | None = None
@@ -155,7 +158,7 @@ class EvalSettings:
         if self.refine is False:  # YAML 1.1 reads a bare `off` as false
             self.refine = "off"
         for key, allowed in (("dataset", DATASETS), ("init", INITS), ("refine", REFINES), ("mask_rule", MASK_RULES),
-                             ("normalize", ("area",))):
+                             ("views", VIEWS), ("normalize", ("area",))):
             if getattr(self, key) not in allowed:
                 raise EvalError(f"{key} must be one of {allowed}, got {getattr(self, key)!r}")
         if self.fold != "all":
@@ -271,6 +274,8 @@ def settings_key(cfg: EvalSettings) -> str:
         keep["mask_rule"] = cfg.mask_rule
     if cfg.union:  # likewise
         keep["union"] = True
+    if cfg.views != "off":  # likewise
+        keep["views"] = cfg.views
     if cfg.refine == "zoomout":
         keep["zoomout"] = dataclasses.asdict(cfg.zoomout)
     elif cfg.refine != "off":
@@ -396,7 +401,7 @@ def pipeline_config(cfg: EvalSettings) -> PipelineConfig:
     """The :class:`mmpartial.pipeline.PipelineConfig` of evaluation settings."""
     try:
         return PipelineConfig(init=PIPELINE_INITS[cfg.init], refine=cfg.refine, mask_rule=cfg.mask_rule,
-                              union=bool(cfg.union), threshold=float(cfg.threshold),
+                              union=bool(cfg.union), threshold=float(cfg.threshold), views=cfg.views,
                               refinement=refine_config(cfg) if cfg.refine in SPECTRAL else None,
                               zoomout=cfg.zoomout)
     except PipelineError as exc:
@@ -454,6 +459,8 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
     if int(b.n_draws) > 0:
         tb = trivial_baselines(sample, mass=mass, seed=int(b.seed), n_draws=int(b.n_draws))
         rec["all_ones_iou"], rec["random_region_iou"] = tb["all_ones_iou"], tb["random_region_iou"]
+    if r.view_share is not None:
+        rec["view_share"], rec["single_view"] = r.view_share, r.single_view
     rec["notes"] = r.notes
     rec["total_s"] = time.perf_counter() - t_all
     return rec

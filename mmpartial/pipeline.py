@@ -16,6 +16,10 @@
    (``prob >= config.threshold``, the accuracy-optimal rule) or ``expected_iou`` (the most probable
    vertices maximising the expected IoU, :func:`mmpartial.graph.expected_iou_cut`); ``given``: ``init_mask``;
    ``multistart``: none (the axiomatic search of :func:`mmpartial.multistart.multistart` is the refinement);
+   2b. **single view** (``config.views == "single"``): a partial that one camera sees (almost) whole
+   (:func:`mmpartial.views.single_view`) is fitted rigidly to the full shape by its camera views, and
+   the region is the full shape's view from the fitted camera (:func:`mmpartial.views.match_view`);
+   the steps below are skipped for it;
 4. **fallback**: an empty network mask before a spectral refinement becomes the highest-probability
    ``area_ratio`` of the full shape (:func:`mmpartial.graph.area_cut`), with a note;
 5. **refinement** (``config.refine``): ``dual`` / ``lbo`` / ``si`` (:func:`mmpartial.align.refine`,
@@ -45,6 +49,7 @@ INITS = ("network", "multistart", "given")
 REFINES = ("dual", "lbo", "si", "zoomout", "off")
 SPECTRAL = ("dual", "lbo", "si")
 MASK_RULES = ("threshold", "expected_iou")
+VIEWS = ("off", "single")
 
 
 class PipelineError(ValueError):
@@ -65,7 +70,9 @@ class PipelineConfig:
     mask_rule: "threshold" | "expected_iou" (how the network's probability becomes the initial mask);
     union: the final region is the refined one together with the initial mask (step 6);
     threshold: network probability of the ``threshold`` rule; max_area_ratio: largest accepted
-    ``area(partial) / area(full)``; refinement: :class:`mmpartial.align.RefineConfig` (None: its
+    ``area(partial) / area(full)``; views: ``single``: a partial that one camera sees whole is
+    placed by the rigid view fit of :mod:`mmpartial.views` (step 2b), ``off``: never; view: its
+    :class:`mmpartial.views.ViewConfig` (None: the defaults); refinement: :class:`mmpartial.align.RefineConfig` (None: its
     defaults; ``mode`` is set from ``refine``); zoomout: :class:`mmpartial.fmaps.ZoomOutConfig`
     (None: its defaults with the basis sizes capped at the network's; explicit settings are used as
     given, and a basis larger than the network's is an error).
@@ -77,6 +84,8 @@ class PipelineConfig:
     union: bool = True
     threshold: float = 0.5
     max_area_ratio: float = 1.1
+    views: str = "off"
+    view: object = None
     refinement: object = None
     zoomout: object = None
 
@@ -91,6 +100,8 @@ class PipelineConfig:
             raise PipelineError(f"mask_rule must be one of {MASK_RULES}, got {self.mask_rule!r}")
         if not 0.0 <= float(self.threshold) <= 1.0:
             raise PipelineError(f"threshold must be in [0, 1], got {self.threshold!r}")
+        if self.views not in VIEWS:
+            raise PipelineError(f"views must be one of {VIEWS}, got {self.views!r}")
         if not float(self.max_area_ratio) > 0:
             raise PipelineError(f"max_area_ratio must be positive, got {self.max_area_ratio!r}")
 
@@ -125,8 +136,10 @@ class PairResult:
     network probability or None; quality (n_full,) in [0, 1]: ``1 - u`` of the refined potential,
     else the network probability (None without either); area_ratio: area(partial)/area(full);
     scale: the normalisation factor c; init: the network's InitResult or None; refined: the
-    RefineResult or ZoomOutResult or None; notes: repairs made (fallback, empty ZoomOut);
-    seconds: {"init", "refine"} wall times.
+    RefineResult or ZoomOutResult or :class:`mmpartial.views.ViewMatch` or None; notes: repairs made
+    (fallback, empty ZoomOut) and the single-view step's decision; seconds: {"init", "refine"} wall
+    times ({"views"} when that step ran); view_share: the partial's largest single-view share (None when
+    the step is off); single_view: the region is the view fit's.
     """
 
     mask: np.ndarray
@@ -140,6 +153,8 @@ class PairResult:
     refined: object = None
     notes: list = field(default_factory=list)
     seconds: dict = field(default_factory=dict)
+    view_share: float | None = None
+    single_view: bool = False
 
 
 def mesh_area(mesh: Mesh) -> float:
@@ -213,6 +228,19 @@ def _zoomout(partial, full, config, initializer, prepared=None):
         raise PipelineError(str(exc)) from exc
 
 
+def _single_view(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: dict):
+    """Step 2b: (the partial's single-view share, its :class:`mmpartial.views.ViewMatch` or None)."""
+    from .views import ViewConfig, match_view, single_view
+
+    t0 = time.perf_counter()
+    vc = config.view if config.view is not None else ViewConfig()
+    share, camera = single_view(partial_n.V, partial_n.F, vc)
+    found = match_view(partial_n.V, partial_n.F, full_n.V, full_n.F, vc, camera=(share, camera)) \
+        if share >= vc.detect_fraction else None
+    seconds["views"] = time.perf_counter() - t0
+    return share, found
+
+
 def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = None, initializer=None,
                   init_mask: np.ndarray | None = None, gt_mask: np.ndarray | None = None) -> PairResult:
     """The region of ``full`` that ``partial`` is (steps in the module docstring).
@@ -228,7 +256,16 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     ratio = area_ratio(partial, full, config.max_area_ratio)
     partial_n, full_n, c = normalize_pair(partial, full)
     mass = lumped_mass(full.V, full.F)  # vertex areas; every use is a fraction, so any unit
-    notes, seconds = [], {}
+    notes, seconds, share = [], {}, None
+    if config.views == "single":
+        share, found = _single_view(partial_n, full_n, config, seconds)
+        if found is not None:
+            notes.append(f"single-view partial ({share:.3f} of its area seen from one direction): "
+                         "the region is the full shape's view from the rigidly fitted camera")
+            log.info(notes[-1])
+            return PairResult(mask=found.region.copy(), init_mask=None, start=None, prob=None, quality=None,
+                              area_ratio=ratio, scale=c, refined=found, notes=notes, seconds=seconds,
+                              view_share=share, single_view=True)
     t0 = time.perf_counter()
     res, first, prepared = _initial(partial, full, config, initializer, init_mask, mass)
     seconds["init"] = time.perf_counter() - t0
@@ -261,4 +298,5 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     if config.union and start is not None:
         mask = np.asarray(mask, bool) | start
     return PairResult(mask=np.asarray(mask, bool), init_mask=first, start=start, prob=prob, quality=quality,
-                      area_ratio=ratio, scale=c, init=res, refined=refined, notes=notes, seconds=seconds)
+                      area_ratio=ratio, scale=c, init=res, refined=refined, notes=notes, seconds=seconds,
+                      view_share=share)

@@ -1,0 +1,261 @@
+"""Single-view partial shapes (range scans): detection, camera views and a rigid search for the view.
+
+A range scanner sees one side of a body: the faces that face its camera and are not hidden. Such a
+partial is a *single view*: from one direction its own surface is (almost) entirely visible
+(:func:`single_view`). Its region on the full shape is then close to the full shape's own view from
+the matching direction (:func:`view_region`); the spectral costs cannot pick that direction (a left
+and a right view are intrinsic mirror images, a front and a back view nearly so:
+``reports/eval/nested/proposals_views.json``), but a rigid fit can, because rotations keep
+handedness. :func:`match_view` rotates the partial's camera onto each of ``n_views`` directions of
+the full shape, spins it about the viewing axis (``n_angles``), runs a trimmed point-to-plane ICP on
+positions and normals (no reflection, no scaling: the pair is in the same units) and
+keeps the fit whose partial-to-full and view-to-partial trimmed distances are smallest. The region is
+the full shape's view from the fitted camera, cut to its largest piece.
+
+Units: both meshes in the same units (the pipeline scales the full shape to unit area first); all
+distances are in those units. Directions are unit 3-vectors along which the camera *looks* (the
+convention of :func:`mmpartial.data.partiality.scan_faces`: visible faces have normals against it).
+Assumes consistently oriented meshes with outward normals, as scanners and the engine produce.
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from .graph import adjacency, components
+from .mesh import face_areas
+
+log = logging.getLogger(__name__)
+
+
+class ViewError(ValueError):
+    """Settings or meshes the single-view search cannot run on."""
+
+
+@dataclass(frozen=True)
+class ViewConfig:
+    """Settings of :func:`single_view` and :func:`match_view` (unknown keys refused by :meth:`from_dict`).
+
+    detect_fraction: smallest visible share of the partial's area, from its best direction, for the
+        partial to count as a single view (0.85, chosen among 0, 0.85, 0.9, 0.95 and 0.98 on the
+        procedural and noisy training-side validation pairs, ``experiments/scan_views.py``: it took 25
+        of their 26 scans, 13 of 26 mixtures and none of 52 cuts and holes); detect_directions: directions tried for it;
+    n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
+    n_points: partial and view points sampled for the fit; normal_weight: weight of the unit normals
+        beside the positions in the nearest-point search, in units of sqrt(full area) (a point facing
+        the other way is a far point); trim: share of the nearest pairs each ICP step and the score keep; screen_iterations: ICP steps for every hypothesis; keep: hypotheses
+        continued; iterations: ICP steps for those.
+    """
+
+    detect_fraction: float = 0.85
+    detect_directions: int = 200
+    n_views: int = 40
+    n_angles: int = 12
+    n_points: int = 400
+    normal_weight: float = 0.1
+    trim: float = 0.8
+    screen_iterations: int = 3
+    keep: int = 20
+    iterations: int = 20
+
+    def __post_init__(self):
+        if not 0 < self.detect_fraction <= 1 or not 0 < self.trim <= 1:
+            raise ViewError("detect_fraction and trim must be in (0, 1]")
+        if self.normal_weight < 0:
+            raise ViewError(f"normal_weight must be >= 0, got {self.normal_weight}")
+        for k in ("detect_directions", "n_views", "n_angles", "n_points", "keep"):
+            if getattr(self, k) < 1:
+                raise ViewError(f"{k} must be >= 1, got {getattr(self, k)}")
+        if self.screen_iterations < 0 or self.iterations < 0:
+            raise ViewError("screen_iterations and iterations must be >= 0")
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> "ViewConfig":
+        d = dict(d or {})
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ViewError(f"unknown view settings {unknown}; known: {sorted(known)}")
+        return cls(**d)
+
+
+def fibonacci_sphere(n: int) -> np.ndarray:
+    """(n, 3) unit vectors spread evenly over the sphere (deterministic)."""
+    i = np.arange(n) + 0.5
+    z = 1 - 2 * i / n
+    phi = np.pi * (1 + 5 ** 0.5) * i
+    r = np.sqrt(1 - z * z)
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+def view_faces(V: np.ndarray, F: np.ndarray, direction: np.ndarray, areas: np.ndarray | None = None) -> np.ndarray:
+    """(m,) bool: the faces a camera looking along ``direction`` (3,) sees (the engine's depth buffer)."""
+    from .data.partiality import PartialitySettings, scan_faces
+
+    areas = face_areas(V, F) if areas is None else areas
+    return scan_faces(V, F, None, PartialitySettings(), areas, direction=direction)
+
+
+def single_view(V: np.ndarray, F: np.ndarray, config: ViewConfig | None = None) -> tuple[float, np.ndarray]:
+    """(fraction, direction): the largest visible share of the area over ``detect_directions`` camera
+    directions, and that direction (3,). A scan gives about 1; a shape with holes about 0.5."""
+    config = config or ViewConfig()
+    areas = face_areas(V, F)
+    best, best_d = -1.0, None
+    for d in fibonacci_sphere(config.detect_directions):
+        frac = float(areas[view_faces(V, F, d, areas)].sum() / areas.sum())
+        if frac > best:
+            best, best_d = frac, d
+    return best, best_d
+
+
+def view_region(V: np.ndarray, F: np.ndarray, direction: np.ndarray, areas: np.ndarray | None = None) -> np.ndarray:
+    """(n,) bool vertices of the faces seen along ``direction``, cut to the largest edge-connected piece."""
+    seen = view_faces(V, F, direction, areas)
+    m = np.zeros(V.shape[0], bool)
+    m[F[seen].ravel()] = True
+    if not m.any():
+        return m
+    labels = components(adjacency(F, V.shape[0]), m)
+    return labels == np.bincount(labels[m]).argmax()
+
+
+def _rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3, 3) proper rotation taking unit vector ``a`` onto unit vector ``b``."""
+    v, c = np.cross(a, b), float(a @ b)
+    if c < -1 + 1e-9:  # opposite: half a turn about any axis orthogonal to a
+        axis = np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])
+        axis /= np.linalg.norm(axis)
+        return 2 * np.outer(axis, axis) - np.eye(3)
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + K + K @ K / (1 + c)
+
+
+def _spin(axis: np.ndarray, angle: float) -> np.ndarray:
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def _sample(n_total: int, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of ``n`` of ``n_total`` items (all of them when there are fewer)."""
+    return np.arange(n_total) if n_total <= n else np.sort(rng.choice(n_total, n, replace=False))
+
+
+@dataclass
+class _Fit:
+    R: np.ndarray
+    t: np.ndarray
+    view: int
+    score: float = np.inf
+
+
+def _oriented(X: np.ndarray, N: np.ndarray, w: float) -> np.ndarray:
+    """(k, 6) points with their normals, weighted by ``w``, for the nearest-point searches."""
+    return np.hstack([X, w * N])
+
+
+def _icp(P: np.ndarray, NP: np.ndarray, tree, Nf: np.ndarray, fit: _Fit, steps: int, trim: float, w: float) -> _Fit:
+    """Trimmed point-to-plane ICP of points ``P`` (k, 3) with normals ``NP`` onto the tree of the full
+    shape's oriented points (:func:`_oriented`) with normals ``Nf``; updates ``fit`` in place.
+
+    Each step linearises the rotation (Chen and Medioni 1991): ``min sum ((x_i - q_i) . n_i + (x_i x n_i)
+    . omega + n_i . t)^2`` over the kept pairs, then ``R <- exp(omega) R``."""
+    Q = tree.data[:, :3]
+    for _ in range(steps):
+        X = P @ fit.R.T + fit.t
+        d, j = tree.query(_oriented(X, NP @ fit.R.T, w))
+        keep = d <= np.quantile(d, trim)
+        x, q, n = X[keep], Q[j[keep]], Nf[j[keep]]
+        J = np.hstack([np.cross(x, n), n])
+        r = np.einsum("ij,ij->i", x - q, n)
+        delta = np.linalg.lstsq(J, -r, rcond=None)[0]
+        angle = float(np.linalg.norm(delta[:3]))
+        dR = _spin(delta[:3] / angle, angle) if angle > 1e-12 else np.eye(3)
+        fit.R, fit.t = dR @ fit.R, dR @ fit.t + delta[3:]
+    return fit
+
+
+def _trimmed(d: np.ndarray, trim: float) -> float:
+    return float(np.sort(d)[: max(1, int(np.ceil(trim * d.size)))].mean())
+
+
+@dataclass(frozen=True)
+class ViewMatch:
+    """The chosen rigid fit: ``rotation`` (3, 3) and ``translation`` (3,) take partial coordinates to
+    the full shape's; ``camera`` (3,) the partial's viewing direction in the full shape's frame;
+    ``score`` the trimmed distances (full-shape units); ``region`` (n_full,) bool, the full shape's
+    view from ``camera``, largest piece; ``fraction`` the partial's single-view share."""
+
+    rotation: np.ndarray
+    translation: np.ndarray
+    camera: np.ndarray
+    score: float
+    region: np.ndarray
+    fraction: float
+
+
+def match_view(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
+               config: ViewConfig | None = None, seed: int = 0, camera: tuple | None = None) -> ViewMatch:
+    """Fit a single-view partial (Vp (k, 3), Fp) rigidly to the full shape (Vf (n, 3), Ff) by its views.
+
+    ``camera``: the partial's (share, direction) from :func:`single_view` when already known.
+    Returns the :class:`ViewMatch` of the lowest score: the trimmed mean distance (positions and
+    weighted normals) of the fitted partial to the full shape plus that of the fitted camera's view of
+    the full shape to the fitted partial.
+    """
+    from scipy.spatial import cKDTree
+
+    from .operators import vertex_normals
+
+    config = config or ViewConfig()
+    rng = np.random.default_rng(seed)
+    fraction, cam_p = single_view(Vp, Fp, config) if camera is None else camera
+    areas_f = face_areas(Vf, Ff)
+    w = config.normal_weight * float(np.sqrt(areas_f.sum()))
+    Nf = vertex_normals(Vf, Ff)
+    tree_f = cKDTree(_oriented(Vf, Nf, w))
+    ip = _sample(Vp.shape[0], config.n_points, rng)
+    P, NP = Vp[ip], vertex_normals(Vp, Fp)[ip]
+    cp = P.mean(axis=0)
+    dirs = fibonacci_sphere(config.n_views)
+
+    def view_points(region: np.ndarray) -> np.ndarray:
+        idx = np.flatnonzero(region)
+        idx = idx[_sample(idx.size, config.n_points, rng)]
+        return _oriented(Vf[idx], Nf[idx], w)
+
+    views = [view_points(view_region(Vf, Ff, d, areas_f)) for d in dirs]
+
+    def score(fit: _Fit, seen: np.ndarray) -> float:
+        X = _oriented(P @ fit.R.T + fit.t, NP @ fit.R.T, w)
+        there = _trimmed(tree_f.query(X)[0], config.trim)
+        back = _trimmed(cKDTree(X).query(seen)[0], config.trim) if len(seen) else np.inf
+        return there + back
+
+    fits = []
+    for i, d in enumerate(dirs):
+        if not len(views[i]):
+            continue
+        R0 = _rotation_onto(cam_p, d)
+        for a in np.arange(config.n_angles) * 2 * np.pi / config.n_angles:
+            R = _spin(d, a) @ R0
+            fit = _Fit(R, views[i][:, :3].mean(axis=0) - R @ cp, i)
+            fit = _icp(P, NP, tree_f, Nf, fit, config.screen_iterations, config.trim, w)
+            fit.score = score(fit, views[i])
+            fits.append(fit)
+    if not fits:
+        raise ViewError("the full shape shows no face from any camera direction")
+    fits.sort(key=lambda f: f.score)
+    regions = []
+    for fit in fits[: config.keep]:   # continued, then scored against the view from the fitted camera
+        _icp(P, NP, tree_f, Nf, fit, config.iterations, config.trim, w)
+        regions.append(view_region(Vf, Ff, fit.R @ cam_p, areas_f))
+        fit.score = score(fit, view_points(regions[-1]))
+    j = int(np.argmin([f.score for f in fits[: config.keep]]))
+    best, region = fits[j], regions[j]
+    camera = best.R @ cam_p
+    log.debug("single view %.3f, fit score %.4f, view %d", fraction, best.score, best.view)
+    return ViewMatch(best.R, best.t, camera, best.score, region, fraction)
