@@ -445,13 +445,13 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
            "model": None if model is None else os.path.relpath(model, REPO)}
     if r.init is not None:
         rec["init_operator_s"], rec["init_network_s"] = r.init.operator_seconds, r.init.network_seconds
-    rec["init_s"] = r.seconds["init"]
+    rec["init_s"] = r.seconds.get("init", 0.0)  # absent when the single-view step placed the pair
     if r.init_mask is not None:
         rec.update(_prefixed(score_sample(r.init_mask, sample, mass), "init_"))
         rec["init_area_fraction"] = float(mass[r.init_mask].sum() / mass.sum())
     if cfg.refine in SPECTRAL:
         rec.update(_refine_record(r.refined, r.start, sample, mass))
-    rec["refine_s"] = r.seconds["refine"]
+    rec["refine_s"] = r.seconds.get("refine", 0.0)
     rec.update(_prefixed(score_sample(r.mask, sample, mass), ""))
     rec["area_fraction"] = float(mass[r.mask].sum() / mass.sum())
     rec["gt_area_fraction"] = float(mass[sample.gt_full].sum() / mass.sum())
@@ -461,6 +461,7 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
         rec["all_ones_iou"], rec["random_region_iou"] = tb["all_ones_iou"], tb["random_region_iou"]
     if r.view_share is not None:
         rec["view_share"], rec["single_view"] = r.view_share, r.single_view
+        rec["views_s"] = r.seconds["views"]
     rec["notes"] = r.notes
     rec["total_s"] = time.perf_counter() - t_all
     return rec

@@ -350,7 +350,8 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
              force: bool = False, quiet: bool = False, up: str = "z", max_area_ratio: float = 1.1,
              initializer=None, command: str = "localize", reusable=None, threads: int | None = None,
              init: str = "network", partial_scale: float = 1.0, extra_files: dict | None = None,
-             extra_summary: dict | None = None, mask_rule: str = DEFAULT.mask_rule, union: bool = DEFAULT.union) -> dict:
+             extra_summary: dict | None = None, mask_rule: str = DEFAULT.mask_rule, union: bool = DEFAULT.union,
+             views: str = DEFAULT.views) -> dict:
     """Run the pipeline of the module docstring; returns the summary (also in ``out/summary.json``).
 
     Args:
@@ -367,7 +368,8 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
         cache: OperatorCache folder, "default" ($MMPARTIAL_CACHE or ~/.cache/mmpartial) or None.
         initializer: an :class:`mmpartial.inference.Initializer` to use instead of ``model``.
         mask_rule: "threshold" (``prob >= threshold``) or "expected_iou" (see :mod:`mmpartial.pipeline`);
-            union: the final region together with the initial mask.
+            union: the final region together with the initial mask; views: "single" (a partial one camera
+            sees whole is placed by the rigid view fit of :mod:`mmpartial.views`) or "off".
         init: "network" (the overlap network's mask, refined) or "multistart" (no network: the
             axiomatic multi-start refinement of :func:`mmpartial.multistart.multistart`).
         partial_scale: multiply the partial's coordinates by this factor right after reading (a
@@ -389,7 +391,7 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
         initializer = stages.run("load the network", _initializer, initializer, model, cache, threshold, threads)
         caught.extend(training_set_notes(getattr(initializer, "info", None) or {}, original, full))
     config = _pipeline_config(init, refine, mask_rule, union, threshold, max_area_ratio, refine_config,
-                              refine_overrides)
+                              refine_overrides, views)
     what = f"localise: {init} initialisation, {'no refinement' if refine == 'off' else refine + ' refinement'}"
     r = stages.run(what, localize_pair, partial, full, config, initializer)
     caught.extend(r.notes)
@@ -452,14 +454,14 @@ def _ground_truth(gt, partial: Mesh, full: Mesh) -> np.ndarray:
 
 
 def _pipeline_config(init, refine, mask_rule, union, threshold, max_area_ratio, refine_config,
-                     refine_overrides) -> PipelineConfig:
+                     refine_overrides, views=DEFAULT.views) -> PipelineConfig:
     from .align import RefineConfig  # torch: imported only when localizing
 
     try:
         refinement = None if refine not in ("dual", "lbo", "si") else \
             load(RefineConfig, refine_config, {**(refine_overrides or {}), "mode": refine})
         return PipelineConfig(init=init, refine=refine, mask_rule=mask_rule, union=union, threshold=threshold,
-                              max_area_ratio=max_area_ratio, refinement=refinement)
+                              max_area_ratio=max_area_ratio, refinement=refinement, views=views)
     except ValueError as exc:
         raise LocalizeError(str(exc)) from exc
 
@@ -487,6 +489,7 @@ def _summary(command, partial, full, mass, r, config, initializer, partial_scale
         "refine_cost": None if ref is None else ref.cost, "refine_iterations": None if ref is None else ref.n_iter,
         "init_operator_seconds": None if res is None else res.operator_seconds,
         "init_network_seconds": None if res is None else res.network_seconds,
+        "views": config.views, "single_view": r.single_view, "view_share": r.view_share,
         "pipeline_seconds": r.seconds, "warnings": caught,
     }
 

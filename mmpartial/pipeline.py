@@ -61,7 +61,9 @@ class PipelineConfig:
     """Settings of :func:`localize_pair` (one settings group; unknown keys refused by :meth:`from_dict`).
 
     The defaults are the default pipeline of ``mmpartial localize``: network probability -> expected-IoU
-    mask, ZoomOut on the network's features, union of the two. Chosen on training-side validation
+    mask, ZoomOut on the network's features, union of the two; before them, a partial that one camera
+    sees whole is placed by the rigid view fit (``views: single``, chosen on the procedural and noisy
+    validation pairs, ``reports/eval/nested/scan_views.json``). Chosen on training-side validation
     only (``reports/generalisation/mask_rules.json``, ``refine_choice.json``: leave-one-subject-out
     models on engine pairs of their training subjects and on procedural subjects); the spectral
     refinements (``dual`` / ``lbo`` / ``si``) and ``threshold`` stay available.
@@ -84,7 +86,7 @@ class PipelineConfig:
     union: bool = True
     threshold: float = 0.5
     max_area_ratio: float = 1.1
-    views: str = "off"
+    views: str = "single"
     view: object = None
     refinement: object = None
     zoomout: object = None

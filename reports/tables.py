@@ -38,7 +38,9 @@ GEN_LABELS = {  # setting of reports/generalisation/summary.json -> README label
     "loso_v3_network": "third recipe (+ null shapes, stretch 0.15), leave-one-subject-out, network alone",
     "loso_v3_default": "third recipe, leave-one-subject-out, the default pipeline",
     "loso_v5_network": "fifth recipe (third, 12 epochs instead of 5), leave-one-subject-out, network alone",
-    "loso_v5_default": "fifth recipe, leave-one-subject-out, the default pipeline",
+    "loso_v5_default": "fifth recipe, leave-one-subject-out, the default pipeline before session 11",
+    "loso_v5_default_views": "fifth recipe, leave-one-subject-out, **the default pipeline** with the single-view "
+                             "step (scans placed by a rigid fit of camera views; session 11)",
     "axiomatic_proposals": "the axiomatic search, region proposals (`--init multistart`; no network, nothing trained)",
     "old_all_network": "previous default (`all.ckpt`, CUTS of all subjects), network alone",
     "shipped_network": "new default (all subjects' other draws and poses: not held out), network alone",

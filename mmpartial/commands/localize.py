@@ -9,7 +9,7 @@ import sys
 
 from ..localize import DEFAULT, INIT_CHOICES, REFINE_CHOICES, LocalizeError, localize
 from ..mesh import MeshError
-from ..pipeline import MASK_RULES, PipelineError
+from ..pipeline import MASK_RULES, VIEWS, PipelineError
 from ..settings import parse_overrides
 
 FORCE_HELP = ("write into an existing non-empty output folder: an earlier run's outputs are replaced; in a folder "
@@ -48,7 +48,7 @@ def run(args) -> int:
                      cache=None if args.cache == "none" else args.cache, threshold=args.threshold,
                      force=args.force, quiet=args.quiet, up=args.up, max_area_ratio=args.max_area_ratio,
                      threads=args.threads, init=args.init, partial_scale=args.partial_scale,
-                     mask_rule=args.mask_rule, union=args.union)
+                     mask_rule=args.mask_rule, union=args.union, views=args.views)
     except errors() as exc:
         print(f"mmpartial localize: error: {message(exc)}", file=sys.stderr)
         return 2
@@ -90,6 +90,9 @@ def register(sub) -> None:
     p.add_argument("--mask-rule", choices=MASK_RULES, default=DEFAULT.mask_rule,
                    help=f"network probability -> mask: threshold (>= --threshold) or expected_iou (default "
                         f"{DEFAULT.mask_rule})")
+    p.add_argument("--views", choices=VIEWS, default=DEFAULT.views,
+                   help="single: a partial that one camera sees whole (a range scan) is placed by a rigid fit "
+                        f"of the full shape's camera views; off: never (default {DEFAULT.views})")
     p.add_argument("--union", action=argparse.BooleanOptionalAction, default=DEFAULT.union,
                    help=f"final region = refined region together with the initial mask (default {DEFAULT.union})")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)

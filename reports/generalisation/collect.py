@@ -73,6 +73,14 @@ SETTINGS = {
                         "new shipped model (engine.ckpt; trained on every subject, other draws and poses), "
                         "network alone"),
 }
+# composite setting -> (folder pattern of a views-only run, base setting, what it is): the pipeline's
+# single-view step (views: single) decides before anything else, so a pair it takes has the views run's
+# record and every other pair the base setting's record (the same pipeline with views off)
+COMPOSITES = {
+    "loso_v5_default_views": ("views/{subject}/none-off", "loso_v5_default",
+                              "leave-one-subject-out model, fifth recipe, the default pipeline with the single-view "
+                              "step (session 11: scans placed by a rigid fit of camera views, no network)"),
+}
 BASELINES = ("all_ones_iou", "random_region_iou")
 LOSO_RECIPES = ("loso", "loso_v2", "loso_v3", "loso_v4", "loso_v5", "loso_v6", "loso_v7")  # their trainings: runs/<recipe>/train/<s>
 LOSO_TRAININGS = tuple(f"{r}/train/" for r in LOSO_RECIPES)
@@ -111,8 +119,21 @@ def load_setting(runs: Path, pattern: str, meta: dict) -> list[dict]:
                          "precision": r.get("precision"), "recall": r.get("recall"),
                          "init_iou": r.get("init_iou"), "all_ones_iou": r.get("all_ones_iou"),
                          "random_region_iou": r.get("random_region_iou"), "total_s": r.get("total_s"),
-                         "model": r.get("model")})
+                         "model": r.get("model"), **({"single_view": r["single_view"]} if "single_view" in r else {})})
     return rows
+
+
+def composite(view_rows: list[dict], base_rows: list[dict]) -> list[dict]:
+    """The base setting's rows, each replaced by the views run's row of the same pair where the
+    single-view step took that pair (its record says ``single_view``); every pair needs both."""
+    views = {(r["subject"], r["name"]): r for r in view_rows}
+    out = []
+    for b in base_rows:
+        v = views.get((b["subject"], b["name"]))
+        if v is None:
+            raise SystemExit(f"composite: no views record for {b['subject']}/{b['name']}; run views.sh first")
+        out.append(v if v.get("single_view") else {**b, "single_view": False})
+    return out
 
 
 def previous_rows(path: Path) -> dict:
@@ -155,14 +176,18 @@ def main(argv=None) -> int:
     summary = {"command": "python reports/generalisation/collect.py", "settings": {}, "missing": [], "kept": []}
     previous = {} if a.fresh else previous_rows(out / "per_shape.jsonl")
     curves, lines = {}, []
-    for setting, (pattern, what) in SETTINGS.items():
+    found = {}
+    for setting, (pattern, what) in {**SETTINGS, **{k: (v[0], v[2]) for k, v in COMPOSITES.items()}}.items():
         rows = load_setting(runs, pattern, meta)
+        if setting in COMPOSITES and rows:
+            rows = composite(rows, found.get(COMPOSITES[setting][1], []))
         if not rows and setting in previous:
             rows = previous[setting]
             summary["kept"].append(setting)
         if not rows:
             summary["missing"].append(setting)
             continue
+        found[setting] = rows
         for r in rows:
             lines.append(json.dumps({"setting": setting, **r}))
         per_subject = _table(rows, keys, lambda r: r["subject"])
