@@ -777,13 +777,32 @@ def multistart_network_choice() -> str:
     return "\n".join(rows)
 
 
+def scan_views() -> str:
+    """The single-view step chosen on training-side validation (reports/eval/nested/scan_views.json)."""
+    d = _load("reports/eval/nested/scan_views.json")
+    n = d["n"]
+    rows = [f"| region (share s: the partial's single-view share) | procedural + noisy ({n['procedural'] + n['noisy']}) "
+            f"| their scans ({d['per_kind']['scan']['n']}) | clean nested cuts ({n['clean']}) "
+            "| pairs taken: cut / holes / scan / mixed |",
+            "| --- | --- | --- | --- | --- |"]
+    for key, lab in (("default", "the default pipeline before session 11"), ("all_ones", "all-ones mask (baseline)")):
+        rows.append(f"| {lab} | {_f(d[key]['procedural+noisy'])} | {_f(d[key]['scan'])} | {_f(d[key]['clean'])} | |")
+    for name, g in d["grid"].items():
+        region, share = name.split("@")
+        lab = (f"{'fitted camera' + chr(39) + 's view' if region == 'view' else 'near the fitted partial'} where "
+               f"s >= {share}, else the default" + (" **(chosen)**" if name == d["chosen"] else ""))
+        det = " / ".join(str(g["detected"][k]) for k in ("cut", "holes", "scan", "mixed"))
+        rows.append(f"| {lab} | {_f(g['procedural+noisy'])} | {_f(g['scan'])} | {_f(g['clean'])} | {det} |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals, "proposals_ood": proposals_ood,
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals, "proposals_ood": proposals_ood, "scan_views": scan_views,
           "multistart_speed": multistart_speed}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
