@@ -206,6 +206,12 @@ def match_view(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
     weighted normals) of the fitted partial to the full shape plus that of the fitted camera's view of
     the full shape to the fitted partial.
     """
+    return fit_views(Vp, Fp, Vf, Ff, config, seed, camera)[0]
+
+
+def fit_views(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
+              config: ViewConfig | None = None, seed: int = 0, camera: tuple | None = None) -> list[ViewMatch]:
+    """The ``keep`` continued fits of :func:`match_view` as :class:`ViewMatch` es, lowest score first."""
     from scipy.spatial import cKDTree
 
     from .operators import vertex_normals
@@ -254,8 +260,7 @@ def match_view(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
         _icp(P, NP, tree_f, Nf, fit, config.iterations, config.trim, w)
         regions.append(view_region(Vf, Ff, fit.R @ cam_p, areas_f))
         fit.score = score(fit, view_points(regions[-1]))
-    j = int(np.argmin([f.score for f in fits[: config.keep]]))
-    best, region = fits[j], regions[j]
-    camera = best.R @ cam_p
-    log.debug("single view %.3f, fit score %.4f, view %d", fraction, best.score, best.view)
-    return ViewMatch(best.R, best.t, camera, best.score, region, fraction)
+    out = sorted((ViewMatch(f.R, f.t, f.R @ cam_p, f.score, reg, fraction) for f, reg in zip(fits, regions)),
+                 key=lambda m: m.score)
+    log.debug("single view %.3f, fit score %.4f", fraction, out[0].score)
+    return out
