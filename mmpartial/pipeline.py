@@ -49,7 +49,7 @@ INITS = ("network", "multistart", "given")
 REFINES = ("dual", "lbo", "si", "zoomout", "off")
 SPECTRAL = ("dual", "lbo", "si")
 MASK_RULES = ("threshold", "expected_iou")
-VIEWS = ("off", "single")
+VIEWS = ("off", "single", "rigid")
 
 
 class PipelineError(ValueError):
@@ -73,7 +73,8 @@ class PipelineConfig:
     union: the final region is the refined one together with the initial mask (step 6);
     threshold: network probability of the ``threshold`` rule; max_area_ratio: largest accepted
     ``area(partial) / area(full)``; views: ``single``: a partial that one camera sees whole is
-    placed by the rigid view fit of :mod:`mmpartial.views` (step 2b), ``off``: never; view: its
+    placed by the rigid view fit of :mod:`mmpartial.views` (step 2b), ``rigid``: every partial is
+    (single views by their view, the others by their fitted image), ``off``: never; view: its
     :class:`mmpartial.views.ViewConfig` (None: the defaults); refinement: :class:`mmpartial.align.RefineConfig` (None: its
     defaults; ``mode`` is set from ``refine``); zoomout: :class:`mmpartial.fmaps.ZoomOutConfig`
     (None: its defaults with the basis sizes capped at the network's; explicit settings are used as
@@ -230,17 +231,23 @@ def _zoomout(partial, full, config, initializer, prepared=None):
         raise PipelineError(str(exc)) from exc
 
 
-def _single_view(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: dict):
-    """Step 2b: (the partial's single-view share, its :class:`mmpartial.views.ViewMatch` or None)."""
-    from .views import ViewConfig, match_view, single_view
+def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: dict):
+    """Step 2b: (the partial's single-view share, its :class:`mmpartial.views.ViewMatch` or None, the
+    region or None, whether it is a single view). ``single``: a single view's region is the fitted
+    camera's view, other partials get None; ``rigid``: other partials are fitted too and get the image
+    of the fitted partial."""
+    from .views import ViewConfig, fit_region, match_view, single_view
 
     t0 = time.perf_counter()
     vc = config.view if config.view is not None else ViewConfig()
     share, camera = single_view(partial_n.V, partial_n.F, vc)
-    found = match_view(partial_n.V, partial_n.F, full_n.V, full_n.F, vc, camera=(share, camera)) \
-        if share >= vc.detect_fraction else None
+    single = share >= vc.detect_fraction
+    found = region = None
+    if single or config.views == "rigid":
+        found = match_view(partial_n.V, partial_n.F, full_n.V, full_n.F, vc, camera=(share, camera))
+        region = found.region if single else fit_region(partial_n.V, partial_n.F, full_n, found, vc)
     seconds["views"] = time.perf_counter() - t0
-    return share, found
+    return share, found, region, single
 
 
 def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = None, initializer=None,
@@ -259,15 +266,16 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     partial_n, full_n, c = normalize_pair(partial, full)
     mass = lumped_mass(full.V, full.F)  # vertex areas; every use is a fraction, so any unit
     notes, seconds, share = [], {}, None
-    if config.views == "single":
-        share, found = _single_view(partial_n, full_n, config, seconds)
-        if found is not None:
-            notes.append(f"single-view partial ({share:.3f} of its area seen from one direction): "
-                         "the region is the full shape's view from the rigidly fitted camera")
+    if config.views != "off":
+        share, found, region, single = _view_step(partial_n, full_n, config, seconds)
+        if region is not None:
+            notes.append(f"single-view partial ({share:.3f} of its area seen from one direction): the region is "
+                         "the full shape's view from the rigidly fitted camera" if single else
+                         f"the region is the image of the rigidly fitted partial (single-view share {share:.3f})")
             log.info(notes[-1])
-            return PairResult(mask=found.region.copy(), init_mask=None, start=None, prob=None, quality=None,
+            return PairResult(mask=region.copy(), init_mask=None, start=None, prob=None, quality=None,
                               area_ratio=ratio, scale=c, refined=found, notes=notes, seconds=seconds,
-                              view_share=share, single_view=True)
+                              view_share=share, single_view=single)
     t0 = time.perf_counter()
     res, first, prepared = _initial(partial, full, config, initializer, init_mask, mass)
     seconds["init"] = time.perf_counter() - t0

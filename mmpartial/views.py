@@ -264,3 +264,20 @@ def fit_views(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
                  key=lambda m: m.score)
     log.debug("single view %.3f, fit score %.4f", fraction, out[0].score)
     return out
+
+
+def fit_region(Vp: np.ndarray, Fp: np.ndarray, full, match: ViewMatch, config: ViewConfig | None = None) -> np.ndarray:
+    """(n_full,) bool: the region of the fitted partial's image on ``full`` (a :class:`~mmpartial.mesh.Mesh`
+    in the partial's units): each partial vertex goes to the nearest full vertex by position and
+    weighted normal, and the ground-truth rule (:func:`mmpartial.data.groundtruth.region_from_image`)
+    makes the region of that image, as for the engine's and SHREC'16's ground truth."""
+    from scipy.spatial import cKDTree
+
+    from .data.groundtruth import region_from_image
+    from .operators import vertex_normals
+
+    config = config or ViewConfig()
+    w = config.normal_weight * float(np.sqrt(face_areas(full.V, full.F).sum()))
+    tree = cKDTree(_oriented(full.V, vertex_normals(full.V, full.F), w))
+    X = _oriented(Vp @ match.rotation.T + match.translation, vertex_normals(Vp, Fp) @ match.rotation.T, w)
+    return region_from_image(full, full.V[tree.query(X)[1]], Fp)

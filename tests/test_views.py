@@ -84,3 +84,14 @@ def test_pipeline_places_a_single_view_and_leaves_the_rest(blob):
     assert not r.single_view and r.view_share < 0.7 and np.array_equal(r.mask, given)
     with pytest.raises(PipelineError, match="views"):
         PipelineConfig(views="always")
+
+
+def test_pipeline_rigid_places_every_partial(blob):
+    from mmpartial.pipeline import PipelineConfig, localize_pair
+
+    config = PipelineConfig(init="given", refine="off", union=False, views="rigid",
+                            view=ViewConfig(n_views=20, n_angles=8))
+    holes = make_partial(blob, "holes", 1, PartialitySettings(noise=0.05))
+    r = localize_pair(holes.partial, blob, config, init_mask=np.zeros(blob.n_vertices, bool))
+    assert not r.single_view and "rigidly fitted partial" in r.notes[0]
+    assert iou(r.mask, holes.gt_full, lumped_mass(blob.V, blob.F)) > 0.8
