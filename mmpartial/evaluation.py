@@ -18,7 +18,9 @@ Settings (:class:`EvalSettings`, which holds the defaults; a YAML file such as `
 * ``union``: the final region is the refined one together with the initial mask
   (:class:`mmpartial.pipeline.PipelineConfig`);
 * ``views``: ``single`` places a single-view partial (a range scan) by the rigid view fit of
-  :mod:`mmpartial.views` before anything else (its records say ``single_view``), ``off``: never;
+  :mod:`mmpartial.views` before anything else, ``gated`` also a partial whose rigid fit is tight,
+  ``rigid`` every partial (:class:`mmpartial.pipeline.PipelineConfig`; records say ``views_region``),
+  ``off``: never;
 * ``mask_rule``: how the network's probability becomes the initial mask: ``threshold`` (``>=
   threshold``) or ``expected_iou`` (:func:`mmpartial.graph.expected_iou_cut`);
 * ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode;
@@ -460,7 +462,9 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
         tb = trivial_baselines(sample, mass=mass, seed=int(b.seed), n_draws=int(b.n_draws))
         rec["all_ones_iou"], rec["random_region_iou"] = tb["all_ones_iou"], tb["random_region_iou"]
     if r.view_share is not None:
-        rec["view_share"], rec["single_view"] = r.view_share, r.single_view
+        rec["view_share"], rec["single_view"], rec["views_region"] = r.view_share, r.single_view, r.views_region
+        if r.refined is not None and hasattr(r.refined, "score"):
+            rec["view_fit_score"] = r.refined.score
         rec["views_s"] = r.seconds["views"]
     rec["notes"] = r.notes
     rec["total_s"] = time.perf_counter() - t_all

@@ -368,8 +368,9 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
         cache: OperatorCache folder, "default" ($MMPARTIAL_CACHE or ~/.cache/mmpartial) or None.
         initializer: an :class:`mmpartial.inference.Initializer` to use instead of ``model``.
         mask_rule: "threshold" (``prob >= threshold``) or "expected_iou" (see :mod:`mmpartial.pipeline`);
-            union: the final region together with the initial mask; views: "single" (a partial one camera
-            sees whole is placed by the rigid view fit of :mod:`mmpartial.views`) or "off".
+            union: the final region together with the initial mask; views: "gated", "single", "rigid"
+            or "off" (the rigid view fit of :mod:`mmpartial.views`, see
+            :class:`mmpartial.pipeline.PipelineConfig`).
         init: "network" (the overlap network's mask, refined) or "multistart" (no network: the
             axiomatic multi-start refinement of :func:`mmpartial.multistart.multistart`).
         partial_scale: multiply the partial's coordinates by this factor right after reading (a
@@ -490,6 +491,7 @@ def _summary(command, partial, full, mass, r, config, initializer, partial_scale
         "init_operator_seconds": None if res is None else res.operator_seconds,
         "init_network_seconds": None if res is None else res.network_seconds,
         "views": config.views, "single_view": r.single_view, "view_share": r.view_share,
+        "views_region": r.views_region, "view_fit_score": None if r.views_region is None else r.refined.score,
         "pipeline_seconds": r.seconds, "warnings": caught,
     }
 

@@ -16,10 +16,12 @@
    (``prob >= config.threshold``, the accuracy-optimal rule) or ``expected_iou`` (the most probable
    vertices maximising the expected IoU, :func:`mmpartial.graph.expected_iou_cut`); ``given``: ``init_mask``;
    ``multistart``: none (the axiomatic search of :func:`mmpartial.multistart.multistart` is the refinement);
-   2b. **single view** (``config.views == "single"``): a partial that one camera sees (almost) whole
-   (:func:`mmpartial.views.single_view`) is fitted rigidly to the full shape by its camera views, and
-   the region is the full shape's view from the fitted camera (:func:`mmpartial.views.match_view`);
-   the steps below are skipped for it;
+   2b. **rigid views** (``config.views``): the partial is fitted rigidly to the full shape by its
+   camera views (:func:`mmpartial.views.match_view`). Where the fit is tight (``gated``, the default:
+   score <= ``view.rigid_score``) the region is the fitted partial's image
+   (:func:`mmpartial.views.fit_region`); else a partial that one camera sees (almost) whole
+   (:func:`mmpartial.views.single_view`) gets the full shape's view from the fitted camera; the steps
+   below are skipped for a pair placed here;
 4. **fallback**: an empty network mask before a spectral refinement becomes the highest-probability
    ``area_ratio`` of the full shape (:func:`mmpartial.graph.area_cut`), with a note;
 5. **refinement** (``config.refine``): ``dual`` / ``lbo`` / ``si`` (:func:`mmpartial.align.refine`,
@@ -49,7 +51,7 @@ INITS = ("network", "multistart", "given")
 REFINES = ("dual", "lbo", "si", "zoomout", "off")
 SPECTRAL = ("dual", "lbo", "si")
 MASK_RULES = ("threshold", "expected_iou")
-VIEWS = ("off", "single", "rigid")
+VIEWS = ("off", "single", "gated", "rigid")
 
 
 class PipelineError(ValueError):
@@ -62,8 +64,9 @@ class PipelineConfig:
 
     The defaults are the default pipeline of ``mmpartial localize``: network probability -> expected-IoU
     mask, ZoomOut on the network's features, union of the two; before them, a partial that one camera
-    sees whole is placed by the rigid view fit (``views: single``, chosen on the procedural and noisy
-    validation pairs, ``reports/eval/nested/scan_views.json``). Chosen on training-side validation
+    sees whole, or whose rigid fit is tight, is placed by the rigid view fit (``views: gated``, chosen on
+    the procedural and noisy validation pairs, ``reports/eval/nested/scan_views.json``, and fresh ones,
+    ``rigid_gate.json``). Chosen on training-side validation
     only (``reports/generalisation/mask_rules.json``, ``refine_choice.json``: leave-one-subject-out
     models on engine pairs of their training subjects and on procedural subjects); the spectral
     refinements (``dual`` / ``lbo`` / ``si``) and ``threshold`` stay available.
@@ -73,8 +76,10 @@ class PipelineConfig:
     union: the final region is the refined one together with the initial mask (step 6);
     threshold: network probability of the ``threshold`` rule; max_area_ratio: largest accepted
     ``area(partial) / area(full)``; views: ``single``: a partial that one camera sees whole is
-    placed by the rigid view fit of :mod:`mmpartial.views` (step 2b), ``rigid``: every partial is
-    (single views by their view, the others by their fitted image), ``off``: never; view: its
+    placed by the rigid view fit of :mod:`mmpartial.views` (step 2b); ``gated`` (the default): also
+    a partial whose rigid fit is tight (score <= ``view.rigid_score``) is placed, by its fitted image;
+    ``rigid``: every partial is (single views by their view, the others by their fitted image);
+    ``off``: never; view: its
     :class:`mmpartial.views.ViewConfig` (None: the defaults); refinement: :class:`mmpartial.align.RefineConfig` (None: its
     defaults; ``mode`` is set from ``refine``); zoomout: :class:`mmpartial.fmaps.ZoomOutConfig`
     (None: its defaults with the basis sizes capped at the network's; explicit settings are used as
@@ -87,7 +92,7 @@ class PipelineConfig:
     union: bool = True
     threshold: float = 0.5
     max_area_ratio: float = 1.1
-    views: str = "single"
+    views: str = "gated"
     view: object = None
     refinement: object = None
     zoomout: object = None
@@ -142,7 +147,8 @@ class PairResult:
     RefineResult or ZoomOutResult or :class:`mmpartial.views.ViewMatch` or None; notes: repairs made
     (fallback, empty ZoomOut) and the single-view step's decision; seconds: {"init", "refine"} wall
     times ({"views"} when that step ran); view_share: the partial's largest single-view share (None when
-    the step is off); single_view: the region is the view fit's.
+    the step is off); single_view: the region is the fitted camera's view; views_region: what the
+    step placed the pair by ("view", "rigid") or None.
     """
 
     mask: np.ndarray
@@ -158,6 +164,7 @@ class PairResult:
     seconds: dict = field(default_factory=dict)
     view_share: float | None = None
     single_view: bool = False
+    views_region: str | None = None
 
 
 def mesh_area(mesh: Mesh) -> float:
@@ -233,21 +240,26 @@ def _zoomout(partial, full, config, initializer, prepared=None):
 
 def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: dict):
     """Step 2b: (the partial's single-view share, its :class:`mmpartial.views.ViewMatch` or None, the
-    region or None, whether it is a single view). ``single``: a single view's region is the fitted
-    camera's view, other partials get None; ``rigid``: other partials are fitted too and get the image
-    of the fitted partial."""
+    region or None, what placed it: "view", "rigid" or None). ``single``: a single view gets the fitted
+    camera's view; ``gated``: a partial whose fit scores at most ``rigid_score`` gets the fitted
+    partial's image, else a single view its view; ``rigid``: every partial is placed, single views by
+    their view, the others by their image. None: the network's steps decide."""
     from .views import ViewConfig, fit_region, match_view, single_view
 
     t0 = time.perf_counter()
     vc = config.view if config.view is not None else ViewConfig()
     share, camera = single_view(partial_n.V, partial_n.F, vc)
     single = share >= vc.detect_fraction
-    found = region = None
-    if single or config.views == "rigid":
+    found = region = placed = None
+    if single or config.views in ("gated", "rigid"):
         found = match_view(partial_n.V, partial_n.F, full_n.V, full_n.F, vc, camera=(share, camera))
-        region = found.region if single else fit_region(partial_n.V, partial_n.F, full_n, found, vc)
+        tight = config.views == "gated" and found.score <= vc.rigid_score
+        if tight or (config.views == "rigid" and not single):
+            region, placed = fit_region(partial_n.V, partial_n.F, full_n, found, vc), "rigid"
+        elif single:
+            region, placed = found.region, "view"
     seconds["views"] = time.perf_counter() - t0
-    return share, found, region, single
+    return share, found, region, placed
 
 
 def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = None, initializer=None,
@@ -267,15 +279,16 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     mass = lumped_mass(full.V, full.F)  # vertex areas; every use is a fraction, so any unit
     notes, seconds, share = [], {}, None
     if config.views != "off":
-        share, found, region, single = _view_step(partial_n, full_n, config, seconds)
+        share, found, region, placed = _view_step(partial_n, full_n, config, seconds)
         if region is not None:
             notes.append(f"single-view partial ({share:.3f} of its area seen from one direction): the region is "
-                         "the full shape's view from the rigidly fitted camera" if single else
-                         f"the region is the image of the rigidly fitted partial (single-view share {share:.3f})")
+                         "the full shape's view from the rigidly fitted camera" if placed == "view" else
+                         f"the region is the image of the rigidly fitted partial (fit score {found.score:.4f}, "
+                         f"single-view share {share:.3f})")
             log.info(notes[-1])
             return PairResult(mask=region.copy(), init_mask=None, start=None, prob=None, quality=None,
                               area_ratio=ratio, scale=c, refined=found, notes=notes, seconds=seconds,
-                              view_share=share, single_view=single)
+                              view_share=share, single_view=placed == "view", views_region=placed)
     t0 = time.perf_counter()
     res, first, prepared = _initial(partial, full, config, initializer, init_mask, mass)
     seconds["init"] = time.perf_counter() - t0

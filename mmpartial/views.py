@@ -42,7 +42,10 @@ class ViewConfig:
     detect_fraction: smallest visible share of the partial's area, from its best direction, for the
         partial to count as a single view (0.85, chosen among 0, 0.85, 0.9, 0.95 and 0.98 on the
         procedural and noisy training-side validation pairs, ``experiments/scan_views.py``: it took 25
-        of their 26 scans, 13 of 26 mixtures and none of 52 cuts and holes); detect_directions: directions tried for it;
+        of their 26 scans, 13 of 26 mixtures and none of 52 cuts and holes); rigid_score: largest fit
+        score (:func:`match_view`, on a unit-area full shape) at which the pipeline's ``views: gated``
+        takes the fitted partial's image as the region (the median score of those 104 pairs, chosen
+        there and confirmed on 80 fresh ones, ``experiments/rigid_gate.py``); detect_directions: directions tried for it;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit; normal_weight: weight of the unit normals
         beside the positions in the nearest-point search, in units of sqrt(full area) (a point facing
@@ -51,6 +54,7 @@ class ViewConfig:
     """
 
     detect_fraction: float = 0.85
+    rigid_score: float = 0.0665
     detect_directions: int = 200
     n_views: int = 40
     n_angles: int = 12
@@ -64,6 +68,8 @@ class ViewConfig:
     def __post_init__(self):
         if not 0 < self.detect_fraction <= 1 or not 0 < self.trim <= 1:
             raise ViewError("detect_fraction and trim must be in (0, 1]")
+        if self.rigid_score < 0:
+            raise ViewError(f"rigid_score must be >= 0, got {self.rigid_score}")
         if self.normal_weight < 0:
             raise ViewError(f"normal_weight must be >= 0, got {self.normal_weight}")
         for k in ("detect_directions", "n_views", "n_angles", "n_points", "keep"):

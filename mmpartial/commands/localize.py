@@ -92,7 +92,9 @@ def register(sub) -> None:
                         f"{DEFAULT.mask_rule})")
     p.add_argument("--views", choices=VIEWS, default=DEFAULT.views,
                    help="single: a partial that one camera sees whole (a range scan) is placed by a rigid fit "
-                        f"of the full shape's camera views; off: never (default {DEFAULT.views})")
+                        "of the full shape's camera views; gated: also a partial whose rigid fit is tight, by "
+                        "its fitted image; rigid: every partial; off: never, the network decides "
+                        f"(default {DEFAULT.views})")
     p.add_argument("--union", action=argparse.BooleanOptionalAction, default=DEFAULT.union,
                    help=f"final region = refined region together with the initial mask (default {DEFAULT.union})")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
