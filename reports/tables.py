@@ -39,8 +39,10 @@ GEN_LABELS = {  # setting of reports/generalisation/summary.json -> README label
     "loso_v3_default": "third recipe, leave-one-subject-out, the default pipeline",
     "loso_v5_network": "fifth recipe (third, 12 epochs instead of 5), leave-one-subject-out, network alone",
     "loso_v5_default": "fifth recipe, leave-one-subject-out, the default pipeline before session 11",
-    "loso_v5_default_views": "fifth recipe, leave-one-subject-out, **the default pipeline** with the single-view "
+    "loso_v5_default_views": "fifth recipe, leave-one-subject-out, the default pipeline with the single-view "
                              "step (scans placed by a rigid fit of camera views; session 11)",
+    "loso_v5_default_gated": "fifth recipe, leave-one-subject-out, **the default pipeline** (session 11: the rigid "
+                             "fit's image where the fit is tight, a single view's view, else the network)",
     "axiomatic_proposals": "the axiomatic search, region proposals (`--init multistart`; no network, nothing trained)",
     "old_all_network": "previous default (`all.ckpt`, CUTS of all subjects), network alone",
     "shipped_network": "new default (all subjects' other draws and poses: not held out), network alone",
@@ -796,13 +798,39 @@ def scan_views() -> str:
     return "\n".join(rows)
 
 
+def rigid_gate() -> str:
+    """The rigid fit's image as the region: fresh validation (rigid_region.json, rigid_gate.json)."""
+    g, r = _load("reports/eval/nested/rigid_gate.json"), _load("reports/eval/nested/rigid_region.json")
+    kinds = ("cut", "holes", "scan", "mixed")
+    rows = [f"| region, fresh training-side validation | all ({g['all']['n']}) | new procedural subjects "
+            f"({g['per_set']['procedural2']['n']}) | real TOSCA poses ({g['per_set']['real']['n']}) | "
+            + " | ".join(kinds) + f" | clean nested cuts ({g['clean_cuts']['n']}) |",
+            "| --- |" + " --- |" * (4 + len(kinds))]
+
+    def line(label, key, clean):
+        cells = [g["all"][key], g["per_set"]["procedural2"][key], g["per_set"]["real"][key],
+                 *[g["per_kind"][k][key] for k in kinds]]
+        rows.append(f"| {label} | " + " | ".join(_f(c) for c in cells) + f" | {_f(clean)} |")
+
+    line("the pipeline with the single-view step (before the gate)", "current", g["clean_cuts"]["default"])
+    line("the rigid fit's image for every pair (rigid_region.py; not adopted: +0.02 < 0.03)", "rigid",
+         r["clean_cuts"]["rigid"])
+    line(f"**the gate** (the rigid image where the fit score <= {g['tau']:.4f}, else the above; adopted)", "gated",
+         g["clean_cuts"]["gated"])
+    line("all-ones mask (baseline)", "all_ones", None)
+    rows.append(f"| pairs the gate placed by the rigid image | {g['all']['taken']} | "
+                f"{g['per_set']['procedural2']['taken']} | {g['per_set']['real']['taken']} | "
+                + " | ".join(str(g["per_kind"][k]["taken"]) for k in kinds) + " | |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals, "proposals_ood": proposals_ood, "scan_views": scan_views,
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals, "proposals_ood": proposals_ood, "scan_views": scan_views, "rigid_gate": rigid_gate,
           "multistart_speed": multistart_speed}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 

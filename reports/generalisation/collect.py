@@ -80,6 +80,10 @@ COMPOSITES = {
     "loso_v5_default_views": ("views/{subject}/none-off", "loso_v5_default",
                               "leave-one-subject-out model, fifth recipe, the default pipeline with the single-view "
                               "step (session 11: scans placed by a rigid fit of camera views, no network)"),
+    "loso_v5_default_gated": ("views-gated/{subject}/none-off", "loso_v5_default",
+                              "leave-one-subject-out model, fifth recipe, the default pipeline since session 11 "
+                              "(views: gated: the rigid fit's image where the fit is tight, a single view's view, "
+                              "else the network)"),
 }
 BASELINES = ("all_ones_iou", "random_region_iou")
 LOSO_RECIPES = ("loso", "loso_v2", "loso_v3", "loso_v4", "loso_v5", "loso_v6", "loso_v7")  # their trainings: runs/<recipe>/train/<s>
@@ -119,20 +123,22 @@ def load_setting(runs: Path, pattern: str, meta: dict) -> list[dict]:
                          "precision": r.get("precision"), "recall": r.get("recall"),
                          "init_iou": r.get("init_iou"), "all_ones_iou": r.get("all_ones_iou"),
                          "random_region_iou": r.get("random_region_iou"), "total_s": r.get("total_s"),
-                         "model": r.get("model"), **({"single_view": r["single_view"]} if "single_view" in r else {})})
+                         "model": r.get("model"),
+                         **{k: r[k] for k in ("single_view", "views_region") if k in r}})
     return rows
 
 
 def composite(view_rows: list[dict], base_rows: list[dict]) -> list[dict]:
     """The base setting's rows, each replaced by the views run's row of the same pair where the
-    single-view step took that pair (its record says ``single_view``); every pair needs both."""
+    view step placed that pair (its record says ``views_region``, or ``single_view`` in the first
+    runs); every pair needs both."""
     views = {(r["subject"], r["name"]): r for r in view_rows}
     out = []
     for b in base_rows:
         v = views.get((b["subject"], b["name"]))
         if v is None:
             raise SystemExit(f"composite: no views record for {b['subject']}/{b['name']}; run views.sh first")
-        out.append(v if v.get("single_view") else {**b, "single_view": False})
+        out.append(v if v.get("views_region") or v.get("single_view") else {**b, "single_view": False})
     return out
 
 

@@ -1,14 +1,17 @@
 #!/usr/bin/env bash
-# The single-view step (mmpartial.views, chosen on training-side validation: experiments/scan_views.py) on
-# every subject's test set of the out-of-distribution protocol (runs/ood/<subject>, make_sets.py). No
-# network: a pair the step does not take keeps the all-ones mask here, and collect.py's composite setting
-# takes the default pipeline's committed record for it instead (what the pipeline does with views: single).
-#   bash reports/generalisation/views.sh [subject ...]   # resumable; then collect.py and tables.py
+# The rigid view step of the pipeline (mmpartial.views) on every subject's test set of the out-of-distribution
+# protocol (runs/ood/<subject>, make_sets.py): VIEWS=single (session 11's first step, chosen by
+# experiments/scan_views.py) or VIEWS=gated (the default since session 11, experiments/rigid_gate.py). No
+# network: a pair the step does not place keeps the all-ones mask here, and collect.py's composite settings
+# take the fifth recipe's committed default-pipeline record for it instead (what the pipeline does with it).
+#   VIEWS=single|gated bash reports/generalisation/views.sh [subject ...]   # resumable; then collect.py, tables.py
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
+VIEWS=${VIEWS:-single}
+out=views; [ "$VIEWS" = single ] || out="views-$VIEWS"
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 for s in ${@:-cat centaur david dog horse michael victoria wolf}; do
-  $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init none --refine off --views single \
-    --name "views_$s" --out "runs/eval/views/$s/none-off" --jobs "${JOBS:-1}" --progress false
+  $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init none --refine off --views "$VIEWS" \
+    --name "${out}_$s" --out "runs/eval/$out/$s/none-off" --jobs "${JOBS:-1}" --progress false
 done

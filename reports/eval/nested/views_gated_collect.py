@@ -1,0 +1,59 @@
+"""Collect the CUTS run of the default pipeline since session 11 (``views_gated.sh``).
+
+    python reports/eval/nested/views_gated_collect.py [--runs runs/eval/nested-gated/default-pipeline]
+
+Writes ``reports/eval/nested/views_gated_per_shape.jsonl`` (one line per shape: fold, IoU, what placed
+it, the trivial baselines, and the previous default pipeline's IoU of the same shape from
+``density_per_shape.jsonl``, setting ``default-pipeline-100``) and ``views_gated.json`` (means overall
+and per fold, shapes placed by the rigid image or a view). Without records under ``--runs`` the
+committed per-shape file is summarised again.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[2]
+LINES = HERE / "views_gated_per_shape.jsonl"
+SUMMARY = HERE / "views_gated.json"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--runs", default=str(REPO / "runs" / "eval" / "nested-gated" / "default-pipeline"))
+    a = p.parse_args(argv)
+    before = {r["shape"]: r["iou"] for r in map(json.loads, (HERE / "density_per_shape.jsonl").open())
+              if r["setting"] == "default-pipeline-100"}
+    files = sorted(Path(a.runs, "per_shape").glob("*.json"))
+    if files:
+        rows = []
+        for f in files:
+            r = json.loads(f.read_text())
+            rows.append({"shape": r["name"], "fold": r["fold"], "iou": r["iou"], "views_region": r.get("views_region"),
+                         "view_fit_score": r.get("view_fit_score"), "before": before[r["name"]],
+                         "all_ones_iou": r["all_ones_iou"], "random_region_iou": r["random_region_iou"],
+                         "total_s": r["total_s"], "model": r["model"]})
+        LINES.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    rows = [json.loads(line) for line in LINES.open()]
+
+    def means(rs):
+        return {"n": len(rs), **{k: float(np.mean([r[k] for r in rs])) for k in
+                                 ("iou", "before", "all_ones_iou", "random_region_iou")}}
+
+    out = {"command": "bash reports/eval/nested/views_gated.sh && python reports/eval/nested/views_gated_collect.py",
+           "all": means(rows), "per_fold": {str(k): means([r for r in rows if r["fold"] == k]) for k in (0, 1, 2)},
+           "placed": {k: sum(r["views_region"] == k for r in rows) for k in ("rigid", "view")},
+           "placed_rigid": means([r for r in rows if r["views_region"] == "rigid"]) if any(
+               r["views_region"] == "rigid" for r in rows) else None,
+           "median_s": float(np.median([r["total_s"] for r in rows]))}
+    SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
