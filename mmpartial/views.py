@@ -37,20 +37,24 @@ class ViewError(ValueError):
 
 @dataclass(frozen=True)
 class ViewConfig:
-    """Settings of :func:`single_view` and :func:`match_view` (unknown keys refused by :meth:`from_dict`).
+    """Settings of :func:`single_view`, :func:`match_view` and the pipeline's view step (unknown keys
+    refused by :meth:`from_dict`).
 
     detect_fraction: smallest visible share of the partial's area, from its best direction, for the
         partial to count as a single view (0.85, chosen among 0, 0.85, 0.9, 0.95 and 0.98 on the
         procedural and noisy training-side validation pairs, ``experiments/scan_views.py``: it took 25
-        of their 26 scans, 13 of 26 mixtures and none of 52 cuts and holes); rigid_score: largest fit
-        score (:func:`match_view`, on a unit-area full shape) at which the pipeline's ``views: gated``
-        takes the fitted partial's image as the region (the median score of those 104 pairs, chosen
-        there and confirmed on 80 fresh ones, ``experiments/rigid_gate.py``); detect_directions: directions tried for it;
+        of their 26 scans, 13 of 26 mixtures and none of 52 cuts and holes);
+    rigid_score: largest fit score (:func:`match_view`, unit-area full shape) at which the pipeline's
+        ``views: gated`` takes the fitted partial's image as the region (the median score of those 104
+        pairs, chosen there and confirmed on 80 fresh ones, ``experiments/rigid_gate.py``);
+    detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
-    n_points: partial and view points sampled for the fit; normal_weight: weight of the unit normals
-        beside the positions in the nearest-point search, in units of sqrt(full area) (a point facing
-        the other way is a far point); trim: share of the nearest pairs each ICP step and the score keep; screen_iterations: ICP steps for every hypothesis; keep: hypotheses
-        continued; iterations: ICP steps for those.
+    n_points: partial and view points sampled for the fit;
+    normal_weight: weight of the unit normals beside the positions in the nearest-point search, in
+        units of sqrt(full area) (a point facing the other way is a far point);
+    trim: share of the nearest pairs each ICP step and the score keep;
+    screen_iterations: ICP steps for every hypothesis; keep: hypotheses continued; iterations: ICP
+        steps for those.
     """
 
     detect_fraction: float = 0.85
