@@ -244,7 +244,7 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
     camera's view; ``gated``: a partial whose fit scores at most ``rigid_score`` gets the fitted
     partial's image, else a single view its view; ``rigid``: every partial is placed, single views by
     their view, the others by their image. None: the network's steps decide."""
-    from .views import ViewConfig, fit_region, match_view, single_view
+    from .views import ViewConfig, ViewError, fit_region, match_view, single_view
 
     t0 = time.perf_counter()
     vc = config.view if config.view is not None else ViewConfig()
@@ -252,7 +252,10 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
     single = share >= vc.detect_fraction
     found = region = placed = None
     if single or config.views in ("gated", "rigid"):
-        found = match_view(partial_n.V, partial_n.F, full_n.V, full_n.F, vc, camera=(share, camera))
+        try:
+            found = match_view(partial_n.V, partial_n.F, full_n.V, full_n.F, vc, camera=(share, camera))
+        except ViewError as exc:
+            raise PipelineError(f"{full_n.path or full_n.name}: {exc}") from exc
         tight = config.views == "gated" and found.score <= vc.rigid_score
         if tight or (config.views == "rigid" and not single):
             region, placed = fit_region(partial_n.V, partial_n.F, full_n, found, vc), "rigid"
