@@ -240,27 +240,32 @@ def _zoomout(partial, full, config, initializer, prepared=None):
 
 def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: dict):
     """Step 2b: (the partial's single-view share, its :class:`mmpartial.views.ViewMatch` or None, the
-    region or None, what placed it: "view", "rigid" or None). ``single``: a single view gets the fitted
+    region or None, what placed it: "view", "rigid" or None); the fit runs on decimated copies of
+    meshes above ``view.max_*_vertices``, the region on ``full_n``. ``single``: a single view gets the fitted
     camera's view; ``gated``: a partial whose fit scores at most ``rigid_score`` gets the fitted
     partial's image, else a single view its view; ``rigid``: every partial is placed, single views by
     their view, the others by their image. None: the network's steps decide."""
-    from .views import ViewConfig, ViewError, fit_region, match_view, single_view
+    from .decimate import decimate
+    from .views import ViewConfig, ViewError, fit_region, match_view, single_view, view_region
 
     t0 = time.perf_counter()
     vc = config.view if config.view is not None else ViewConfig()
-    share, camera = single_view(partial_n.V, partial_n.F, vc)
+    p_w, f_w = (decimate(m, n_vertices=n).coarse for m, n in ((partial_n, vc.max_partial_vertices),
+                                                               (full_n, vc.max_full_vertices)))
+    share, camera = single_view(p_w.V, p_w.F, vc)
     single = share >= vc.detect_fraction
     found = region = placed = None
     if single or config.views in ("gated", "rigid"):
         try:
-            found = match_view(partial_n.V, partial_n.F, full_n.V, full_n.F, vc, camera=(share, camera))
+            found = match_view(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=(share, camera))
         except ViewError as exc:
             raise PipelineError(f"{full_n.path or full_n.name}: {exc}") from exc
         tight = config.views == "gated" and found.score <= vc.rigid_score
         if tight or (config.views == "rigid" and not single):
             region, placed = fit_region(partial_n.V, partial_n.F, full_n, found, vc), "rigid"
         elif single:
-            region, placed = found.region, "view"
+            same = f_w is full_n
+            region, placed = found.region if same else view_region(full_n.V, full_n.F, found.camera), "view"
     seconds["views"] = time.perf_counter() - t0
     return share, found, region, placed
 

@@ -47,6 +47,9 @@ class ViewConfig:
     rigid_score: largest fit score (:func:`match_view`, unit-area full shape) at which the pipeline's
         ``views: gated`` takes the fitted partial's image as the region (the median score of those 104
         pairs, chosen there and confirmed on 80 fresh ones, ``experiments/rigid_gate.py``);
+    max_partial_vertices, max_full_vertices: the pipeline's step fits quadric-decimated copies of
+        larger meshes (the sizes the validation pairs had, so the score means what it meant there) and
+        makes the region on the original full shape;
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
@@ -59,6 +62,8 @@ class ViewConfig:
 
     detect_fraction: float = 0.85
     rigid_score: float = 0.0665
+    max_partial_vertices: int = 3000
+    max_full_vertices: int = 6000
     detect_directions: int = 200
     n_views: int = 40
     n_angles: int = 12
@@ -76,7 +81,8 @@ class ViewConfig:
             raise ViewError(f"rigid_score must be >= 0, got {self.rigid_score}")
         if self.normal_weight < 0:
             raise ViewError(f"normal_weight must be >= 0, got {self.normal_weight}")
-        for k in ("detect_directions", "n_views", "n_angles", "n_points", "keep"):
+        for k in ("detect_directions", "n_views", "n_angles", "n_points", "keep", "max_partial_vertices",
+                  "max_full_vertices"):
             if getattr(self, k) < 1:
                 raise ViewError(f"{k} must be >= 1, got {getattr(self, k)}")
         if self.screen_iterations < 0 or self.iterations < 0:

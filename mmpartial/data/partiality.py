@@ -221,9 +221,11 @@ def scan_faces(V, F, rng, settings: PartialitySettings, areas, direction=None) -
     pix = 0.7 * edge / distance                                      # pixel size in image units
     iu = np.floor((P @ x) / depth / pix).astype(np.int64)
     iv = np.floor((P @ y) / depth / pix).astype(np.int64)
-    _, inv = np.unique(np.stack([iu.ravel(), iv.ravel()], 1), axis=0, return_inverse=True)
-    inv = inv.ravel()
-    buf = np.full(inv.max() + 1, np.inf)
+    iu, iv = iu.ravel() - iu.min(), iv.ravel() - iv.min()
+    pixel = iu * (int(iv.max()) + 1) + iv                             # one integer per pixel
+    side = (int(iu.max()) + 1) * (int(iv.max()) + 1)
+    inv = pixel if side <= 1 << 24 else np.unique(pixel, return_inverse=True)[1].ravel()
+    buf = np.full(int(inv.max()) + 1, np.inf)
     np.minimum.at(buf, inv, depth.ravel())
     N = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
     N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
