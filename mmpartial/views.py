@@ -48,8 +48,9 @@ class ViewConfig:
         ``views: gated`` takes the fitted partial's image as the region (the median score of those 104
         pairs, chosen there and confirmed on 80 fresh ones, ``experiments/rigid_gate.py``);
     max_partial_vertices, max_full_vertices: the pipeline's step fits quadric-decimated copies of
-        larger meshes (the sizes the validation pairs had, so the score means what it meant there) and
-        makes the region on the original full shape;
+        larger meshes and makes the region on the original full shape (above every validation pair's
+        sizes, at most 2942 and 6005, so that none of them is decimated and the score means what it
+        meant there);
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
@@ -62,8 +63,8 @@ class ViewConfig:
 
     detect_fraction: float = 0.85
     rigid_score: float = 0.0665
-    max_partial_vertices: int = 3000
-    max_full_vertices: int = 6000
+    max_partial_vertices: int = 4000
+    max_full_vertices: int = 8000
     detect_directions: int = 200
     n_views: int = 40
     n_angles: int = 12
