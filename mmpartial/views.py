@@ -48,9 +48,10 @@ class ViewConfig:
         ``views: gated`` takes the fitted partial's image as the region (the median score of those 104
         pairs, chosen there and confirmed on 80 fresh ones, ``experiments/rigid_gate.py``);
     max_partial_vertices, max_full_vertices: the pipeline's step fits quadric-decimated copies of
-        larger meshes and makes the region on the original full shape (above every validation pair's
-        sizes, at most 2942 and 6005, so that none of them is decimated and the score means what it
-        meant there);
+        larger meshes and makes the region on the original full shape (above the sizes of the pairs
+        tau was chosen and confirmed on, at most 3000 and 6005 vertices, so that the score means what it
+        meant there; the clean nested cuts' full shapes, up to 10 000, were fitted undecimated in
+        those experiments);
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
