@@ -110,7 +110,8 @@ def synthetic() -> str:
             f"| random region (baseline) | {_f(first['random_region_iou'])} |"]
     for name, label in (("network", "network alone"), ("zoomout", "network features + ZoomOut"),
                         ("dual", "network + dual refinement (the previous default pipeline)"),
-                        ("default", "**the default pipeline** (expected-IoU mask ∪ ZoomOut)")):
+                        ("default", "the default pipeline before session 11 (expected-IoU mask ∪ ZoomOut)"),
+                        ("gated", "**the default pipeline** (session 11: the rigid view step first, then the above)")):
         if name in s:
             rows.append(f"| {label} | {_f(s[name]['mean']['iou'])} |")
     return "\n".join(rows)
