@@ -463,8 +463,8 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
         rec["all_ones_iou"], rec["random_region_iou"] = tb["all_ones_iou"], tb["random_region_iou"]
     if r.view_share is not None:
         rec["view_share"], rec["single_view"], rec["views_region"] = r.view_share, r.single_view, r.views_region
-        if r.refined is not None and hasattr(r.refined, "score"):
-            rec["view_fit_score"] = r.refined.score
+        if r.view_fit_score is not None:
+            rec["view_fit_score"] = r.view_fit_score
         rec["views_s"] = r.seconds["views"]
     rec["notes"] = r.notes
     rec["total_s"] = time.perf_counter() - t_all

@@ -491,7 +491,7 @@ def _summary(command, partial, full, mass, r, config, initializer, partial_scale
         "init_operator_seconds": None if res is None else res.operator_seconds,
         "init_network_seconds": None if res is None else res.network_seconds,
         "views": config.views, "single_view": r.single_view, "view_share": r.view_share,
-        "views_region": r.views_region, "view_fit_score": None if r.views_region is None else r.refined.score,
+        "views_region": r.views_region, "view_fit_score": r.view_fit_score,
         "pipeline_seconds": r.seconds, "warnings": caught,
     }
 

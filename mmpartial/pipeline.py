@@ -148,7 +148,8 @@ class PairResult:
     (fallback, empty ZoomOut) and the single-view step's decision; seconds: {"init", "refine"} wall
     times ({"views"} when that step ran); view_share: the partial's largest single-view share (None when
     the step is off); single_view: the region is the fitted camera's view; views_region: what the
-    step placed the pair by ("view", "rigid") or None.
+    step placed the pair by ("view", "rigid") or None; view_fit_score: the rigid fit's score when the
+    fit ran (None when it did not).
     """
 
     mask: np.ndarray
@@ -165,6 +166,7 @@ class PairResult:
     view_share: float | None = None
     single_view: bool = False
     views_region: str | None = None
+    view_fit_score: float | None = None
 
 
 def mesh_area(mesh: Mesh) -> float:
@@ -285,9 +287,10 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     ratio = area_ratio(partial, full, config.max_area_ratio)
     partial_n, full_n, c = normalize_pair(partial, full)
     mass = lumped_mass(full.V, full.F)  # vertex areas; every use is a fraction, so any unit
-    notes, seconds, share = [], {}, None
+    notes, seconds, share, fit_score = [], {}, None, None
     if config.views != "off":
         share, found, region, placed = _view_step(partial_n, full_n, config, seconds)
+        fit_score = None if found is None else found.score
         if region is not None:
             notes.append(f"single-view partial ({share:.3f} of its area seen from one direction): the region is "
                          "the full shape's view from the rigidly fitted camera" if placed == "view" else
@@ -296,7 +299,8 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
             log.info(notes[-1])
             return PairResult(mask=region.copy(), init_mask=None, start=None, prob=None, quality=None,
                               area_ratio=ratio, scale=c, refined=found, notes=notes, seconds=seconds,
-                              view_share=share, single_view=placed == "view", views_region=placed)
+                              view_share=share, single_view=placed == "view", views_region=placed,
+                              view_fit_score=fit_score)
     t0 = time.perf_counter()
     res, first, prepared = _initial(partial, full, config, initializer, init_mask, mass)
     seconds["init"] = time.perf_counter() - t0
@@ -330,4 +334,4 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
         mask = np.asarray(mask, bool) | start
     return PairResult(mask=np.asarray(mask, bool), init_mask=first, start=start, prob=prob, quality=quality,
                       area_ratio=ratio, scale=c, init=res, refined=refined, notes=notes, seconds=seconds,
-                      view_share=share)
+                      view_share=share, view_fit_score=fit_score)
