@@ -825,13 +825,28 @@ def rigid_gate() -> str:
     return "\n".join(rows)
 
 
+def cuts_gated() -> str:
+    """CUTS with the default pipeline since session 11 (reports/eval/nested/views_gated.json)."""
+    d = _load("reports/eval/nested/views_gated.json")
+    rows = ["| CUTS, nested checkpoints (120 shapes) | mean IoU | fold 0 | fold 1 | fold 2 |", "| --- | --- | --- | --- | --- |"]
+    for key, label in (("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)"),
+                       ("before", "the default pipeline before session 11 (expected-IoU mask ∪ ZoomOut)"),
+                       ("iou", "**the default pipeline** (session 11: the rigid view step first)")):
+        rows.append(f"| {label} | {_f(d['all'][key])} | " + " | ".join(_f(d["per_fold"][f][key]) for f in "012") + " |")
+    pr = d["placed_rigid"]
+    rows.append(f"| the {pr['n']} shapes placed by the rigid image: before / now / all-ones | "
+                f"{_f(pr['before'])} / {_f(pr['iou'])} / {_f(pr['all_ones_iou'])} | | | |")
+    rows.append(f"| shapes placed by a single view's view | {d['placed']['view']} | | | |")
+    return "\n".join(rows)
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals, "proposals_ood": proposals_ood, "scan_views": scan_views, "rigid_gate": rigid_gate,
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals, "proposals_ood": proposals_ood, "scan_views": scan_views, "rigid_gate": rigid_gate, "cuts_gated": cuts_gated,
           "multistart_speed": multistart_speed}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
