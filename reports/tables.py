@@ -840,13 +840,26 @@ def cuts_gated() -> str:
     return "\n".join(rows)
 
 
+def views_speed() -> str:
+    """The view step timed beside the network's path (bench/results/views.json)."""
+    d = _load("bench/results/views.json")
+    m = d["median"]
+    return "\n".join([
+        f"| `{d['command']}` ({len(d['shapes'])} CUTS pairs, medians) | seconds | baseline, same run | ratio |",
+        "| --- | --- | --- | --- |",
+        f"| the view step (share, fit, region) | {m['view_step_s']:.2f} | the network path (shipped model, "
+        f"expected-IoU mask ∪ ZoomOut) {m['network_path_s']:.2f} | {d['ratio_view_step_over_network_path']:.1f} |",
+        f"| one depth-buffer render of the full shape | {m['scan_faces_s']:.3f} | before session 11 "
+        f"(np.unique over pixel rows) {m['scan_faces_rows_s']:.3f} | {1 / d['ratio_scan_faces_rows_over_new']:.2f} |"])
+
+
 TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
           "multistart_selection": multistart_selection, "onnx": onnx,
           "spectral_calibration": spectral_calibration, "train_subnormal": train_subnormal,
-          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals, "proposals_ood": proposals_ood, "scan_views": scan_views, "rigid_gate": rigid_gate, "cuts_gated": cuts_gated,
+          "dual_after_zoomout": dual_after_zoomout, "multistart_coverage": multistart_coverage, "si_noise": si_noise, "multistart_boundary": multistart_boundary, "refine_mode_noise": refine_mode_noise, "area_weight": area_weight, "dual_acceptance": dual_acceptance, "dual_area_cut": dual_area_cut, "tta_resolution": tta_resolution, "dual_from_truth": dual_from_truth, "dual_after_default": dual_after_default, "multistart_network_choice": multistart_network_choice, "descriptor_robustness": descriptor_robustness, "proposals": proposals, "proposals_ood": proposals_ood, "scan_views": scan_views, "rigid_gate": rigid_gate, "cuts_gated": cuts_gated, "views_speed": views_speed,
           "multistart_speed": multistart_speed}
 _BLOCK = re.compile(r"(<!-- table:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /table:(?P=name) -->)", re.S)
 
