@@ -34,32 +34,18 @@ N_VIEWS = 40
 KEYS = ("best_usual", "best_view", "cheapest_usual", "cheapest_with_views", "all_ones")
 
 
-def fibonacci_sphere(n: int) -> np.ndarray:
-    """(n, 3) unit vectors spread evenly over the sphere."""
-    i = np.arange(n) + 0.5
-    z = 1 - 2 * i / n
-    phi = np.pi * (1 + 5 ** 0.5) * i
-    r = np.sqrt(1 - z * z)
-    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
-
-
 def view_regions(mesh, n_views: int):
     """[(name, (n,) bool)]: the vertices of ``mesh``'s faces seen from ``n_views`` directions, each cut to
-    its largest edge-connected piece."""
-    from mmpartial.data.partiality import PartialitySettings, scan_faces
-    from mmpartial.graph import adjacency, components
+    its largest edge-connected piece (:func:`mmpartial.views.view_region`)."""
     from mmpartial.operators import face_areas
+    from mmpartial.views import fibonacci_sphere, view_region
 
     areas = face_areas(mesh.V, mesh.F)
-    A = adjacency(mesh.F, mesh.n_vertices)
     out = []
     for j, d in enumerate(fibonacci_sphere(n_views)):
-        seen = scan_faces(mesh.V, mesh.F, None, PartialitySettings(), areas, direction=d)
-        m = np.zeros(mesh.n_vertices, bool)
-        m[mesh.F[seen].ravel()] = True
+        m = view_region(mesh.V, mesh.F, d, areas)
         if m.any():
-            labels = components(A, m)
-            out.append((f"view{j}", labels == np.bincount(labels[m]).argmax()))
+            out.append((f"view{j}", m))
     return out
 
 
