@@ -219,7 +219,7 @@ def density() -> str:
             "| --- | --- | --- | --- | --- | --- |"]
     for name, label in (("network-alone", "network alone"), ("learned-zoomout", "network features + ZoomOut"),
                         ("learned-dual", "network + dual refinement"),
-                        ("default-pipeline", "the default pipeline (expected-IoU mask ∪ ZoomOut)")):
+                        ("default-pipeline", "the default pipeline before session 11 (expected-IoU mask ∪ ZoomOut; not re-run with the view step)")):
         v = s.get(name, {})
         if not v:
             continue
