@@ -5,7 +5,9 @@
 Writes ``reports/eval/nested/views_gated_per_shape.jsonl`` (one line per shape: fold, IoU, what placed
 it, the trivial baselines, and the previous default pipeline's IoU of the same shape from
 ``density_per_shape.jsonl``, setting ``default-pipeline-100``) and ``views_gated.json`` (means overall
-and per fold, shapes placed by the rigid image or a view). Without records under ``--runs`` the
+and per fold, shapes placed by the rigid image or a view); with the 10 % run (``--runs`` + ``-0.1``,
+``DECIMATE=0.1 views_gated.sh``) also ``views_gated_10_per_shape.jsonl`` and the drop from 100 % on
+the same shapes (paper Fig. 8; the density acceptance of issue 13). Without records under ``--runs`` the
 committed per-shape file is summarised again.
 """
 from __future__ import annotations
@@ -19,15 +21,23 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[2]
 LINES = HERE / "views_gated_per_shape.jsonl"
+LINES10 = HERE / "views_gated_10_per_shape.jsonl"
 SUMMARY = HERE / "views_gated.json"
+
+
+def base_name(shape: str) -> str:
+    """The CUTS shape a decimated record is of (eval.py names them ``<shape>_dec<p>``)."""
+    head, _, tail = shape.rpartition("_dec")
+    return head if head and tail.isdigit() else shape
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--runs", default=str(REPO / "runs" / "eval" / "nested-gated" / "default-pipeline"))
     a = p.parse_args(argv)
-    before = {r["shape"]: r["iou"] for r in map(json.loads, (HERE / "density_per_shape.jsonl").open())
-              if r["setting"] == "default-pipeline-100"}
+    density = [json.loads(line) for line in (HERE / "density_per_shape.jsonl").open()]
+    before = {r["shape"]: r["iou"] for r in density if r["setting"] == "default-pipeline-100"}
+    before10 = {base_name(r["shape"]): r["iou"] for r in density if r["setting"] == "default-pipeline-10"}
     files = sorted(Path(a.runs, "per_shape").glob("*.json"))
     if files:
         rows = []
@@ -38,7 +48,18 @@ def main(argv=None) -> int:
                          "all_ones_iou": r["all_ones_iou"], "random_region_iou": r["random_region_iou"],
                          "total_s": r["total_s"], "model": r["model"]})
         LINES.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    files10 = sorted(Path(a.runs + "-0.1", "per_shape").glob("*.json"))
+    if files10:
+        rows10 = []
+        for f in files10:
+            r = json.loads(f.read_text())
+            shape = base_name(r["name"])
+            rows10.append({"shape": shape, "fold": r["fold"], "iou": r["iou"], "views_region": r.get("views_region"),
+                           "before": before10[shape], "all_ones_iou": r["all_ones_iou"],
+                           "random_region_iou": r["random_region_iou"], "total_s": r["total_s"], "model": r["model"]})
+        LINES10.write_text("".join(json.dumps(r) + "\n" for r in rows10))
     rows = [json.loads(line) for line in LINES.open()]
+    rows10 = [json.loads(line) for line in LINES10.open()] if LINES10.is_file() else []
 
     def means(rs):
         return {"n": len(rs), **{k: float(np.mean([r[k] for r in rs])) for k in
@@ -50,6 +71,13 @@ def main(argv=None) -> int:
            "placed_rigid": means([r for r in rows if r["views_region"] == "rigid"]) if any(
                r["views_region"] == "rigid" for r in rows) else None,
            "median_s": float(np.median([r["total_s"] for r in rows]))}
+    if rows10:
+        full = {r["shape"]: r["iou"] for r in rows}
+        out["ten_percent"] = {**means(rows10), "placed": {k: sum(r["views_region"] == k for r in rows10)
+                                                          for k in ("rigid", "view")},
+                              "drop_from_100_same_shapes": float(np.mean([full[r["shape"]] - r["iou"] for r in rows10])),
+                              "before_drop_from_100_same_shapes": float(np.mean([before[r["shape"]] - r["before"]
+                                                                                 for r in rows10]))}
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     print(json.dumps(out, indent=1))
     return 0
