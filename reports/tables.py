@@ -837,6 +837,12 @@ def cuts_gated() -> str:
     rows.append(f"| the {pr['n']} shapes placed by the rigid image: before / now / all-ones | "
                 f"{_f(pr['before'])} / {_f(pr['iou'])} / {_f(pr['all_ones_iou'])} | | | |")
     rows.append(f"| shapes placed by a single view's view | {d['placed']['view']} | | | |")
+    t = d.get("ten_percent")
+    if t:
+        rows.append(f"| full shapes at 10 % of their vertices (paper Fig. 8): the default pipeline now / before "
+                    f"session 11 | {_f(t['iou'])} / {_f(t['before'])} | | | |")
+        rows.append(f"| 10 % minus 100 %, same shapes: now / before | {-t['drop_from_100_same_shapes']:+.3f} / "
+                    f"{-t['before_drop_from_100_same_shapes']:+.3f} | | | |")
     return "\n".join(rows)
 
 
