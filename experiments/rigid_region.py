@@ -14,8 +14,8 @@ the fit), all with the test sets' partiality (400-3000 vertices, noise 0.1 edge)
 
 Per pair: the current default pipeline (``current``: the shipped model, expected-IoU mask ∪ ZoomOut,
 with the single-view step), the same with ``views: off`` (``no_views``), the rigid fit
-(:func:`mmpartial.views.match_view`) and its map's region (``rigid``; each partial vertex to the
-nearest full vertex of the fitted partial by position and normal, then
+(:func:`mmpartial.views.match_view`) and its map's region (``rigid``, :func:`mmpartial.views.fit_region`:
+each partial vertex to the nearest full vertex of the fitted partial by position and normal, then
 :func:`mmpartial.data.groundtruth.region_from_image`), the fitted camera's view (``view``), the
 single-view share, and the all-ones and random-region baselines.
 
@@ -65,26 +65,12 @@ def fresh_pairs(which: str):
     return engine_pairs(real, 4, SEED, settings=st, null_share=0.0)
 
 
-def rigid_region(p_n, f_n, fit, normal_weight: float):
-    """(n_full,) bool: the ground-truth rule on the image of the fitted partial's nearest full vertices."""
-    from scipy.spatial import cKDTree
-
-    from mmpartial.data.groundtruth import region_from_image
-    from mmpartial.operators import vertex_normals
-
-    tree = cKDTree(np.hstack([f_n.V, normal_weight * vertex_normals(f_n.V, f_n.F)]))
-    Xp = np.hstack([p_n.V @ fit.rotation.T + fit.translation,
-                    normal_weight * vertex_normals(p_n.V, p_n.F) @ fit.rotation.T])
-    corr = tree.query(Xp)[1]
-    return region_from_image(f_n, f_n.V[corr], p_n.F)
-
-
 def run(which: str, spec: str) -> None:
     from mmpartial.inference import SHIPPED_DIR, make_initializer
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import PipelineConfig, localize_pair, normalize_pair
     from mmpartial.scores import iou, trivial_baselines
-    from mmpartial.views import ViewConfig, match_view
+    from mmpartial.views import fit_region, match_view
 
     net = make_initializer(SHIPPED_DIR / "default.ckpt")
     finished = done(LINES, "set", "name")
@@ -98,7 +84,7 @@ def run(which: str, spec: str) -> None:
                                                                  initializer=net)
             p_n, f_n, _ = normalize_pair(s.partial, s.full)
             fit = match_view(p_n.V, p_n.F, f_n.V, f_n.F)
-            rigid = rigid_region(p_n, f_n, fit, ViewConfig().normal_weight)
+            rigid = fit_region(p_n.V, p_n.F, f_n, fit)
             tb = trivial_baselines(s, mass=mass, seed=0, n_draws=5)
             row = {"set": which, "name": s.name, "kind": s.meta["kind"], "share": fit.fraction,
                    "current": iou(cur.mask, s.gt_full, mass), "no_views": iou(off.mask, s.gt_full, mass),

@@ -83,8 +83,22 @@ class Decimation:
         return self.to_fine.transfer_mask(mask_fine)
 
 
+def simplify(mesh: Mesh, n_vertices: int) -> Mesh:
+    """The quadric-decimated mesh alone (no maps): ``mesh`` itself when it has at most ``n_vertices``."""
+    n, target = mesh.n_vertices, int(n_vertices)
+    if target >= n:
+        return mesh
+    if target < 4:
+        raise ValueError(f"cannot decimate to {target} vertices")
+    import fast_simplification
+
+    Vd, Fd = fast_simplification.simplify(mesh.V, mesh.F, target_reduction=1.0 - target / n)
+    return Mesh.from_arrays(Vd, Fd, name=f"{mesh.name}_dec{target}", quiet=True)
+
+
 def decimate(mesh: Mesh, n_vertices: int | None = None, fraction: float | None = None) -> Decimation:
-    """Quadric-decimate ``mesh`` to about ``n_vertices`` (or ``fraction`` of its vertices).
+    """Quadric-decimate ``mesh`` to about ``n_vertices`` (or ``fraction`` of its vertices), with the
+    maps between the two (:func:`simplify` makes the mesh).
 
     Returns the original mesh unchanged (identity maps) when the target is not smaller.
     """
@@ -97,12 +111,7 @@ def decimate(mesh: Mesh, n_vertices: int | None = None, fraction: float | None =
             faces=_any_face_of(mesh), weights=_corner_weights(mesh), distance=np.zeros(n), target_F=mesh.F
         )
         return Decimation(coarse=mesh, to_coarse=ident, to_fine=ident)
-    if target < 4:
-        raise ValueError(f"cannot decimate to {target} vertices")
-    import fast_simplification
-
-    Vd, Fd = fast_simplification.simplify(mesh.V, mesh.F, target_reduction=1.0 - target / n)
-    coarse = Mesh.from_arrays(Vd, Fd, name=f"{mesh.name}_dec{target}", quiet=True)
+    coarse = simplify(mesh, target)
     return Decimation(
         coarse=coarse,
         to_coarse=project(mesh.V, coarse.V, coarse.F),

@@ -164,9 +164,13 @@ class PairResult:
     notes: list = field(default_factory=list)
     seconds: dict = field(default_factory=dict)
     view_share: float | None = None
-    single_view: bool = False
     views_region: str | None = None
     view_fit_score: float | None = None
+
+    @property
+    def single_view(self) -> bool:
+        """The region is a single view's fitted camera view."""
+        return self.views_region == "view"
 
 
 def mesh_area(mesh: Mesh) -> float:
@@ -247,13 +251,12 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
     camera's view; ``gated``: a partial whose fit scores at most ``rigid_score`` gets the fitted
     partial's image, else a single view its view; ``rigid``: every partial is placed, single views by
     their view, the others by their image. None: the network's steps decide."""
-    from .decimate import decimate
+    from .decimate import simplify
     from .views import ViewConfig, ViewError, fit_region, match_view, single_view, view_region
 
     t0 = time.perf_counter()
     vc = config.view if config.view is not None else ViewConfig()
-    p_w, f_w = (decimate(m, n_vertices=n).coarse for m, n in ((partial_n, vc.max_partial_vertices),
-                                                               (full_n, vc.max_full_vertices)))
+    p_w, f_w = simplify(partial_n, vc.max_partial_vertices), simplify(full_n, vc.max_full_vertices)
     share, camera = single_view(p_w.V, p_w.F, vc)
     single = share >= vc.detect_fraction
     found = region = placed = None
@@ -266,8 +269,8 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
         if tight or (config.views == "rigid" and not single):
             region, placed = fit_region(partial_n.V, partial_n.F, full_n, found, vc), "rigid"
         elif single:
-            same = f_w is full_n
-            region, placed = found.region if same else view_region(full_n.V, full_n.F, found.camera), "view"
+            region = found.region if f_w is full_n else view_region(full_n.V, full_n.F, found.camera)
+            placed = "view"
     seconds["views"] = time.perf_counter() - t0
     return share, found, region, placed
 
@@ -299,8 +302,7 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
             log.info(notes[-1])
             return PairResult(mask=region.copy(), init_mask=None, start=None, prob=None, quality=None,
                               area_ratio=ratio, scale=c, refined=found, notes=notes, seconds=seconds,
-                              view_share=share, single_view=placed == "view", views_region=placed,
-                              view_fit_score=fit_score)
+                              view_share=share, views_region=placed, view_fit_score=fit_score)
     t0 = time.perf_counter()
     res, first, prepared = _initial(partial, full, config, initializer, init_mask, mass)
     seconds["init"] = time.perf_counter() - t0

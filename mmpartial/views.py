@@ -51,7 +51,9 @@ class ViewConfig:
         larger meshes and makes the region on the original full shape (above the sizes of the pairs
         tau was chosen and confirmed on, at most 3000 and 6005 vertices, so that the score means what it
         meant there; the clean nested cuts' full shapes, up to 10 000, were fitted undecimated in
-        those experiments);
+        those experiments). A speed setting: added after the step took 30-50 s on CUTS pairs (10 000
+        / 5000 vertices; a test set, whose first 3 undecimated results were discarded, not used); its
+        values were fixed by the validation sizes, not by any score;
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
@@ -152,9 +154,11 @@ def _rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.eye(3) + K + K @ K / (1 + c)
 
 
-def _spin(axis: np.ndarray, angle: float) -> np.ndarray:
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+def _spin(rotvec: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation about ``rotvec`` (3,) by its length (radians; scipy's Rodrigues formula)."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_rotvec(rotvec).as_matrix()
 
 
 def _sample(n_total: int, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -190,8 +194,7 @@ def _icp(P: np.ndarray, NP: np.ndarray, tree, Nf: np.ndarray, fit: _Fit, steps: 
         J = np.hstack([np.cross(x, n), n])
         r = np.einsum("ij,ij->i", x - q, n)
         delta = np.linalg.lstsq(J, -r, rcond=None)[0]
-        angle = float(np.linalg.norm(delta[:3]))
-        dR = _spin(delta[:3] / angle, angle) if angle > 1e-12 else np.eye(3)
+        dR = _spin(delta[:3])
         fit.R, fit.t = dR @ fit.R, dR @ fit.t + delta[3:]
     return fit
 
@@ -265,7 +268,7 @@ def fit_views(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
             continue
         R0 = _rotation_onto(cam_p, d)
         for a in np.arange(config.n_angles) * 2 * np.pi / config.n_angles:
-            R = _spin(d, a) @ R0
+            R = _spin(a * d) @ R0
             fit = _Fit(R, views[i][:, :3].mean(axis=0) - R @ cp, i)
             fit = _icp(P, NP, tree_f, Nf, fit, config.screen_iterations, config.trim, w)
             fit.score = score(fit, views[i])
