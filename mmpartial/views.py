@@ -166,41 +166,45 @@ def _sample(n_total: int, n: int, rng: np.random.Generator) -> np.ndarray:
     return np.arange(n_total) if n_total <= n else np.sort(rng.choice(n_total, n, replace=False))
 
 
-@dataclass
-class _Fit:
-    R: np.ndarray
-    t: np.ndarray
-    view: int
-    score: float = np.inf
-
-
 def _oriented(X: np.ndarray, N: np.ndarray, w: float) -> np.ndarray:
-    """(k, 6) points with their normals, weighted by ``w``, for the nearest-point searches."""
-    return np.hstack([X, w * N])
+    """(..., 6) points with their normals, weighted by ``w``, for the nearest-point searches."""
+    return np.concatenate([X, w * N], axis=-1)
 
 
-def _icp(P: np.ndarray, NP: np.ndarray, tree, Nf: np.ndarray, fit: _Fit, steps: int, trim: float, w: float) -> _Fit:
+def _moved(P: np.ndarray, R: np.ndarray, t: np.ndarray | None = None) -> np.ndarray:
+    """(B, k, 3): points ``P`` (k, 3) under the B rotations ``R`` (B, 3, 3) and translations ``t`` (B, 3)."""
+    X = P @ R.transpose(0, 2, 1)
+    return X if t is None else X + t[:, None, :]
+
+
+def _icp(P: np.ndarray, NP: np.ndarray, tree, Nf: np.ndarray, R: np.ndarray, t: np.ndarray, steps: int,
+         trim: float, w: float) -> tuple[np.ndarray, np.ndarray]:
     """Trimmed point-to-plane ICP of points ``P`` (k, 3) with normals ``NP`` onto the tree of the full
-    shape's oriented points (:func:`_oriented`) with normals ``Nf``; updates ``fit`` in place.
+    shape's oriented points (:func:`_oriented`) with normals ``Nf``, for B hypotheses at once:
+    rotations ``R`` (B, 3, 3) and translations ``t`` (B, 3) in, the fitted ones out.
 
     Each step linearises the rotation (Chen and Medioni 1991): ``min sum ((x_i - q_i) . n_i + (x_i x n_i)
-    . omega + n_i . t)^2`` over the kept pairs, then ``R <- exp(omega) R``."""
+    . omega + n_i . t)^2`` over each hypothesis' kept pairs (its ``trim`` share of nearest ones), the
+    minimum-norm solution of the 6 x 6 normal equations, then ``R <- exp(omega) R``."""
     Q = tree.data[:, :3]
+    B, k = R.shape[0], P.shape[0]
     for _ in range(steps):
-        X = P @ fit.R.T + fit.t
-        d, j = tree.query(_oriented(X, NP @ fit.R.T, w))
-        keep = d <= np.quantile(d, trim)
-        x, q, n = X[keep], Q[j[keep]], Nf[j[keep]]
-        J = np.hstack([np.cross(x, n), n])
-        r = np.einsum("ij,ij->i", x - q, n)
-        delta = np.linalg.lstsq(J, -r, rcond=None)[0]
-        dR = _spin(delta[:3])
-        fit.R, fit.t = dR @ fit.R, dR @ fit.t + delta[3:]
-    return fit
+        X = _moved(P, R, t)
+        d, j = tree.query(_oriented(X, _moved(NP, R), w).reshape(B * k, 6), workers=-1)
+        d, j = d.reshape(B, k), j.reshape(B, k)
+        keep = (d <= np.quantile(d, trim, axis=1, keepdims=True))[..., None]
+        n = Nf[j]
+        J = np.concatenate([np.cross(X, n), n], axis=-1) * keep                # (B, k, 6)
+        r = np.einsum("bki,bki->bk", X - Q[j], n)[..., None] * keep            # (B, k, 1)
+        delta = -np.linalg.pinv(J.transpose(0, 2, 1) @ J, hermitian=True) @ (J.transpose(0, 2, 1) @ r)
+        dR = _spin(delta[:, :3, 0])
+        R, t = dR @ R, np.einsum("bij,bj->bi", dR, t) + delta[:, 3:, 0]
+    return R, t
 
 
-def _trimmed(d: np.ndarray, trim: float) -> float:
-    return float(np.sort(d)[: max(1, int(np.ceil(trim * d.size)))].mean())
+def _trimmed(d: np.ndarray, trim: float) -> np.ndarray:
+    """Mean of the ``trim`` share of smallest values along the last axis of ``d``."""
+    return np.sort(d, axis=-1)[..., : max(1, int(np.ceil(trim * d.shape[-1])))].mean(axis=-1)
 
 
 @dataclass(frozen=True)
@@ -256,33 +260,34 @@ def fit_views(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
 
     views = [view_points(view_region(Vf, Ff, d, areas_f)) for d in dirs]
 
-    def score(fit: _Fit, seen: np.ndarray) -> float:
-        X = _oriented(P @ fit.R.T + fit.t, NP @ fit.R.T, w)
-        there = _trimmed(tree_f.query(X)[0], config.trim)
-        back = _trimmed(cKDTree(X).query(seen)[0], config.trim) if len(seen) else np.inf
-        return there + back
+    def score(R: np.ndarray, t: np.ndarray, seen: list) -> np.ndarray:
+        """(B,) trimmed distances of the moved partial to the full shape plus those of each
+        hypothesis' view points ``seen[b]`` to the moved partial."""
+        X = _oriented(_moved(P, R, t), _moved(NP, R), w)
+        there = _trimmed(tree_f.query(X.reshape(-1, 6), workers=-1)[0].reshape(X.shape[:2]), config.trim)
+        back = [_trimmed(cKDTree(x).query(s)[0], config.trim) if len(s) else np.inf for x, s in zip(X, seen)]
+        return there + np.asarray(back)
 
-    fits = []
+    spins = np.arange(config.n_angles) * 2 * np.pi / config.n_angles
+    R, t, seen = [], [], []   # every hypothesis, direction by direction, spin by spin
     for i, d in enumerate(dirs):
         if not len(views[i]):
             continue
         R0 = _rotation_onto(cam_p, d)
-        for a in np.arange(config.n_angles) * 2 * np.pi / config.n_angles:
-            R = _spin(a * d) @ R0
-            fit = _Fit(R, views[i][:, :3].mean(axis=0) - R @ cp, i)
-            fit = _icp(P, NP, tree_f, Nf, fit, config.screen_iterations, config.trim, w)
-            fit.score = score(fit, views[i])
-            fits.append(fit)
-    if not fits:
+        for a in spins:
+            R.append(_spin(a * d) @ R0)
+            t.append(views[i][:, :3].mean(axis=0) - R[-1] @ cp)
+            seen.append(views[i])
+    if not R:
         raise ViewError("the full shape shows no face from any camera direction")
-    fits.sort(key=lambda f: f.score)
-    regions = []
-    for fit in fits[: config.keep]:   # continued, then scored against the view from the fitted camera
-        _icp(P, NP, tree_f, Nf, fit, config.iterations, config.trim, w)
-        regions.append(view_region(Vf, Ff, fit.R @ cam_p, areas_f))
-        fit.score = score(fit, view_points(regions[-1]))
-    out = sorted((ViewMatch(f.R, f.t, f.R @ cam_p, f.score, reg, fraction) for f, reg in zip(fits, regions)),
-                 key=lambda m: m.score)
+    R, t = _icp(P, NP, tree_f, Nf, np.array(R), np.array(t), config.screen_iterations, config.trim, w)
+    best = np.argsort(score(R, t, seen), kind="stable")[: config.keep]
+    # the best are continued, then scored against the view from the fitted camera
+    R, t = _icp(P, NP, tree_f, Nf, R[best], t[best], config.iterations, config.trim, w)
+    regions = [view_region(Vf, Ff, r @ cam_p, areas_f) for r in R]
+    final = score(R, t, [view_points(reg) for reg in regions])
+    out = [ViewMatch(R[b], t[b], R[b] @ cam_p, float(final[b]), regions[b], fraction)
+           for b in np.argsort(final, kind="stable")]
     log.debug("single view %.3f, fit score %.4f", fraction, out[0].score)
     return out
 

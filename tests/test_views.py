@@ -7,8 +7,8 @@ from mmpartial.mesh import Mesh
 from mmpartial.operators import lumped_mass
 from mmpartial.primitives import icosphere
 from mmpartial.scores import iou
-from mmpartial.views import (ViewConfig, ViewError, _rotation_onto, fibonacci_sphere, match_view, single_view,
-                             view_region)
+from mmpartial.views import (ViewConfig, ViewError, _icp, _oriented, _rotation_onto, _spin, fibonacci_sphere, match_view,
+                             single_view, view_region)
 
 
 @pytest.fixture(scope="module")
@@ -95,3 +95,24 @@ def test_pipeline_rigid_places_every_partial(blob):
     r = localize_pair(holes.partial, blob, config, init_mask=np.zeros(blob.n_vertices, bool))
     assert not r.single_view and "rigidly fitted partial" in r.notes[0]
     assert iou(r.mask, holes.gt_full, lumped_mass(blob.V, blob.F)) > 0.8
+
+
+def test_icp_of_a_batch_is_each_hypothesis_alone(blob):
+    """The ICP runs all hypotheses at once; each must come out as if fitted alone, and an exactly
+    placed copy must stay where it is."""
+    from scipy.spatial import cKDTree
+
+    from mmpartial.operators import vertex_normals
+
+    N = vertex_normals(blob.V, blob.F)
+    tree = cKDTree(_oriented(blob.V, N, 0.3))
+    P, NP = blob.V[::7], N[::7]
+    R = np.stack([np.eye(3), _spin(np.array([0.2, -0.1, 0.3])), _spin(np.array([0.0, 0.5, 0.0]))])
+    t = np.array([[0, 0, 0], [0.05, 0.0, -0.02], [0.1, 0.1, 0.0]])
+    Rb, tb = _icp(P, NP, tree, N, R, t, 5, 0.8, 0.3)
+    for b in range(3):
+        Ra, ta = _icp(P, NP, tree, N, R[b:b + 1], t[b:b + 1], 5, 0.8, 0.3)
+        assert np.allclose(Ra[0], Rb[b], atol=1e-12) and np.allclose(ta[0], tb[b], atol=1e-12)
+    assert np.allclose(Rb[0], np.eye(3), atol=1e-9) and np.allclose(tb[0], 0, atol=1e-9)
+    assert np.allclose(Rb[1] @ Rb[1].T, np.eye(3), atol=1e-9)
+    assert np.linalg.norm(P @ Rb[1].T + tb[1] - P, axis=1).max() < 0.05   # a small motion is undone
