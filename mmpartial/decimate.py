@@ -96,6 +96,20 @@ def simplify(mesh: Mesh, n_vertices: int) -> Mesh:
     return Mesh.from_arrays(Vd, Fd, name=f"{mesh.name}_dec{target}", quiet=True)
 
 
+def densify(mesh: Mesh, n_vertices: int) -> Mesh:
+    """The same surface with at least ``n_vertices`` vertices: midpoint subdivision (each level splits
+    every triangle in four at its edge midpoints, trimesh's ``remesh.subdivide``) until there are
+    enough; ``mesh`` itself when it has them already. The vertices of ``mesh`` keep their indices."""
+    if mesh.n_vertices >= int(n_vertices):
+        return mesh
+    import trimesh
+
+    V, F = mesh.V, mesh.F
+    while V.shape[0] < int(n_vertices):
+        V, F = trimesh.remesh.subdivide(V, F)
+    return Mesh.from_arrays(V, F, name=f"{mesh.name}_sub{V.shape[0]}", quiet=True)
+
+
 def decimate(mesh: Mesh, n_vertices: int | None = None, fraction: float | None = None) -> Decimation:
     """Quadric-decimate ``mesh`` to about ``n_vertices`` (or ``fraction`` of its vertices), with the
     maps between the two (:func:`simplify` makes the mesh).

@@ -246,17 +246,16 @@ def _zoomout(partial, full, config, initializer, prepared=None):
 
 def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: dict):
     """Step 2b: (the partial's single-view share, its :class:`mmpartial.views.ViewMatch` or None, the
-    region or None, what placed it: "view", "rigid" or None); the fit runs on decimated copies of
-    meshes above ``view.max_*_vertices``, the region on ``full_n``. ``single``: a single view gets the fitted
+    region or None, what placed it: "view", "rigid" or None); the fit runs on
+    :func:`mmpartial.views.working_copies`, the region is made on ``full_n``. ``single``: a single view gets the fitted
     camera's view; ``gated``: a partial whose fit scores at most ``rigid_score`` gets the fitted
     partial's image, else a single view its view; ``rigid``: every partial is placed, single views by
     their view, the others by their image. None: the network's steps decide."""
-    from .decimate import simplify
-    from .views import ViewConfig, ViewError, fit_region, match_view, single_view, view_region
+    from .views import ViewConfig, ViewError, fit_region, match_view, single_view, view_region, working_copies
 
     t0 = time.perf_counter()
     vc = config.view if config.view is not None else ViewConfig()
-    p_w, f_w = simplify(partial_n, vc.max_partial_vertices), simplify(full_n, vc.max_full_vertices)
+    p_w, f_w = working_copies(partial_n, full_n, vc)
     share, camera = single_view(p_w.V, p_w.F, vc)
     single = share >= vc.detect_fraction
     found = region = placed = None

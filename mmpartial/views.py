@@ -54,6 +54,13 @@ class ViewConfig:
         those experiments). A speed setting: added after the step took 30-50 s on CUTS pairs (10 000
         / 5000 vertices; a test set, whose first 3 undecimated results were discarded, not used); its
         values were fixed by the validation sizes, not by any score;
+    min_partial_vertices, min_full_vertices: meshes with fewer vertices are fitted on midpoint-
+        subdivided copies (the same surface, :func:`mmpartial.decimate.densify`), so that the fit's
+        nearest-vertex distances measure the surfaces, not their sampling (0: never). 400 (the fit's
+        sample size) and 2000, fixed before ``experiments/view_density.py`` adopted them on the 104
+        pairs tau was chosen on, both shapes at 10 % of their vertices: the gate's decision agreed with
+        full resolution on 89 pairs (54 without), no pair placed that full resolution does not place,
+        and no pair at full resolution is below them (``view_density.json``);
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
@@ -68,6 +75,8 @@ class ViewConfig:
     rigid_score: float = 0.0665
     max_partial_vertices: int = 4000
     max_full_vertices: int = 8000
+    min_partial_vertices: int = 400
+    min_full_vertices: int = 2000
     detect_directions: int = 200
     n_views: int = 40
     n_angles: int = 12
@@ -89,6 +98,9 @@ class ViewConfig:
                   "max_full_vertices"):
             if getattr(self, k) < 1:
                 raise ViewError(f"{k} must be >= 1, got {getattr(self, k)}")
+        for lo, hi in (("min_partial_vertices", "max_partial_vertices"), ("min_full_vertices", "max_full_vertices")):
+            if not 0 <= getattr(self, lo) <= getattr(self, hi):
+                raise ViewError(f"{lo} must be in [0, {hi}], got {getattr(self, lo)}")
         if self.screen_iterations < 0 or self.iterations < 0:
             raise ViewError("screen_iterations and iterations must be >= 0")
 
@@ -100,6 +112,16 @@ class ViewConfig:
         if unknown:
             raise ViewError(f"unknown view settings {unknown}; known: {sorted(known)}")
         return cls(**d)
+
+
+def working_copies(partial, full, config: ViewConfig | None = None):
+    """(partial, full) :class:`~mmpartial.mesh.Mesh` es the fit runs on: quadric-decimated above
+    ``max_*_vertices``, midpoint-subdivided below ``min_*_vertices``, else the meshes themselves."""
+    from .decimate import densify, simplify
+
+    config = config or ViewConfig()
+    return (densify(simplify(partial, config.max_partial_vertices), config.min_partial_vertices),
+            densify(simplify(full, config.max_full_vertices), config.min_full_vertices))
 
 
 def fibonacci_sphere(n: int) -> np.ndarray:

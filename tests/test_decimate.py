@@ -65,3 +65,29 @@ def test_no_decimation_is_identity():
     assert np.array_equal(dec.mask_to_coarse(mask), mask) and np.array_equal(dec.mask_to_fine(mask), mask)
     with pytest.raises(ValueError, match="exactly one"):
         decimate(mesh)
+
+
+def test_densify_keeps_the_surface_and_the_vertices():
+    from mmpartial.decimate import densify, project
+
+    V, F = torus(24, 12)
+    mesh = Mesh.from_arrays(V, F, name="torus", quiet=True)
+    dense = densify(mesh, 1000)
+    assert dense.n_vertices >= 1000 and dense.n_faces == 4 * mesh.n_faces   # one level: 288 -> 1152
+    assert np.array_equal(dense.V[: mesh.n_vertices], mesh.V)
+    assert lumped_mass(dense.V, dense.F).sum() == pytest.approx(lumped_mass(V, F).sum(), rel=1e-12)
+    assert np.abs(project(dense.V, V, F).distance).max() < 1e-12         # every new vertex lies on the surface
+    assert densify(mesh, mesh.n_vertices) is mesh
+
+
+def test_view_working_copies_decimate_and_densify():
+    from mmpartial.views import ViewConfig, ViewError, working_copies
+
+    V, F = torus(24, 12)
+    small = Mesh.from_arrays(V, F, name="torus", quiet=True)
+    p, f = working_copies(small, small, ViewConfig(min_partial_vertices=500, min_full_vertices=100))
+    assert p.n_vertices >= 500 and f is small
+    p, f = working_copies(small, small, ViewConfig(max_partial_vertices=150, max_full_vertices=8000))
+    assert p.n_vertices <= 160 and f is small
+    with pytest.raises(ViewError, match="min_full_vertices"):
+        ViewConfig(min_full_vertices=9000)
