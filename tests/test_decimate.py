@@ -87,7 +87,7 @@ def test_view_working_copies_decimate_and_densify():
     small = Mesh.from_arrays(V, F, name="torus", quiet=True)
     p, f = working_copies(small, small, ViewConfig(min_partial_vertices=500, min_full_vertices=100))
     assert p.n_vertices >= 500 and f is small
-    p, f = working_copies(small, small, ViewConfig(max_partial_vertices=150, min_partial_vertices=0))
+    p, f = working_copies(small, small, ViewConfig(max_partial_vertices=150, min_partial_vertices=0, min_full_vertices=0))
     assert p.n_vertices <= 160 and f is small
     with pytest.raises(ViewError, match="min_full_vertices"):
         ViewConfig(min_full_vertices=9000)
