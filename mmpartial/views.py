@@ -200,14 +200,16 @@ def _moved(P: np.ndarray, R: np.ndarray, t: np.ndarray | None = None) -> np.ndar
 
 
 def _icp(P: np.ndarray, NP: np.ndarray, tree, Nf: np.ndarray, R: np.ndarray, t: np.ndarray, steps: int,
-         trim: float, w: float) -> tuple[np.ndarray, np.ndarray]:
+         trim: float, w: float, damping: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Trimmed point-to-plane ICP of points ``P`` (k, 3) with normals ``NP`` onto the tree of the full
     shape's oriented points (:func:`_oriented`) with normals ``Nf``, for B hypotheses at once:
     rotations ``R`` (B, 3, 3) and translations ``t`` (B, 3) in, the fitted ones out.
 
     Each step linearises the rotation (Chen and Medioni 1991): ``min sum ((x_i - q_i) . n_i + (x_i x n_i)
     . omega + n_i . t)^2`` over each hypothesis' kept pairs (its ``trim`` share of nearest ones), the
-    minimum-norm solution of the 6 x 6 normal equations, then ``R <- exp(omega) R``."""
+    minimum-norm solution of the 6 x 6 normal equations, then ``R <- exp(omega) R``. ``damping`` > 0
+    adds ``damping * trace / 6`` to their diagonal (Levenberg-Marquardt): smaller steps, less sliding
+    of a small patch along a smooth surface."""
     Q = tree.data[:, :3]
     B, k = R.shape[0], P.shape[0]
     for _ in range(steps):
@@ -218,7 +220,10 @@ def _icp(P: np.ndarray, NP: np.ndarray, tree, Nf: np.ndarray, R: np.ndarray, t: 
         n = Nf[j]
         J = np.concatenate([np.cross(X, n), n], axis=-1) * keep                # (B, k, 6)
         r = np.einsum("bki,bki->bk", X - Q[j], n)[..., None] * keep            # (B, k, 1)
-        delta = -np.linalg.pinv(J.transpose(0, 2, 1) @ J, hermitian=True) @ (J.transpose(0, 2, 1) @ r)
+        A = J.transpose(0, 2, 1) @ J
+        if damping > 0:
+            A = A + damping * np.trace(A, axis1=1, axis2=2)[:, None, None] / 6 * np.eye(6)
+        delta = -np.linalg.pinv(A, hermitian=True) @ (J.transpose(0, 2, 1) @ r)
         dR = _spin(delta[:, :3, 0])
         R, t = dR @ R, np.einsum("bij,bj->bi", dR, t) + delta[:, 3:, 0]
     return R, t
@@ -242,6 +247,10 @@ class ViewMatch:
     score: float
     region: np.ndarray
     fraction: float
+
+    def move(self, V: np.ndarray, N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Partial points ``V`` (k, 3) and normals ``N`` (k, 3) in the full shape's frame."""
+        return V @ self.rotation.T + self.translation, N @ self.rotation.T
 
 
 def match_view(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
@@ -314,11 +323,13 @@ def fit_views(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
     return out
 
 
-def fit_region(Vp: np.ndarray, Fp: np.ndarray, full, match: ViewMatch, config: ViewConfig | None = None) -> np.ndarray:
+def fit_region(Vp: np.ndarray, Fp: np.ndarray, full, match, config: ViewConfig | None = None) -> np.ndarray:
     """(n_full,) bool: the region of the fitted partial's image on ``full`` (a :class:`~mmpartial.mesh.Mesh`
-    in the partial's units): each partial vertex goes to the nearest full vertex by position and
-    weighted normal, and the ground-truth rule (:func:`mmpartial.data.groundtruth.region_from_image`)
-    makes the region of that image, as for the engine's and SHREC'16's ground truth."""
+    in the partial's units): each partial vertex, moved by ``match`` (a :class:`ViewMatch` or anything
+    with its ``move``, e.g. :class:`mmpartial.articulate.Articulation`), goes to the nearest full vertex
+    by position and weighted normal, and the ground-truth rule
+    (:func:`mmpartial.data.groundtruth.region_from_image`) makes the region of that image, as for the
+    engine's and SHREC'16's ground truth."""
     from scipy.spatial import cKDTree
 
     from .data.groundtruth import region_from_image
@@ -327,5 +338,5 @@ def fit_region(Vp: np.ndarray, Fp: np.ndarray, full, match: ViewMatch, config: V
     config = config or ViewConfig()
     w = config.normal_weight * float(np.sqrt(face_areas(full.V, full.F).sum()))
     tree = cKDTree(_oriented(full.V, vertex_normals(full.V, full.F), w))
-    X = _oriented(Vp @ match.rotation.T + match.translation, vertex_normals(Vp, Fp) @ match.rotation.T, w)
+    X = _oriented(*match.move(Vp, vertex_normals(Vp, Fp)), w)
     return region_from_image(full, full.V[tree.query(X)[1]], Fp)
