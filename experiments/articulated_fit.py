@@ -134,7 +134,8 @@ def summary() -> dict:
     out = {"command": "python experiments/articulated_fit.py run --set procedural3|real; ... summary",
            "n": len(rows), "choosing_half": {"n": len(choose), "candidates": on_choose,
                                              **{k: _mean(r[k] for r in choose) for k in keys}},
-           "chosen": best, "confirming_half": conf, "confirming_per_set": per_set,
+           "chosen": best, "tau_articulated": None if best == "G1" else taus[list(cands).index(best) - 1],
+           "confirming_half": conf, "confirming_per_set": per_set,
            "all_pairs": block(rows),
            "per_kind_all_pairs": {k: block([r for r in rows if r["kind"] == k]) for k in ("cut", "holes", "scan", "mixed")},
            "placed_by_chosen": int(sum(r["placed"] == "rigid" if best == "G1" else

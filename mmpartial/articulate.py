@@ -28,12 +28,14 @@ from .views import ViewConfig, ViewMatch, _icp, _oriented, _sample
 class Articulation:
     """Per-patch rigid motions: ``seeds`` (K, 3) patch seeds in partial coordinates, ``rotations``
     (K, 3, 3), ``translations`` (K, 3); ``labels`` (n,) the patch of each vertex of the partial it was
-    fitted on."""
+    fitted on; ``score`` its :func:`moved_score` and ``rigid_score`` the rigid fit's, when known."""
 
     seeds: np.ndarray
     rotations: np.ndarray
     translations: np.ndarray
     labels: np.ndarray
+    score: float = float("nan")
+    rigid_score: float = float("nan")
 
     def patch_of(self, V: np.ndarray) -> np.ndarray:
         """(k,) the patch of each point ``V`` (k, 3): its nearest seed."""

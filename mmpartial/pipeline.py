@@ -144,12 +144,13 @@ class PairResult:
     network probability or None; quality (n_full,) in [0, 1]: ``1 - u`` of the refined potential,
     else the network probability (None without either); area_ratio: area(partial)/area(full);
     scale: the normalisation factor c; init: the network's InitResult or None; refined: the
-    RefineResult or ZoomOutResult or :class:`mmpartial.views.ViewMatch` or None; notes: repairs made
+    RefineResult or ZoomOutResult or :class:`mmpartial.views.ViewMatch` or
+    :class:`mmpartial.articulate.Articulation` or None; notes: repairs made
     (fallback, empty ZoomOut) and the single-view step's decision; seconds: {"init", "refine"} wall
     times ({"views"} when that step ran); view_share: the partial's largest single-view share (None when
     the step is off); single_view: the region is the fitted camera's view; views_region: what the
-    step placed the pair by ("view", "rigid") or None; view_fit_score: the rigid fit's score when the
-    fit ran (None when it did not).
+    step placed the pair by ("view", "rigid", "articulated") or None; view_fit_score: the rigid fit's
+    score when the fit ran (None when it did not).
     """
 
     mask: np.ndarray
@@ -265,13 +266,28 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
         except ViewError as exc:
             raise PipelineError(f"{full_n.path or full_n.name}: {exc}") from exc
         tight = config.views == "gated" and found.score <= vc.rigid_score
-        if tight or (config.views == "rigid" and not single):
+        art = _articulated(p_w, f_w, found, vc) if config.views == "gated" else None
+        if art is not None:
+            region, placed, found = fit_region(partial_n.V, partial_n.F, full_n, art, vc), "articulated", art
+        elif tight or (config.views == "rigid" and not single):
             region, placed = fit_region(partial_n.V, partial_n.F, full_n, found, vc), "rigid"
         elif single:
             region = found.region if f_w is full_n else view_region(full_n.V, full_n.F, found.camera)
             placed = "view"
     seconds["views"] = time.perf_counter() - t0
     return share, found, region, placed
+
+
+def _articulated(p_w: Mesh, f_w: Mesh, found, vc):
+    """The piecewise-rigid refinement of the rigid fit ``found`` on the working copies, with its score
+    as ``.score``, when it scores at most ``vc.articulated_score``; else None."""
+    from .articulate import articulate, moved_score
+
+    if vc.articulated_score is None:
+        return None
+    art = articulate(p_w.V, p_w.F, f_w.V, f_w.F, found, levels=vc.articulate_levels, config=vc)
+    score = moved_score(p_w.V, p_w.F, f_w.V, f_w.F, art, found.region, vc)
+    return dataclasses.replace(art, score=score, rigid_score=found.score) if score <= vc.articulated_score else None
 
 
 def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = None, initializer=None,
@@ -292,12 +308,12 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     notes, seconds, share, fit_score = [], {}, None, None
     if config.views != "off":
         share, found, region, placed = _view_step(partial_n, full_n, config, seconds)
-        fit_score = None if found is None else found.score
+        fit_score = None if found is None else getattr(found, "rigid_score", found.score)
         if region is not None:
             notes.append(f"single-view partial ({share:.3f} of its area seen from one direction): the region is "
                          "the full shape's view from the rigidly fitted camera" if placed == "view" else
-                         f"the region is the image of the rigidly fitted partial (fit score {found.score:.4f}, "
-                         f"single-view share {share:.3f})")
+                         f"the region is the image of the {'piecewise-' * (placed == 'articulated')}rigidly "
+                         f"fitted partial (fit score {found.score:.4f}, single-view share {share:.3f})")
             log.info(notes[-1])
             return PairResult(mask=region.copy(), init_mask=None, start=None, prob=None, quality=None,
                               area_ratio=ratio, scale=c, refined=found, notes=notes, seconds=seconds,

@@ -61,6 +61,14 @@ class ViewConfig:
         pairs tau was chosen on, both shapes at 10 % of their vertices: the gate's decision agreed with
         full resolution on 89 pairs (54 without), no pair placed that full resolution does not place,
         and no pair at full resolution is below them (``view_density.json``);
+    articulated_score: with ``views: gated``, the largest score of the piecewise-rigid refinement
+        (:func:`mmpartial.articulate.articulate` to ``articulate_levels`` patches, scored by
+        :func:`mmpartial.articulate.moved_score`) at which its image is the region, before the rigid
+        gate is asked (None: the refinement does not run). 0.0914: the 7th decile of those scores
+        on the choosing half of 68 fresh validation pairs (new procedural subjects and real TOSCA poses,
+        seed 1500), the best of G1 and ten deciles there; confirmed on the other half, rule written
+        before: 0.709 against the previous default's 0.664, real poses 0.690 against 0.676
+        (``experiments/articulated_fit.py``, ``reports/eval/nested/articulated_fit.json``);
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
@@ -77,6 +85,8 @@ class ViewConfig:
     max_full_vertices: int = 8000
     min_partial_vertices: int = 400
     min_full_vertices: int = 2000
+    articulated_score: float | None = 0.0914
+    articulate_levels: tuple = (2, 4, 8, 16, 32)
     detect_directions: int = 200
     n_views: int = 40
     n_angles: int = 12
@@ -101,6 +111,11 @@ class ViewConfig:
         for lo, hi in (("min_partial_vertices", "max_partial_vertices"), ("min_full_vertices", "max_full_vertices")):
             if not 0 <= getattr(self, lo) <= getattr(self, hi):
                 raise ViewError(f"{lo} must be in [0, {hi}], got {getattr(self, lo)}")
+        if self.articulated_score is not None and self.articulated_score < 0:
+            raise ViewError(f"articulated_score must be >= 0 or None, got {self.articulated_score}")
+        if not self.articulate_levels or any(int(k) < 1 for k in self.articulate_levels):
+            raise ViewError(f"articulate_levels must be patch counts >= 1, got {self.articulate_levels}")
+        object.__setattr__(self, "articulate_levels", tuple(int(k) for k in self.articulate_levels))
         if self.screen_iterations < 0 or self.iterations < 0:
             raise ViewError("screen_iterations and iterations must be >= 0")
 

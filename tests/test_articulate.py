@@ -62,3 +62,22 @@ def test_levels_are_checked(blob):
     m = match_view(s.partial.V, s.partial.F, blob.V, blob.F, FAST)
     with pytest.raises(ValueError, match="levels"):
         articulate(s.partial.V, s.partial.F, blob.V, blob.F, m, levels=(), config=FAST)
+
+
+def test_pipeline_places_by_the_articulated_image_below_its_score():
+    from mmpartial.data.sources import engine_pairs, synthetic_subjects
+    from mmpartial.pipeline import PipelineConfig, localize_pair
+
+    subjects = synthetic_subjects(5, n_classes=1, n_poses=2, n_vertices=1500)
+    s = engine_pairs(subjects, 1, 3, kinds=("cut",), null_share=0.0)[0]
+    mass = lumped_mass(s.full.V, s.full.F)
+    on = ViewConfig(n_views=20, n_angles=8, articulated_score=1.0)
+    r = localize_pair(s.partial, s.full, PipelineConfig(views="gated", view=on, init="given"),
+                      init_mask=np.ones(s.full.n_vertices, bool))
+    assert r.views_region == "articulated" and isinstance(r.refined, Articulation)
+    assert r.view_fit_score == pytest.approx(r.refined.rigid_score) and r.refined.score < r.view_fit_score
+    assert iou(r.mask, s.gt_full, mass) > 0.8
+    off = ViewConfig(n_views=20, n_angles=8, articulated_score=0.0)
+    r = localize_pair(s.partial, s.full, PipelineConfig(views="gated", view=off, init="given"),
+                      init_mask=np.ones(s.full.n_vertices, bool))
+    assert r.views_region != "articulated"

@@ -59,14 +59,21 @@ def test_localize_writes_all_outputs(model, pair, tmp_path, capsys):
     assert summ["scale"] == pytest.approx(1 / np.sqrt(summ["full"]["area"]))
     assert set(summ["stage_seconds"]) >= {"load the network", "write outputs"}
     assert any(k.startswith("localise: network initialisation, zoomout") for k in summ["stage_seconds"])
-    assert set(summ["pipeline_seconds"]) == {"views", "init", "refine"}  # a cut, fitted loosely: the network decides
-    assert summ["views"] == "gated" and summ["views_region"] is None and summ["view_share"] < 0.85
+    # a cut of a posed body: the rigid fit is loose, its piecewise-rigid refinement places it
+    assert summ["views"] == "gated" and summ["views_region"] == "articulated" and summ["view_share"] < 0.85
+    assert set(summ["pipeline_seconds"]) == {"views"}
     assert (out / "view.png").stat().st_size > 10_000
     assert leftovers(tmp_path) == []
     # an existing folder is not replaced without --force
     rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(model),
                    *FAST])
     assert rc == 2 and "--force" in capsys.readouterr().err
+    # without the view step the network's steps decide
+    rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(model),
+                   "--views", "off", "--force", *FAST])
+    assert rc == 0, capsys.readouterr().err
+    summ = json.loads((out / "summary.json").read_text())
+    assert set(summ["pipeline_seconds"]) == {"init", "refine"} and summ["views"] == "off"
 
 
 def test_localize_zoomout_from_checkpoint_or_onnx(model, pair, tmp_path, capsys):
@@ -80,7 +87,8 @@ def test_localize_zoomout_from_checkpoint_or_onnx(model, pair, tmp_path, capsys)
     for m, name in ((model.with_suffix(".ckpt"), "zo"), (model, "zo_onnx")):
         out = tmp_path / name
         rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(m),
-                       "--refine", "zoomout", "--gt", str(d / "gt.npy"), "--cache", "none", "--quiet"])
+                       "--refine", "zoomout", "--views", "off", "--gt", str(d / "gt.npy"), "--cache", "none",
+                       "--quiet"])
         assert rc == 0, capsys.readouterr().err
         summ = json.loads((out / "summary.json").read_text())
         assert summ["refine"] == "zoomout" and 0.0 <= summ["iou"] <= 1.0
@@ -91,7 +99,8 @@ def test_localize_zoomout_from_checkpoint_or_onnx(model, pair, tmp_path, capsys)
     old = OnnxInitializer(model)
     old.outputs = list(LOGIT_OUTPUTS)  # as an ONNX file exported before the feature outputs
     with pytest.raises(ModelError, match="without feature outputs"):
-        localize(d / "partial.off", d / "full.off", tmp_path / "zo2", initializer=old, refine="zoomout", quiet=True)
+        localize(d / "partial.off", d / "full.off", tmp_path / "zo2", initializer=old, refine="zoomout", views="off",
+                 quiet=True)
     assert not (tmp_path / "zo2").exists()
 
 
@@ -155,11 +164,12 @@ def test_empty_result_writes_nothing(pair, tmp_path):
 
     out = tmp_path / "empty"
     with pytest.raises(LocalizeError, match="empty result"):
-        localize(d / "partial.off", d / "full.off", out, refine="off", initializer=Zero(), quiet=True, cache=None)
+        localize(d / "partial.off", d / "full.off", out, refine="off", initializer=Zero(), quiet=True, cache=None,
+                 views="off")
     assert not out.exists() and leftovers(tmp_path) == []
     # with refinement, an empty network mask falls back to the top-probability region (documented)
     summ = localize(d / "partial.off", d / "full.off", out, refine="dual", initializer=Zero(), quiet=True,
-                    cache=None, refine_overrides={"max_iter": 3, "n_work": 400, "k": 8})
+                    cache=None, refine_overrides={"max_iter": 3, "n_work": 400, "k": 8}, views="off")
     assert summ["warnings"] and np.load(out / "mask.npy").any()
 
 
