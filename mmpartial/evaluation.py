@@ -19,7 +19,9 @@ Settings (:class:`EvalSettings`, which holds the defaults; a YAML file such as `
   (:class:`mmpartial.pipeline.PipelineConfig`);
 * ``views``: ``single`` places a single-view partial (a range scan) by the rigid view fit of
   :mod:`mmpartial.views` before anything else, ``gated`` also a partial whose rigid fit is tight,
-  ``rigid`` every partial (:class:`mmpartial.pipeline.PipelineConfig`; records say ``views_region``),
+  ``rigid`` every partial (:class:`mmpartial.pipeline.PipelineConfig`; records say ``views_region``;
+  ``view``: overrides of :class:`mmpartial.views.ViewConfig`, e.g. ``{articulated_score: null}`` for
+  the gate before session 12),
   ``off``: never;
 * ``mask_rule``: how the network's probability becomes the initial mask: ``threshold`` (``>=
   threshold``) or ``expected_iou`` (:func:`mmpartial.graph.expected_iou_cut`);
@@ -141,6 +143,7 @@ class EvalSettings:
     mask_rule: str = "threshold"
     union: bool = False
     views: str = "off"
+    view: dict = field(default_factory=dict)
     normalize: str = "area"
     gt_corrupt: GtCorrupt = field(default_factory=GtCorrupt)
     refine_config: str | None = None
@@ -175,6 +178,10 @@ class EvalSettings:
                             "or onnx (an ONNX file exported with features)")
         if self.init == "multistart" and self.refine == "off":
             raise EvalError("init multistart is a refinement: it needs refine dual, lbo or si")
+        try:
+            view_config(self)
+        except ValueError as exc:
+            raise EvalError(f"view: {exc}") from exc
         if self.decimate is not None and not 0 < float(self.decimate) <= 1:
             raise EvalError(f"decimate must be a fraction in (0, 1], got {self.decimate!r}")
         self.shard = parse_shard(self.shard)
@@ -276,8 +283,9 @@ def settings_key(cfg: EvalSettings) -> str:
         keep["mask_rule"] = cfg.mask_rule
     if cfg.union:  # likewise
         keep["union"] = True
-    if cfg.views != "off":  # likewise
+    if cfg.views != "off":  # likewise; with the resolved view settings, so that a new default is a new key
         keep["views"] = cfg.views
+        keep["view"] = dataclasses.asdict(view_config(cfg))
     if cfg.refine == "zoomout":
         keep["zoomout"] = dataclasses.asdict(cfg.zoomout)
     elif cfg.refine != "off":
@@ -399,11 +407,19 @@ def initial_mask(sample, cfg: EvalSettings, mass) -> np.ndarray | None:
     return None
 
 
+def view_config(cfg: EvalSettings):
+    """The :class:`mmpartial.views.ViewConfig` of ``cfg.view`` (overrides of its defaults)."""
+    from .views import ViewConfig
+
+    return ViewConfig.from_dict(cfg.view)
+
+
 def pipeline_config(cfg: EvalSettings) -> PipelineConfig:
     """The :class:`mmpartial.pipeline.PipelineConfig` of evaluation settings."""
     try:
         return PipelineConfig(init=PIPELINE_INITS[cfg.init], refine=cfg.refine, mask_rule=cfg.mask_rule,
                               union=bool(cfg.union), threshold=float(cfg.threshold), views=cfg.views,
+                              view=view_config(cfg),
                               refinement=refine_config(cfg) if cfg.refine in SPECTRAL else None,
                               zoomout=cfg.zoomout)
     except PipelineError as exc:

@@ -84,6 +84,10 @@ COMPOSITES = {
                               "leave-one-subject-out model, fifth recipe, the default pipeline since session 11 "
                               "(views: gated: the rigid fit's image where the fit is tight, a single view's view, "
                               "else the network)"),
+    "loso_v5_default_articulated": ("views-articulated/{subject}/none-off", "loso_v5_default",
+                                    "leave-one-subject-out model, fifth recipe, the default pipeline since session 12 "
+                                    "(the view step with its piecewise-rigid refinement's image where that scores "
+                                    "<= 0.0914, coarse meshes densified, else the network)"),
 }
 BASELINES = ("all_ones_iou", "random_region_iou")
 LOSO_RECIPES = ("loso", "loso_v2", "loso_v3", "loso_v4", "loso_v5", "loso_v6", "loso_v7")  # their trainings: runs/<recipe>/train/<s>

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Protocol part (c): make_benchmark(seed=0) (3 classes x 2 poses x 2 partials, 2000 vertices; no model trained
 # on it) with the shipped model: network alone, + ZoomOut, + dual, the default pipeline before session 11
-# (expected-IoU mask ∪ ZoomOut) and the default since (views: gated first). Resumable.
+# (expected-IoU mask ∪ ZoomOut), the default of session 11 (views: gated first) and the default since session 12
+# (the view step with its piecewise-rigid refinement, densified coarse meshes). Resumable.
 #   bash reports/generalisation/synthetic.sh     # -> reports/generalisation/synthetic/ (then python reports/tables.py)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -15,6 +16,9 @@ $PY eval.py "${common[@]}" --refine off --out $out/learned-off
 $PY eval.py "${common[@]}" --refine zoomout --out $out/learned-zoomout
 $PY eval.py "${common[@]}" --refine dual --refine_settings "{}" --out $out/learned-dual
 $PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --out $out/learned-default
-$PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated --out $out/learned-gated
+s11='{articulated_score: null, min_partial_vertices: 0, min_full_vertices: 0}'  # the view step of session 11
+$PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated --view "$s11" \
+  --out $out/learned-gated
+$PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated --out $out/learned-articulated
 $PY eval.py --collect $out/learned-off $out/learned-zoomout $out/learned-dual $out/learned-default $out/learned-gated \
-  --labels network zoomout dual default gated --out reports/generalisation/synthetic
+  $out/learned-articulated --labels network zoomout dual default gated articulated --out reports/generalisation/synthetic
