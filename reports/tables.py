@@ -111,7 +111,9 @@ def synthetic() -> str:
     for name, label in (("network", "network alone"), ("zoomout", "network features + ZoomOut"),
                         ("dual", "network + dual refinement (the previous default pipeline)"),
                         ("default", "the default pipeline before session 11 (expected-IoU mask ∪ ZoomOut)"),
-                        ("gated", "**the default pipeline** (session 11: the rigid view step first, then the above)")):
+                        ("gated", "the default pipeline of session 11 (the rigid view step first, then the above)"),
+                        ("articulated", "**the default pipeline** (session 12: the view step with its piecewise-rigid "
+                                        "refinement, coarse meshes densified)")):
         if name in s:
             rows.append(f"| {label} | {_f(s[name]['mean']['iou'])} |")
     return "\n".join(rows)
