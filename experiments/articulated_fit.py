@@ -38,6 +38,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
+from experiments.pair_sets import fresh_engine_pairs  # noqa: E402
 from experiments.records import done, pending, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
@@ -50,18 +51,7 @@ LEVELS = (2, 4, 8, 16, 32)
 
 def fresh_pairs(which: str):
     """The fresh engine samples of set ``which`` (module docstring), in a fixed order."""
-    from validate import SETTINGS
-
-    from mmpartial.cache import OperatorCache
-    from mmpartial.data.partiality import PartialitySettings
-    from mmpartial.data.sources import engine_pairs, load_subjects, synthetic_subjects
-
-    st = PartialitySettings.from_dict(SETTINGS)
-    if which == "procedural3":
-        return engine_pairs(synthetic_subjects(3), 6, SEED, settings=st)
-    data = REPO.parent / "shared" / "data"
-    real = load_subjects(data / "tosca" / "tosca_hires_76.tar.xz", None, 6000, OperatorCache())
-    return engine_pairs(real, 4, SEED, settings=st, null_share=0.0)
+    return fresh_engine_pairs(which == "procedural3", SEED, 3, 6, 4)
 
 
 def run(which: str, spec: str) -> None:

@@ -62,3 +62,21 @@ def samples(which: str):
             yield n, "cut", REPO / "checkpoints" / f"nested_fold{s.fold}.ckpt", s.partial, s.full, s.gt_full
     else:
         raise ValueError(f"unknown pair set {which!r}; known: {SETS}")
+
+
+def fresh_engine_pairs(procedural: bool, seed: int, procedural_seed: int, per_procedural: int, per_real: int):
+    """Fresh training-side engine samples in a fixed order, with the validation sets' partiality
+    settings: of the procedural subjects ``synthetic_subjects(procedural_seed)``, ``per_procedural`` a
+    subject, or of the real TOSCA poses, ``per_real`` a subject (partial and full in different poses)."""
+    from validate import SETTINGS
+
+    from mmpartial.cache import OperatorCache
+    from mmpartial.data.partiality import PartialitySettings
+    from mmpartial.data.sources import engine_pairs, load_subjects, synthetic_subjects
+
+    st = PartialitySettings.from_dict(SETTINGS)
+    if procedural:
+        return engine_pairs(synthetic_subjects(procedural_seed), per_procedural, seed, settings=st)
+    data = REPO.parent / "shared" / "data"
+    real = load_subjects(data / "tosca" / "tosca_hires_76.tar.xz", None, 6000, OperatorCache())
+    return engine_pairs(real, per_real, seed, settings=st, null_share=0.0)

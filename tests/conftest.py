@@ -115,3 +115,18 @@ def pair():
     V, F = bumpy_disk_arrays()
     Vp, Fp, region = submesh(V, F, V[:, 0] < 2.5)
     return Mesh.from_arrays(V, F, name="full"), Mesh.from_arrays(Vp, Fp, name="partial"), region
+
+
+@pytest.fixture(scope="module")
+def blob():
+    """A bumpy, asymmetric sphere (mmpartial.primitives.icosphere(4) deformed): no rotation maps it onto
+    itself, so a wrong rigid fit shows."""
+    import numpy as np
+
+    from mmpartial.mesh import Mesh
+    from mmpartial.primitives import icosphere
+
+    V, F = icosphere(4)
+    V = V * (1 + 0.15 * np.sin(3 * V[:, [0]]) * np.cos(2 * V[:, [1]]) + 0.1 * V[:, [2]])
+    V[:, 0] *= 1.4
+    return Mesh.from_arrays(V, F, name="blob", quiet=True)

@@ -4,21 +4,13 @@ import pytest
 
 from mmpartial.articulate import Articulation, articulate, farthest_points, moved_score
 from mmpartial.data.partiality import make_partial
-from mmpartial.mesh import Mesh
 from mmpartial.operators import lumped_mass
-from mmpartial.primitives import icosphere
 from mmpartial.scores import iou
 from mmpartial.views import ViewConfig, fit_region, match_view
 
 FAST = ViewConfig(n_views=20, n_angles=8)
 
 
-@pytest.fixture(scope="module")
-def blob():
-    V, F = icosphere(4)
-    V = V * (1 + 0.15 * np.sin(3 * V[:, [0]]) * np.cos(2 * V[:, [1]]) + 0.1 * V[:, [2]])
-    V[:, 0] *= 1.4
-    return Mesh.from_arrays(V, F, name="blob", quiet=True)
 
 
 def test_farthest_points_are_spread_and_deterministic(blob):

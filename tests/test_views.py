@@ -3,21 +3,12 @@ import numpy as np
 import pytest
 
 from mmpartial.data.partiality import PartialitySettings, make_partial
-from mmpartial.mesh import Mesh
 from mmpartial.operators import lumped_mass
-from mmpartial.primitives import icosphere
 from mmpartial.scores import iou
 from mmpartial.views import (ViewConfig, ViewError, _icp, _oriented, _rotation_onto, _spin, fibonacci_sphere, match_view,
                              single_view, view_region)
 
 
-@pytest.fixture(scope="module")
-def blob():
-    """A bumpy, asymmetric sphere: no rotation maps it onto itself, so a wrong fit shows."""
-    V, F = icosphere(4)
-    V = V * (1 + 0.15 * np.sin(3 * V[:, [0]]) * np.cos(2 * V[:, [1]]) + 0.1 * V[:, [2]])
-    V[:, 0] *= 1.4
-    return Mesh.from_arrays(V, F, name="blob", quiet=True)
 
 
 def test_fibonacci_sphere_is_unit_and_spread():
