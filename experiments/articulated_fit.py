@@ -24,6 +24,16 @@ where the current gate places a rigid image; G2(tau_a), the articulated image wh
 at most tau_a, else the current pipeline, tau_a among the deciles of the choosing half's articulated
 scores. The best mean on the choosing half is adopted (ties: G1, then the smaller tau_a) if on the
 confirming half it beats the current pipeline by >= 0.02 and is at most 0.01 below it on each set.
+
+After the CUTS reading (recorded, not a rule of this script). The rule was met and the candidate
+became the default; its CUTS test reading was then 0.710 against the session-11 default's 0.811
+(``reports/eval/nested/views_articulated.json``). The clean nested validation cuts, which the
+session-11 gate had as a guard and this rule had not, were run afterwards (``run --set clean``,
+``clean_guard`` in the summary): 0.905 against 0.875, no warning there (they are cut in the full
+shape's own pose). On all 32 fresh real-pose pairs, both halves, the candidate was 0.622 against
+0.631. The default was set back to the session-11 gate (``articulated_score: None``): a decision
+prompted by a test reading, which restores the default validated before it rather than choosing a
+new one; CUTS is no longer a clean test for this refinement.
 """
 from __future__ import annotations
 
@@ -49,6 +59,22 @@ SEED = 1500
 LEVELS = (2, 4, 8, 16, 32)
 
 
+GUARD = "clean"  # added after the CUTS test reading (module docstring, "After the CUTS reading")
+
+
+def guard_pairs():
+    """The 32 clean nested validation cuts (``experiments/pair_sets.py``: SHREC'16 null shapes, the
+    nested fold-0 checkpoint) as (Sample, checkpoint)."""
+    from experiments.pair_sets import samples
+
+    from mmpartial.data import Sample
+
+    for name, kind, ckpt, partial, full, gt in samples(GUARD):
+        n = partial.n_vertices
+        yield Sample(name=name, cls=kind, partial=partial, full=full, gt_full=gt, gt_partial=np.ones(n, bool),
+                     corr=np.full(n, -1, np.int64), meta={"kind": kind}), ckpt
+
+
 def fresh_pairs(which: str):
     """The fresh engine samples of set ``which`` (module docstring), in a fixed order."""
     return fresh_engine_pairs(which == "procedural3", SEED, 3, 6, 4)
@@ -62,15 +88,20 @@ def run(which: str, spec: str) -> None:
     from mmpartial.scores import iou, trivial_baselines
     from mmpartial.views import ViewConfig, fit_region, match_view, single_view, working_copies
 
-    net = make_initializer(SHIPPED_DIR / "default.ckpt")
+    vc = ViewConfig(articulated_score=None)  # the pipeline before this experiment: "current"
+    if which == GUARD:
+        pairs = list(guard_pairs())
+        items, nets = [s for s, _ in pairs], {c: make_initializer(c) for c in {c for _, c in pairs}}
+        net_of = dict((s.name, nets[c]) for s, c in pairs)
+    else:
+        items, net = list(fresh_pairs(which)), make_initializer(SHIPPED_DIR / "default.ckpt")
+        net_of = {s.name: net for s in items}
     finished = done(LINES, "set", "name")
-    items = list(fresh_pairs(which))
-    vc = ViewConfig()
     with LINES.open("a") as f:
         for j, s in pending(list(enumerate(items)), spec, finished, lambda it: (which, it[1].name)):
             t0 = time.perf_counter()
             mass = lumped_mass(s.full.V, s.full.F)
-            cur = localize_pair(s.partial, s.full, PipelineConfig(), initializer=net)
+            cur = localize_pair(s.partial, s.full, PipelineConfig(view=vc), initializer=net_of[s.name])
             p_n, f_n, _ = normalize_pair(s.partial, s.full)
             p_w, f_w = working_copies(p_n, f_n, vc)
             fit = match_view(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=single_view(p_w.V, p_w.F, vc))
@@ -106,8 +137,14 @@ def g2(rows, tau: float) -> list[float]:
     return [r["articulated"] if r["score_articulated"] <= tau else r["current"] for r in rows]
 
 
+def _sets():
+    return SETS + (GUARD,)
+
+
 def summary() -> dict:
     rows = [json.loads(line) for line in LINES.open()]
+    guard = [r for r in rows if r["set"] == GUARD]
+    rows = [r for r in rows if r["set"] != GUARD]
     choose = [r for r in rows if r["half"] == "choose"]
     confirm = [r for r in rows if r["half"] == "confirm"]
     taus = [float(np.quantile([r["score_articulated"] for r in choose], q)) for q in np.arange(1, 11) / 10]
@@ -135,9 +172,16 @@ def summary() -> dict:
     out["rule"] = {"+0.02 on the confirming half": conf[best] >= conf["current"] + 0.02,
                    **{f"{s} >= current - 0.01": per_set[s][best] >= per_set[s]["current"] - 0.01 for s in SETS}}
     out["adopted"] = all(out["rule"].values())
+    if guard:
+        tau = out["tau_articulated"]
+        out["clean_guard"] = {"n": len(guard), **{k: _mean(r[k] for r in guard) for k in keys},
+                              best: _mean(cands[best](guard)),
+                              "placed_by_chosen": int(sum(r["score_articulated"] <= tau for r in guard)) if tau else None,
+                              "guard (after the CUTS reading): >= current - 0.005":
+                                  _mean(cands[best](guard)) >= _mean(r["current"] for r in guard) - 0.005}
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 
 
 if __name__ == "__main__":
-    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS))
+    raise SystemExit(run_summary_main(__doc__, run, summary, sets=_sets()))

@@ -64,11 +64,11 @@ class ViewConfig:
     articulated_score: with ``views: gated``, the largest score of the piecewise-rigid refinement
         (:func:`mmpartial.articulate.articulate` to ``articulate_levels`` patches, scored by
         :func:`mmpartial.articulate.moved_score`) at which its image is the region, before the rigid
-        gate is asked (None: the refinement does not run). 0.0914: the 7th decile of those scores
-        on the choosing half of 68 fresh validation pairs (new procedural subjects and real TOSCA poses,
-        seed 1500), the best of G1 and ten deciles there; confirmed on the other half, rule written
-        before: 0.709 against the previous default's 0.664, real poses 0.690 against 0.676
-        (``experiments/articulated_fit.py``, ``reports/eval/nested/articulated_fit.json``);
+        gate is asked (None, the default: the refinement does not run). 0.0914, the 7th decile of those
+        scores on the choosing half of 68 fresh validation pairs, passed its rule on the other half
+        (0.709 against 0.664; ``experiments/articulated_fit.py``, ``articulated_fit.json``), but on
+        CUTS it gave 0.710 against 0.811 (``views_articulated.json``), so it is not the default;
+        docs/generalisation.md, "Session 12", says why and how that was decided;
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
@@ -85,7 +85,7 @@ class ViewConfig:
     max_full_vertices: int = 8000
     min_partial_vertices: int = 400
     min_full_vertices: int = 2000
-    articulated_score: float | None = 0.0914
+    articulated_score: float | None = None
     articulate_levels: tuple = (2, 4, 8, 16, 32)
     detect_directions: int = 200
     n_views: int = 40

@@ -112,8 +112,10 @@ def synthetic() -> str:
                         ("dual", "network + dual refinement (the previous default pipeline)"),
                         ("default", "the default pipeline before session 11 (expected-IoU mask ∪ ZoomOut)"),
                         ("gated", "the default pipeline of session 11 (the rigid view step first, then the above)"),
-                        ("articulated", "**the default pipeline** (session 12: the view step with its piecewise-rigid "
-                                        "refinement, coarse meshes densified)")):
+                        ("gated12", "**the default pipeline** (session 12: the same, coarse meshes fitted on "
+                                    "densified copies)"),
+                        ("articulated", "session 12's candidate, not adopted: the piecewise-rigid refinement's image "
+                                        "where it scores <= 0.0914 (CUTS 0.710 against 0.811)")):
         if name in s:
             rows.append(f"| {label} | {_f(s[name]['mean']['iou'])} |")
     return "\n".join(rows)
@@ -833,16 +835,21 @@ def cuts_gated() -> str:
     rows = ["| CUTS, nested checkpoints (120 shapes) | mean IoU | fold 0 | fold 1 | fold 2 |", "| --- | --- | --- | --- | --- |"]
     for key, label in (("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)"),
                        ("before", "the default pipeline before session 11 (expected-IoU mask ∪ ZoomOut)"),
-                       ("iou", "**the default pipeline** (session 11: the rigid view step first)")):
+                       ("iou", "**the default pipeline** (session 11: the rigid view step first; session 12's densified "
+                               "coarse meshes change no CUTS shape at 100 %)")):
         rows.append(f"| {label} | {_f(d['all'][key])} | " + " | ".join(_f(d["per_fold"][f][key]) for f in "012") + " |")
+    art = _load("reports/eval/nested/views_articulated.json")
+    rows.append("| session 12's candidate, not adopted: the piecewise-rigid refinement's image where it scores <= 0.0914 "
+                f"(`views_articulated.json`; {art['placed']['articulated']} shapes placed by it) | {_f(art['all']['iou'])} | "
+                + " | ".join(_f(art["per_fold"][f]["iou"]) for f in "012") + " |")
     pr = d["placed_rigid"]
     rows.append(f"| the {pr['n']} shapes placed by the rigid image: before / now / all-ones | "
                 f"{_f(pr['before'])} / {_f(pr['iou'])} / {_f(pr['all_ones_iou'])} | | | |")
     rows.append(f"| shapes placed by a single view's view | {d['placed']['view']} | | | |")
     t = d.get("ten_percent")
     if t:
-        rows.append(f"| full shapes at 10 % of their vertices (paper Fig. 8): the default pipeline now / before "
-                    f"session 11 | {_f(t['iou'])} / {_f(t['before'])} | | | |")
+        rows.append(f"| full shapes at 10 % of their vertices (paper Fig. 8): the default pipeline now (session 12: "
+                    f"fitted on densified copies) / before session 11 | {_f(t['iou'])} / {_f(t['before'])} | | | |")
         rows.append(f"| 10 % minus 100 %, same shapes: now / before | {-t['drop_from_100_same_shapes']:+.3f} / "
                     f"{-t['before_drop_from_100_same_shapes']:+.3f} | | | |")
     return "\n".join(rows)

@@ -59,9 +59,8 @@ def test_localize_writes_all_outputs(model, pair, tmp_path, capsys):
     assert summ["scale"] == pytest.approx(1 / np.sqrt(summ["full"]["area"]))
     assert set(summ["stage_seconds"]) >= {"load the network", "write outputs"}
     assert any(k.startswith("localise: network initialisation, zoomout") for k in summ["stage_seconds"])
-    # a cut of a posed body: the rigid fit is loose, its piecewise-rigid refinement places it
-    assert summ["views"] == "gated" and summ["views_region"] == "articulated" and summ["view_share"] < 0.85
-    assert set(summ["pipeline_seconds"]) == {"views"}
+    assert set(summ["pipeline_seconds"]) == {"views", "init", "refine"}  # a cut, fitted loosely: the network decides
+    assert summ["views"] == "gated" and summ["views_region"] is None and summ["view_share"] < 0.85
     assert (out / "view.png").stat().st_size > 10_000
     assert leftovers(tmp_path) == []
     # an existing folder is not replaced without --force

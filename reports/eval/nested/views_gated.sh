@@ -9,8 +9,12 @@ set -euo pipefail
 cd "$(dirname "$0")/../../.."
 PY=${PY:-.venv/bin/python}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
-dec=(); out=runs/eval/nested-gated/default-pipeline
+# VIEW: ViewConfig overrides, OUT: the run folder; session 12's candidate (not adopted):
+#   VIEW='{articulated_score: 0.0914}' OUT=runs/eval/nested-gated/articulated bash reports/eval/nested/views_gated.sh --jobs 2
+#   python reports/eval/nested/views_gated_collect.py --runs runs/eval/nested-gated/articulated --stem views_articulated
+VIEW=${VIEW:-"{}"}
+dec=(); out=${OUT:-runs/eval/nested-gated/default-pipeline}
 if [ -n "${DECIMATE:-}" ]; then dec=(--decimate "$DECIMATE"); out="$out-$DECIMATE"; fi
 $PY eval.py --config configs/eval/default.yaml --fold all --init learned --refine zoomout --mask_rule expected_iou \
-  --union true --views gated --checkpoint 'checkpoints/nested_fold{fold}.ckpt' "${dec[@]}" \
+  --union true --views gated --view "$VIEW" --checkpoint 'checkpoints/nested_fold{fold}.ckpt' "${dec[@]}" \
   --out "$out" --no-progress "$@"

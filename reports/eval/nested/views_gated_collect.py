@@ -20,9 +20,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[2]
-LINES = HERE / "views_gated_per_shape.jsonl"
-LINES10 = HERE / "views_gated_10_per_shape.jsonl"
-SUMMARY = HERE / "views_gated.json"
+STEM = "views_gated"   # --stem views_articulated: the session-12 candidate's run (views_gated.sh with VIEW, OUT)
 
 
 def base_name(shape: str) -> str:
@@ -34,7 +32,9 @@ def base_name(shape: str) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--runs", default=str(REPO / "runs" / "eval" / "nested-gated" / "default-pipeline"))
+    p.add_argument("--stem", default=STEM, help="names of the outputs: STEM.json, STEM_per_shape.jsonl, STEM_10_per_shape.jsonl")
     a = p.parse_args(argv)
+    LINES, LINES10, SUMMARY = (HERE / f"{a.stem}{x}" for x in ("_per_shape.jsonl", "_10_per_shape.jsonl", ".json"))
     density = [json.loads(line) for line in (HERE / "density_per_shape.jsonl").open()]
     before = {r["shape"]: r["iou"] for r in density if r["setting"] == "default-pipeline-100"}
     before10 = {base_name(r["shape"]): r["iou"] for r in density if r["setting"] == "default-pipeline-10"}
@@ -65,9 +65,10 @@ def main(argv=None) -> int:
         return {"n": len(rs), **{k: float(np.mean([r[k] for r in rs])) for k in
                                  ("iou", "before", "all_ones_iou", "random_region_iou")}}
 
-    out = {"command": "bash reports/eval/nested/views_gated.sh && python reports/eval/nested/views_gated_collect.py",
+    out = {"command": "bash reports/eval/nested/views_gated.sh && python reports/eval/nested/views_gated_collect.py"
+                      + ("" if a.stem == STEM else f" (with VIEW, OUT; --stem {a.stem})"),
            "all": means(rows), "per_fold": {str(k): means([r for r in rows if r["fold"] == k]) for k in (0, 1, 2)},
-           "placed": {k: sum(r["views_region"] == k for r in rows) for k in ("rigid", "view")},
+           "placed": {k: sum(r["views_region"] == k for r in rows) for k in ("rigid", "view", "articulated")},
            "placed_rigid": means([r for r in rows if r["views_region"] == "rigid"]) if any(
                r["views_region"] == "rigid" for r in rows) else None,
            "median_s": float(np.median([r["total_s"] for r in rows]))}
