@@ -148,22 +148,48 @@ def fibonacci_sphere(n: int) -> np.ndarray:
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
 
 
+class MeshViews:
+    """Camera views of one mesh (``V`` (n, 3), ``F`` (m, 3)): the engine's depth buffer
+    (:class:`mmpartial.data.partiality.DepthBuffer`) and the adjacency computed once, for the many
+    directions the view search looks from."""
+
+    def __init__(self, V: np.ndarray, F: np.ndarray, areas: np.ndarray | None = None):
+        from .data.partiality import DepthBuffer, PartialitySettings
+
+        self.V, self.F = V, F
+        self.areas = face_areas(V, F) if areas is None else areas
+        self.buffer = DepthBuffer(V, F, PartialitySettings(), self.areas)
+        self._adjacency = None
+
+    def faces(self, direction: np.ndarray) -> np.ndarray:
+        """(m,) bool: the faces a camera looking along ``direction`` (3,) sees."""
+        return self.buffer.visible(direction)
+
+    def region(self, direction: np.ndarray) -> np.ndarray:
+        """(n,) bool vertices of the faces seen along ``direction``, cut to the largest edge-connected piece."""
+        m = np.zeros(self.V.shape[0], bool)
+        m[self.F[self.faces(direction)].ravel()] = True
+        if not m.any():
+            return m
+        if self._adjacency is None:
+            self._adjacency = adjacency(self.F, self.V.shape[0])
+        labels = components(self._adjacency, m)
+        return labels == np.bincount(labels[m]).argmax()
+
+
 def view_faces(V: np.ndarray, F: np.ndarray, direction: np.ndarray, areas: np.ndarray | None = None) -> np.ndarray:
     """(m,) bool: the faces a camera looking along ``direction`` (3,) sees (the engine's depth buffer)."""
-    from .data.partiality import PartialitySettings, scan_faces
-
-    areas = face_areas(V, F) if areas is None else areas
-    return scan_faces(V, F, None, PartialitySettings(), areas, direction=direction)
+    return MeshViews(V, F, areas).faces(direction)
 
 
 def single_view(V: np.ndarray, F: np.ndarray, config: ViewConfig | None = None) -> tuple[float, np.ndarray]:
     """(fraction, direction): the largest visible share of the area over ``detect_directions`` camera
     directions, and that direction (3,). A scan gives about 1; a shape with holes about 0.5."""
     config = config or ViewConfig()
-    areas = face_areas(V, F)
+    views = MeshViews(V, F)
     best, best_d = -1.0, None
     for d in fibonacci_sphere(config.detect_directions):
-        frac = float(areas[view_faces(V, F, d, areas)].sum() / areas.sum())
+        frac = float(views.areas[views.faces(d)].sum() / views.areas.sum())
         if frac > best:
             best, best_d = frac, d
     return best, best_d
@@ -171,13 +197,7 @@ def single_view(V: np.ndarray, F: np.ndarray, config: ViewConfig | None = None) 
 
 def view_region(V: np.ndarray, F: np.ndarray, direction: np.ndarray, areas: np.ndarray | None = None) -> np.ndarray:
     """(n,) bool vertices of the faces seen along ``direction``, cut to the largest edge-connected piece."""
-    seen = view_faces(V, F, direction, areas)
-    m = np.zeros(V.shape[0], bool)
-    m[F[seen].ravel()] = True
-    if not m.any():
-        return m
-    labels = components(adjacency(F, V.shape[0]), m)
-    return labels == np.bincount(labels[m]).argmax()
+    return MeshViews(V, F, areas).region(direction)
 
 
 def _rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -304,7 +324,8 @@ def fit_views(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
         idx = idx[_sample(idx.size, config.n_points, rng)]
         return _oriented(Vf[idx], Nf[idx], w)
 
-    views = [view_points(view_region(Vf, Ff, d, areas_f)) for d in dirs]
+    cams = MeshViews(Vf, Ff, areas_f)
+    views = [view_points(cams.region(d)) for d in dirs]
 
     def score(R: np.ndarray, t: np.ndarray, seen: list) -> np.ndarray:
         """(B,) trimmed distances of the moved partial to the full shape plus those of each
@@ -330,7 +351,7 @@ def fit_views(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
     best = np.argsort(score(R, t, seen), kind="stable")[: config.keep]
     # the best are continued, then scored against the view from the fitted camera
     R, t = _icp(P, NP, tree_f, Nf, R[best], t[best], config.iterations, config.trim, w)
-    regions = [view_region(Vf, Ff, r @ cam_p, areas_f) for r in R]
+    regions = [cams.region(r @ cam_p) for r in R]
     final = score(R, t, [view_points(reg) for reg in regions])
     out = [ViewMatch(R[b], t[b], R[b] @ cam_p, float(final[b]), regions[b], fraction)
            for b in np.argsort(final, kind="stable")]

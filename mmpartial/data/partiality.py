@@ -199,41 +199,56 @@ _SCAN_BARY = np.array([[1, 1, 1], [4, 1, 1], [1, 4, 1], [1, 1, 4], [1, 2, 2], [2
 _SCAN_BARY /= _SCAN_BARY.sum(axis=1, keepdims=True)
 
 
-def scan_faces(V, F, rng, settings: PartialitySettings, areas, direction=None) -> np.ndarray:
-    """Faces seen by a pinhole camera looking at the centroid from ``direction`` (random by default).
+class DepthBuffer:
+    """The engine's depth buffer for one mesh, its per-mesh quantities computed once: a pinhole camera
+    looking at the centroid from a direction sees the faces of :meth:`visible`.
 
-    A depth buffer: 7 points per face are projected (perspective) onto pixels of 0.7 mean edge
-    lengths at the shape's distance; a face is visible when it faces the camera with
-    ``|cos| >= scan_grazing`` and at least 4 of its points are within a tolerance (half an edge,
-    plus the pixel's depth slope) of the nearest depth in their pixel.
+    7 points per face are projected (perspective) onto pixels of 0.7 mean edge lengths at the shape's
+    distance; a face is visible when it faces the camera with ``|cos| >= scan_grazing`` and at least 4
+    of its points are within a tolerance (half an edge, plus the pixel's depth slope) of the nearest
+    depth in their pixel. ``V`` (n, 3), ``F`` (m, 3), ``areas`` (m,) face areas.
     """
-    centroid = (V[F].mean(axis=1) * areas[:, None]).sum(0) / areas.sum()
-    radius = np.linalg.norm(V - centroid, axis=1).max()
-    z = _unit(rng) if direction is None else np.asarray(direction, float) / np.linalg.norm(direction)
-    x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    distance = settings.scan_distance * radius
-    eye = centroid - distance * z
-    edge = float(face_edge_lengths(V, F).mean())
-    P = _SCAN_BARY @ V[F] - eye                                      # (m, 7, 3) from the eye
-    depth = P @ z
-    pix = 0.7 * edge / distance                                      # pixel size in image units
-    iu = np.floor((P @ x) / depth / pix).astype(np.int64)
-    iv = np.floor((P @ y) / depth / pix).astype(np.int64)
-    iu, iv = iu.ravel() - iu.min(), iv.ravel() - iv.min()
-    pixel = iu * (int(iv.max()) + 1) + iv                             # one integer per pixel
-    side = (int(iu.max()) + 1) * (int(iv.max()) + 1)
-    inv = pixel if side <= 1 << 24 else np.unique(pixel, return_inverse=True)[1].ravel()
-    buf = np.full(int(inv.max()) + 1, np.inf)
-    np.minimum.at(buf, inv, depth.ravel())
-    N = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
-    ray = P[:, 0] / np.linalg.norm(P[:, 0], axis=1, keepdims=True)
-    cos = -np.einsum("ij,ij->i", N, ray)
-    tol = 0.5 * edge + 0.7 * edge / np.maximum(cos, settings.scan_grazing)
-    seen = (depth.ravel() <= buf[inv] + np.repeat(tol, _SCAN_BARY.shape[0])).reshape(depth.shape)
-    return (cos >= settings.scan_grazing) & (seen.sum(axis=1) >= 4)
+
+    def __init__(self, V, F, settings: PartialitySettings, areas):
+        self.settings = settings
+        self.centroid = (V[F].mean(axis=1) * areas[:, None]).sum(0) / areas.sum()
+        self.radius = np.linalg.norm(V - self.centroid, axis=1).max()
+        self.edge = float(face_edge_lengths(V, F).mean())
+        self.points = _SCAN_BARY @ V[F]                                   # (m, 7, 3)
+        N = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+        self.normals = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+
+    def visible(self, direction) -> np.ndarray:
+        """(m,) bool: the faces seen by the camera looking along ``direction`` (3,)."""
+        settings, edge = self.settings, self.edge
+        z = np.asarray(direction, float) / np.linalg.norm(direction)
+        x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+        x /= np.linalg.norm(x)
+        y = np.cross(z, x)
+        distance = settings.scan_distance * self.radius
+        P = self.points - (self.centroid - distance * z)                  # (m, 7, 3) from the eye
+        depth = P @ z
+        pix = 0.7 * edge / distance                                      # pixel size in image units
+        iu = np.floor((P @ x) / depth / pix).astype(np.int64)
+        iv = np.floor((P @ y) / depth / pix).astype(np.int64)
+        iu, iv = iu.ravel() - iu.min(), iv.ravel() - iv.min()
+        pixel = iu * (int(iv.max()) + 1) + iv                             # one integer per pixel
+        side = (int(iu.max()) + 1) * (int(iv.max()) + 1)
+        inv = pixel if side <= 1 << 24 else np.unique(pixel, return_inverse=True)[1].ravel()
+        buf = np.full(int(inv.max()) + 1, np.inf)
+        np.minimum.at(buf, inv, depth.ravel())
+        ray = P[:, 0] / np.linalg.norm(P[:, 0], axis=1, keepdims=True)
+        cos = -np.einsum("ij,ij->i", self.normals, ray)
+        tol = 0.5 * edge + 0.7 * edge / np.maximum(cos, settings.scan_grazing)
+        seen = (depth.ravel() <= buf[inv] + np.repeat(tol, _SCAN_BARY.shape[0])).reshape(depth.shape)
+        return (cos >= settings.scan_grazing) & (seen.sum(axis=1) >= 4)
+
+
+def scan_faces(V, F, rng, settings: PartialitySettings, areas, direction=None) -> np.ndarray:
+    """Faces seen by a pinhole camera looking at the centroid from ``direction`` (random from ``rng`` by
+    default): :class:`DepthBuffer` for one view."""
+    z = _unit(rng) if direction is None else direction
+    return DepthBuffer(V, F, settings, areas).visible(z)
 
 
 def select_faces(V, F, kind: str, rng, settings: PartialitySettings, areas=None, solver=None) -> np.ndarray:
