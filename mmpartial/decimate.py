@@ -58,7 +58,8 @@ def project(source_V: np.ndarray, target_V: np.ndarray, target_F: np.ndarray) ->
     points, distance, faces = trimesh.proximity.closest_point(tm, source_V)
     faces = np.asarray(faces, dtype=np.int64)
     tri = target_V[target_F[faces]]
-    weights = trimesh.triangles.points_to_barycentric(tri, points)
+    with np.errstate(divide="ignore", invalid="ignore"):  # degenerate triangles: repaired below
+        weights = trimesh.triangles.points_to_barycentric(tri, points)
     weights = np.clip(np.nan_to_num(weights, nan=1.0 / 3), 0.0, None)
     weights /= weights.sum(axis=1, keepdims=True)
     return SurfaceMap(faces=faces, weights=weights, distance=np.asarray(distance), target_F=target_F)
@@ -110,16 +111,23 @@ def densify(mesh: Mesh, n_vertices: int) -> Mesh:
     return Mesh.from_arrays(V, F, name=f"{mesh.name}_sub{V.shape[0]}", quiet=True)
 
 
-def decimate(mesh: Mesh, n_vertices: int | None = None, fraction: float | None = None) -> Decimation:
+def decimate(mesh: Mesh, n_vertices: int | None = None, fraction: float | None = None,
+             resample: bool = False) -> Decimation:
     """Quadric-decimate ``mesh`` to about ``n_vertices`` (or ``fraction`` of its vertices), with the
     maps between the two (:func:`simplify` makes the mesh).
 
-    Returns the original mesh unchanged (identity maps) when the target is not smaller.
+    Returns the original mesh unchanged (identity maps) when the target is not smaller; with
+    ``resample``, a mesh below the target is :func:`densify` -ed and decimated to it instead (the same
+    surface at the target's resolution, with the maps).
     """
     if (n_vertices is None) == (fraction is None):
         raise ValueError("give exactly one of n_vertices or fraction")
     n = mesh.n_vertices
     target = int(round(fraction * n)) if fraction is not None else int(n_vertices)
+    if resample and target > n:
+        coarse = simplify(densify(mesh, target), target)
+        return Decimation(coarse=coarse, to_coarse=project(mesh.V, coarse.V, coarse.F),
+                          to_fine=project(coarse.V, mesh.V, mesh.F))
     if target >= n:
         ident = SurfaceMap(
             faces=_any_face_of(mesh), weights=_corner_weights(mesh), distance=np.zeros(n), target_F=mesh.F

@@ -65,7 +65,8 @@ def settings_from(data: dict | None, path=None) -> DataSettings:
         raise ModelError(f"{path}: the checkpoint records no working resolution ('mmpartial.data'); "
                          "re-export it with train.py")
     return DataSettings(n_full=int(data["n_full"]), n_partial=int(data["n_partial"]), k=int(data["k"]),
-                        n_samples=int(data["n_samples"]), prescale=bool(data.get("prescale", False)))
+                        n_samples=int(data["n_samples"]), prescale=bool(data.get("prescale", False)),
+                        resample=bool(data.get("resample", DataSettings.resample)))
 
 
 def load_checkpoint(path):

@@ -34,13 +34,17 @@ INT_INPUTS = ("grad_rows", "grad_cols", "samples", "knn")
 
 @dataclass
 class DataSettings:
-    """Working resolution and operator sizes (all in the config's ``data`` section)."""
+    """Working resolution and operator sizes (all in the config's ``data`` section). ``resample``: a
+    mesh with fewer vertices than its working resolution is midpoint-subdivided and quadric-decimated
+    to it (:func:`mmpartial.decimate.decimate` ``resample``), so that the network sees every mesh at
+    the resolution it was trained at; else such a mesh is used as it is."""
 
     n_full: int = 2500
     n_partial: int = 1500
     k: int = 96
     n_samples: int = 384
     prescale: bool = False
+    resample: bool = False
 
 
 def working_scale(full: Mesh, settings: DataSettings) -> float:
@@ -62,18 +66,19 @@ def _map_arrays(m: SurfaceMap, prefix: str) -> dict:
     return {f"{prefix}_faces": m.faces, f"{prefix}_weights": m.weights, f"{prefix}_distance": m.distance}
 
 
-def cached_decimation(mesh: Mesh, n_vertices: int, cache=None) -> Decimation:
+def cached_decimation(mesh: Mesh, n_vertices: int, cache=None, resample: bool = False) -> Decimation:
     """:func:`mmpartial.decimate.decimate`, its coarse mesh and maps stored in the operator cache."""
 
     def compute():
-        d = decimate(mesh, n_vertices=n_vertices)
+        d = decimate(mesh, n_vertices=n_vertices, resample=resample)
         return {"V": d.coarse.V, "F": d.coarse.F, **_map_arrays(d.to_coarse, "to_coarse"),
                 **_map_arrays(d.to_fine, "to_fine")}
 
     if cache is None:
         a = compute()
     else:
-        a = cache.get(mesh.V, mesh.F, DECIMATION_KIND, {"n_vertices": int(n_vertices)}, compute,
+        params = {"n_vertices": int(n_vertices), **({"resample": True} if resample else {})}
+        a = cache.get(mesh.V, mesh.F, DECIMATION_KIND, params, compute,
                       lambda a: "V" in a and a["to_coarse_faces"].shape == (mesh.n_vertices,))
     coarse = mesh if a["V"].shape == mesh.V.shape and np.array_equal(a["V"], mesh.V) else \
         Mesh.from_arrays(a["V"], a["F"], name=f"{mesh.name}_dec{n_vertices}", quiet=True)
@@ -119,7 +124,7 @@ class WorkingPair:
 def working_full(full: Mesh, settings: DataSettings, cache=None) -> tuple:
     """(decimation, operators, c) of a full shape at working resolution (shared by its pairs)."""
     c = working_scale(full, settings)
-    dec = cached_decimation(scaled(full, c), settings.n_full, cache)
+    dec = cached_decimation(scaled(full, c), settings.n_full, cache, settings.resample)
     return dec, mesh_operators(dec.coarse, settings.k, settings.n_samples, cache), c
 
 
@@ -131,7 +136,7 @@ def working_pair(partial: Mesh, full: Mesh, settings: DataSettings, cache=None, 
     their operators computed (cached), then scaled by ``1/sqrt(area of the coarse full shape)``.
     """
     dec_f, ops_f, c = full_work if full_work is not None else working_full(full, settings, cache)
-    dec_p = cached_decimation(scaled(partial, c), settings.n_partial, cache)
+    dec_p = cached_decimation(scaled(partial, c), settings.n_partial, cache, settings.resample)
     ops_p = mesh_operators(dec_p.coarse, settings.k, settings.n_samples, cache)
     scale = 1.0 / np.sqrt(ops_f["mass"].sum())
     tensors = {**shape_tensors(dec_p.coarse, ops_p, scale, "_p"), **shape_tensors(dec_f.coarse, ops_f, scale, "_f")}
