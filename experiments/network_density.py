@@ -11,9 +11,10 @@ its working resolution midpoint-subdivided and quadric-decimated to it (the same
 resolution the network was trained at).
 
 On the 104 procedural and noisy validation pairs (the sets the view step's settings were chosen on),
-at full resolution and with both shapes at 10 % of their vertices
-(:func:`mmpartial.data.decimated.decimated_sample`), the default pipeline (shipped model) runs with
-``resample`` off and on.
+with both shapes at 10 % of their vertices (:func:`mmpartial.data.decimated.decimated_sample`) and,
+where a mesh is below the working resolution already, at full resolution too (elsewhere ``resample``
+changes nothing), the default pipeline (shipped model) runs with ``resample`` off and on (the view
+step once: it does not use the network).
 
 Rule, written before the run: ``resample`` becomes the default if at 10 % it raises the mean IoU by
 >= 0.01 and at full resolution lowers it by at most 0.005.
@@ -64,36 +65,41 @@ def run(which: str, spec: str) -> None:
             d = decimated_sample(s, FRACTION)
             row = {"set": which, "name": name, "kind": kind, "n_vertices": [n, full.n_vertices],
                    "n_decimated": [d.partial.n_vertices, d.full.n_vertices]}
-            for res, pair in (("100", s), ("10", d)):
+            below = n < nets["on"].settings.n_partial or full.n_vertices < nets["on"].settings.n_full
+            for res, pair in (("100", s), ("10", d)) if below else (("10", d),):
                 mass = lumped_mass(pair.full.V, pair.full.F)
                 row[f"all_ones_{res}"] = iou(np.ones_like(pair.gt_full), pair.gt_full, mass)
-                for v in VARIANTS:
-                    r = localize_pair(pair.partial, pair.full, PipelineConfig(), initializer=nets[v])
+                first = localize_pair(pair.partial, pair.full, PipelineConfig(), initializer=nets["off"])
+                row[f"placed_{res}"] = first.views_region
+                for v in VARIANTS:   # the view step does not use the network: a placed pair is the same for both
+                    r = first if v == "off" or first.views_region else \
+                        localize_pair(pair.partial, pair.full, PipelineConfig(views="off"), initializer=nets[v])
                     row[f"{v}_{res}"] = iou(r.mask, pair.gt_full, mass)
-                    row[f"placed_{res}"] = r.views_region
             row["seconds"] = time.perf_counter() - t0
             print(json.dumps(row), file=f, flush=True)
-            print(which, name, kind, {k: round(row[k], 3) for k in ("off_100", "on_100", "off_10", "on_10")}, flush=True)
+            print(which, name, kind, {k: round(row[k], 3) for k in ("off_100", "on_100", "off_10", "on_10") if k in row},
+                  flush=True)
 
 
 def summary() -> dict:
     rows = [json.loads(line) for line in LINES.open()]
 
     def mean(rs, k):
-        return float(np.mean([r[k] for r in rs])) if rs else None
+        vals = [r[k] for r in rs if k in r]
+        return float(np.mean(vals)) if vals else None
 
-    keys = ("off_100", "on_100", "off_10", "on_10", "all_ones_100", "all_ones_10")
+    keys = ("off_10", "on_10", "all_ones_10", "off_100", "on_100", "all_ones_100")
     out = {"command": "python experiments/network_density.py run --set procedural|noisy; ... summary",
            "fraction": FRACTION, "n": len(rows), "all": {k: mean(rows, k) for k in keys},
            "per_set": {s: {k: mean([r for r in rows if r["set"] == s], k) for k in keys} for s in SETS},
            "per_kind": {k: {x: mean([r for r in rows if r["kind"] == k], x) for x in keys}
                         for k in ("cut", "holes", "scan", "mixed")},
-           "placed_by_view_step": {res: sum(r[f"placed_{res}"] is not None for r in rows) for res in ("100", "10")},
-           "below_working_resolution_at_100": sum(r["n_vertices"][0] < 1000 or r["n_vertices"][1] < 2000 for r in rows)}
+           "placed_by_view_step_at_10": sum(r["placed_10"] is not None for r in rows),
+           "below_working_resolution_at_100": sum("on_100" in r for r in rows)}
     a = out["all"]
-    out["drop_10_minus_100"] = {v: a[f"{v}_10"] - a[f"{v}_100"] for v in VARIANTS}
     out["rule"] = {"+0.01 at 10 %": a["on_10"] >= a["off_10"] + 0.01,
-                   ">= -0.005 at 100 %": a["on_100"] >= a["off_100"] - 0.005}
+                   ">= -0.005 at 100 % (pairs below the working resolution; none: the same)":
+                       a["on_100"] is None or a["on_100"] >= a["off_100"] - 0.005}
     out["adopted"] = all(out["rule"].values())
     out["median_seconds"] = float(np.median([r["seconds"] for r in rows]))
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")

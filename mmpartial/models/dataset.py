@@ -37,7 +37,9 @@ class DataSettings:
     """Working resolution and operator sizes (all in the config's ``data`` section). ``resample``: a
     mesh with fewer vertices than its working resolution is midpoint-subdivided and quadric-decimated
     to it (:func:`mmpartial.decimate.decimate` ``resample``), so that the network sees every mesh at
-    the resolution it was trained at; else such a mesh is used as it is."""
+    the resolution it was trained at; else such a mesh is used as it is. Off: on the 104 validation
+    pairs at 10 % of their vertices it raised the default pipeline by 0.008 where its rule asked 0.01
+    (``experiments/network_density.py``, ``reports/eval/nested/network_density.json``)."""
 
     n_full: int = 2500
     n_partial: int = 1500
