@@ -868,7 +868,36 @@ def views_speed() -> str:
         f"(np.unique over pixel rows) {m['scan_faces_rows_s']:.3f} | {1 / d['ratio_scan_faces_rows_over_new']:.2f} |"])
 
 
-TABLES = {"stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+def session12() -> str:
+    """Session 12's three candidates for coarse meshes and other poses, each beside its rule."""
+    vd = _load("reports/eval/nested/view_density.json")
+    af = _load("reports/eval/nested/articulated_fit.json")
+    va = _load("reports/eval/nested/views_articulated.json")
+    vg = _load("reports/eval/nested/views_gated.json")
+    nd = _load("reports/eval/nested/network_density.json")
+    on, off = vd["variants"]["densify"], vd["variants"]["off"]
+    ch, conf = af["chosen"], af["confirming_half"]
+    real = af["confirming_per_set"]["real"]
+    rows = ["| candidate (validation: training side only) | validation | rule met | test reading | default |",
+            "| --- | --- | --- | --- | --- |",
+            f"| fit midpoint-densified copies of meshes below 400 / 2000 vertices (`view_density.py`, {vd['n']} pairs, "
+            f"both shapes at 10 %) | gate decisions as at full resolution: {on['agree_with_full_res']} vs "
+            f"{off['agree_with_full_res']} plain; placed {on['placed']} vs {off['placed']} of "
+            f"{vd['placed_full_res']}; wrongly placed {on['placed_not_at_full_res']} | {'yes' if vd['adopted'] else 'no'} | "
+            f"CUTS at 10 %: {_f(vg['ten_percent']['iou'])}, 10 % minus 100 % "
+            f"{-vg['ten_percent']['drop_from_100_same_shapes']:+.3f} | yes |",
+            f"| the piecewise-rigid refinement's image where it scores <= {af['tau_articulated']:.4f} "
+            f"(`articulated_fit.py`, {af['n']} fresh pairs) | confirming half {_f(conf[ch])} vs {_f(conf['current'])} "
+            f"(real poses {_f(real[ch])} vs {_f(real['current'])}); clean cuts {_f(af['clean_guard'][ch])} vs "
+            f"{_f(af['clean_guard']['current'])} | {'yes' if af['adopted'] else 'no'} | CUTS {_f(va['all']['iou'])} vs "
+            f"{_f(vg['all']['iou'])} | **no** (set back after the CUTS reading) |",
+            f"| resample meshes below the network's working resolution to it (`network_density.py`, {nd['n']} pairs at "
+            f"10 %) | {_f(nd['all']['on_10'])} vs {_f(nd['all']['off_10'])} (rule +0.01) | "
+            f"{'yes' if nd['adopted'] else 'no'} | not run | no |"]
+    return "\n".join(rows)
+
+
+TABLES = {"session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
