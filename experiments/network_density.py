@@ -33,7 +33,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from experiments.pair_sets import samples  # noqa: E402
-from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.records import done, pending, run_summary_main, write_summary  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "network_density_per_pair.jsonl"
@@ -97,13 +97,9 @@ def summary() -> dict:
            "placed_by_view_step_at_10": sum(r["placed_10"] is not None for r in rows),
            "below_working_resolution_at_100": sum("on_100" in r for r in rows)}
     a = out["all"]
-    out["rule"] = {"+0.01 at 10 %": a["on_10"] >= a["off_10"] + 0.01,
-                   ">= -0.005 at 100 % (pairs below the working resolution; none: the same)":
-                       a["on_100"] is None or a["on_100"] >= a["off_100"] - 0.005}
-    out["adopted"] = all(out["rule"].values())
-    out["median_seconds"] = float(np.median([r["seconds"] for r in rows]))
-    SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
-    return out
+    return write_summary(out, {"+0.01 at 10 %": a["on_10"] >= a["off_10"] + 0.01,
+                               ">= -0.005 at 100 % (pairs below the working resolution; none: the same)":
+                                   a["on_100"] is None or a["on_100"] >= a["off_100"] - 0.005}, rows, SUMMARY)
 
 
 if __name__ == "__main__":

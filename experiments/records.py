@@ -34,6 +34,17 @@ def pending(items, spec: str, finished: set, key):
             yield item
 
 
+def write_summary(out: dict, rule: dict, rows: list, path: Path) -> dict:
+    """``out`` with its ``rule`` (name -> met), ``adopted`` (all met) and the median seconds of the
+    records ``rows``, written to ``path`` as JSON; returns ``out``."""
+    import numpy as np
+
+    out["rule"], out["adopted"] = rule, all(rule.values())
+    out["median_seconds"] = float(np.median([r["seconds"] for r in rows]))
+    path.write_text(json.dumps(out, indent=1) + "\n")
+    return out
+
+
 def run_summary_main(doc: str, run, summary, argv=None, sets=None, allowed=None) -> int:
     """``SCRIPT run [--shard i/n]`` calls ``run(shard)``; ``SCRIPT summary`` prints ``summary()``.
 

@@ -37,7 +37,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from experiments.pair_sets import samples  # noqa: E402
-from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.records import done, pending, run_summary_main, write_summary  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "view_density_per_pair.jsonl"
@@ -119,13 +119,10 @@ def summary() -> dict:
             "all_ones_of_placed": float(np.mean([r["all_ones"] for r in on])) if on else None,
         }
     a, b = out["variants"]["off"], out["variants"]["densify"]
-    out["rule"] = {"(1) no pair below the minimums at full resolution": out["below_minimums_at_full_res"] == 0,
-                   "(2) more decisions agree than off": b["agree_with_full_res"] > a["agree_with_full_res"],
-                   "(3) at most 5 placed that full resolution does not": b["placed_not_at_full_res"] <= 5}
-    out["adopted"] = all(out["rule"].values())
-    out["median_seconds"] = float(np.median([r["seconds"] for r in rows]))
-    SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
-    return out
+    return write_summary(out, {"(1) no pair below the minimums at full resolution": out["below_minimums_at_full_res"] == 0,
+                               "(2) more decisions agree than off": b["agree_with_full_res"] > a["agree_with_full_res"],
+                               "(3) at most 5 placed that full resolution does not": b["placed_not_at_full_res"] <= 5},
+                         rows, SUMMARY)
 
 
 if __name__ == "__main__":
