@@ -53,7 +53,9 @@ class ViewConfig:
         meant there; the clean nested cuts' full shapes, up to 10 000, were fitted undecimated in
         those experiments). A speed setting: added after the step took 30-50 s on CUTS pairs (10 000
         / 5000 vertices; a test set, whose first 3 undecimated results were discarded, not used); its
-        values were fixed by the validation sizes, not by any score;
+        values were fixed by the validation sizes, not by any score. Full shapes: 12 000 since session
+        12 (``experiments/view_cap.py``, rule written before: on the 32 clean nested validation cuts,
+        10 000-vertex null shapes, 0.907 against 0.875 with 8000, the step 1.3x slower);
     min_partial_vertices, min_full_vertices: meshes with fewer vertices are fitted on midpoint-
         subdivided copies (the same surface, :func:`mmpartial.decimate.densify`), so that the fit's
         nearest-vertex distances measure the surfaces, not their sampling (0: never). 400 (the fit's
@@ -82,7 +84,7 @@ class ViewConfig:
     detect_fraction: float = 0.85
     rigid_score: float = 0.0665
     max_partial_vertices: int = 4000
-    max_full_vertices: int = 8000
+    max_full_vertices: int = 12000
     min_partial_vertices: int = 400
     min_full_vertices: int = 2000
     articulated_score: float | None = None
