@@ -90,4 +90,4 @@ def test_view_working_copies_decimate_and_densify():
     p, f = working_copies(small, small, ViewConfig(max_partial_vertices=150, min_partial_vertices=0, min_full_vertices=0))
     assert p.n_vertices <= 160 and f is small
     with pytest.raises(ViewError, match="min_full_vertices"):
-        ViewConfig(min_full_vertices=9000)
+        ViewConfig(min_full_vertices=ViewConfig().max_full_vertices + 1)
