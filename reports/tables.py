@@ -115,7 +115,7 @@ def synthetic() -> str:
                         ("gated12", "**the default pipeline** (session 12: the same, coarse meshes fitted on "
                                     "densified copies)"),
                         ("articulated", "session 12's candidate, not adopted: the piecewise-rigid refinement's image "
-                                        "where it scores <= 0.0914 (CUTS 0.710 against 0.811)")):
+                                        "where it scores <= 0.0914 (lost on CUTS: README session-12 table)")):
         if name in s:
             rows.append(f"| {label} | {_f(s[name]['mean']['iou'])} |")
     return "\n".join(rows)
@@ -835,8 +835,8 @@ def cuts_gated() -> str:
     rows = ["| CUTS, nested checkpoints (120 shapes) | mean IoU | fold 0 | fold 1 | fold 2 |", "| --- | --- | --- | --- | --- |"]
     for key, label in (("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)"),
                        ("before", "the default pipeline before session 11 (expected-IoU mask ∪ ZoomOut)"),
-                       ("iou", "**the default pipeline** (session 11: the rigid view step first; session 12's densified "
-                               "coarse meshes change no CUTS shape at 100 %)")):
+                       ("iou", "**the default pipeline** (the rigid view step first; session 12: full shapes fitted "
+                               "undecimated up to 12 000 vertices, coarse meshes densified)")):
         rows.append(f"| {label} | {_f(d['all'][key])} | " + " | ".join(_f(d["per_fold"][f][key]) for f in "012") + " |")
     art = _load("reports/eval/nested/views_articulated.json")
     rows.append("| session 12's candidate, not adopted: the piecewise-rigid refinement's image where it scores <= 0.0914 "
@@ -875,6 +875,8 @@ def session12() -> str:
     va = _load("reports/eval/nested/views_articulated.json")
     vg = _load("reports/eval/nested/views_gated.json")
     nd = _load("reports/eval/nested/network_density.json")
+    cap = _load("reports/eval/nested/view_cap.json")
+    s11 = _load("reports/eval/nested/views_gated_s11.json")
     on, off = vd["variants"]["densify"], vd["variants"]["off"]
     ch, conf = af["chosen"], af["confirming_half"]
     real = af["confirming_per_set"]["real"]
@@ -890,7 +892,11 @@ def session12() -> str:
             f"(`articulated_fit.py`, {af['n']} fresh pairs) | confirming half {_f(conf[ch])} vs {_f(conf['current'])} "
             f"(real poses {_f(real[ch])} vs {_f(real['current'])}); clean cuts {_f(af['clean_guard'][ch])} vs "
             f"{_f(af['clean_guard']['current'])} | {'yes' if af['adopted'] else 'no'} | CUTS {_f(va['all']['iou'])} vs "
-            f"{_f(vg['all']['iou'])} | **no** (set back after the CUTS reading) |",
+            f"session 11's default {_f(s11['all']['iou'])} | **no** (set back after the CUTS reading) |",
+            f"| fit full shapes up to 12 000 vertices undecimated (was 8000; `view_cap.py`, {cap['n']} clean nested "
+            f"validation cuts) | {_f(cap['caps']['12000']['iou'])} vs {_f(cap['caps']['8000']['iou'])}; view step "
+            f"{cap['caps']['12000']['median_views_s']:.1f} s vs {cap['caps']['8000']['median_views_s']:.1f} s | "
+            f"{'yes' if cap['adopted'] else 'no'} | CUTS {_f(vg['all']['iou'])} (the default's row above) | yes |",
             f"| resample meshes below the network's working resolution to it (`network_density.py`, {nd['n']} pairs at "
             f"10 %) | {_f(nd['all']['on_10'])} vs {_f(nd['all']['off_10'])} (rule +0.01) | "
             f"{'yes' if nd['adopted'] else 'no'} | not run | no |"]
