@@ -838,6 +838,10 @@ def cuts_gated() -> str:
                        ("iou", "**the default pipeline** (the rigid view step first; session 12: full shapes fitted "
                                "undecimated up to 12 000 vertices, coarse meshes densified)")):
         rows.append(f"| {label} | {_f(d['all'][key])} | " + " | ".join(_f(d["per_fold"][f][key]) for f in "012") + " |")
+    s11 = _load("reports/eval/nested/views_gated_s11.json")
+    rows.insert(-1, "| the default pipeline of session 11 (full shapes decimated to 8000 vertices for the fit; "
+                f"`views_gated_s11.json`) | {_f(s11['all']['iou'])} | "
+                + " | ".join(_f(s11["per_fold"][f]["iou"]) for f in "012") + " |")
     art = _load("reports/eval/nested/views_articulated.json")
     rows.append("| session 12's candidate, not adopted: the piecewise-rigid refinement's image where it scores <= 0.0914 "
                 f"(`views_articulated.json`; {art['placed']['articulated']} shapes placed by it) | {_f(art['all']['iou'])} | "
