@@ -63,7 +63,7 @@ def farthest_points(V: np.ndarray, k: int) -> np.ndarray:
 
 def articulate(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray, match: ViewMatch,
                levels: tuple = (2, 4, 8, 16), iterations: int = 10, min_patch: int = 30,
-               config: ViewConfig | None = None, seed: int = 0, damping: float = 0.0) -> Articulation:
+               config: ViewConfig | None = None, seed: int = 0) -> Articulation:
     """Refine the rigid fit ``match`` of the partial (Vp (n, 3), Fp) to the full shape (Vf, Ff) piece by
     piece (module docstring); ``iterations`` ICP steps a patch, at most ``config.n_points`` of its
     vertices (sampled with ``seed``), ``config.trim`` and ``config.normal_weight`` as the view fit."""
@@ -90,7 +90,7 @@ def articulate(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray, m
             if idx.size < min_patch:
                 continue
             sub = idx[_sample(idx.size, config.n_points, rng)]
-            Rc, tc = _icp(Vp[sub], Np[sub], tree, Nf, R[s][None], t[s][None], iterations, config.trim, w, damping)
+            Rc, tc = _icp(Vp[sub], Np[sub], tree, Nf, R[s][None], t[s][None], iterations, config.trim, w)
             R[idx], t[idx] = Rc[0], tc[0]
     return Articulation(seeds=Vp[seeds], rotations=R[seeds], translations=t[seeds], labels=labels)
 
@@ -104,7 +104,7 @@ def moved_score(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray, 
     from scipy.spatial import cKDTree
 
     from .operators import vertex_normals
-    from .views import _trimmed
+    from .views import _score
 
     config = config or ViewConfig()
     rng = np.random.default_rng(seed)
@@ -112,8 +112,7 @@ def moved_score(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray, 
     Nf = vertex_normals(Vf, Ff)
     ip = _sample(Vp.shape[0], config.n_points, rng)
     X = _oriented(*match.move(Vp[ip], vertex_normals(Vp, Fp)[ip]), w)
-    there = _trimmed(cKDTree(_oriented(Vf, Nf, w)).query(X)[0], config.trim)
     idx = np.flatnonzero(seen)
     idx = idx[_sample(idx.size, config.n_points, rng)]
-    back = _trimmed(cKDTree(X).query(_oriented(Vf[idx], Nf[idx], w))[0], config.trim) if idx.size else np.inf
-    return float(there + back)
+    tree = cKDTree(_oriented(Vf, Nf, w))
+    return float(_score(X[None], tree, [_oriented(Vf[idx], Nf[idx], w)], config.trim)[0])

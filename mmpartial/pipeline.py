@@ -247,7 +247,8 @@ def _zoomout(partial, full, config, initializer, prepared=None):
 
 def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: dict):
     """Step 2b: (the partial's single-view share, its :class:`mmpartial.views.ViewMatch` or None, the
-    region or None, what placed it: "view", "rigid" or None); the fit runs on
+    region or None, what placed it: "view", "rigid", "articulated" or None, the fit that made the
+    region: the ViewMatch or an :class:`mmpartial.articulate.Articulation`); the fit runs on
     :func:`mmpartial.views.working_copies`, the region is made on ``full_n``. ``single``: a single view gets the fitted
     camera's view; ``gated``: a partial whose fit scores at most ``rigid_score`` gets the fitted
     partial's image, else a single view its view; ``rigid``: every partial is placed, single views by
@@ -259,7 +260,7 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
     p_w, f_w = working_copies(partial_n, full_n, vc)
     share, camera = single_view(p_w.V, p_w.F, vc)
     single = share >= vc.detect_fraction
-    found = region = placed = None
+    found = region = placed = art = None
     if single or config.views in ("gated", "rigid"):
         try:
             found = match_view(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=(share, camera))
@@ -268,14 +269,14 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
         tight = config.views == "gated" and found.score <= vc.rigid_score
         art = _articulated(p_w, f_w, found, vc) if config.views == "gated" else None
         if art is not None:
-            region, placed, found = fit_region(partial_n.V, partial_n.F, full_n, art, vc), "articulated", art
+            region, placed = fit_region(partial_n.V, partial_n.F, full_n, art, vc), "articulated"
         elif tight or (config.views == "rigid" and not single):
             region, placed = fit_region(partial_n.V, partial_n.F, full_n, found, vc), "rigid"
         elif single:
             region = found.region if f_w is full_n else view_region(full_n.V, full_n.F, found.camera)
             placed = "view"
     seconds["views"] = time.perf_counter() - t0
-    return share, found, region, placed
+    return share, found, region, placed, art if art is not None else found
 
 
 def _articulated(p_w: Mesh, f_w: Mesh, found, vc):
@@ -307,16 +308,16 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     mass = lumped_mass(full.V, full.F)  # vertex areas; every use is a fraction, so any unit
     notes, seconds, share, fit_score = [], {}, None, None
     if config.views != "off":
-        share, found, region, placed = _view_step(partial_n, full_n, config, seconds)
-        fit_score = None if found is None else getattr(found, "rigid_score", found.score)
+        share, found, region, placed, fitted = _view_step(partial_n, full_n, config, seconds)
+        fit_score = None if found is None else found.score
         if region is not None:
             notes.append(f"single-view partial ({share:.3f} of its area seen from one direction): the region is "
                          "the full shape's view from the rigidly fitted camera" if placed == "view" else
                          f"the region is the image of the {'piecewise-' * (placed == 'articulated')}rigidly "
-                         f"fitted partial (fit score {found.score:.4f}, single-view share {share:.3f})")
+                         f"fitted partial (fit score {fitted.score:.4f}, single-view share {share:.3f})")
             log.info(notes[-1])
             return PairResult(mask=region.copy(), init_mask=None, start=None, prob=None, quality=None,
-                              area_ratio=ratio, scale=c, refined=found, notes=notes, seconds=seconds,
+                              area_ratio=ratio, scale=c, refined=fitted, notes=notes, seconds=seconds,
                               view_share=share, views_region=placed, view_fit_score=fit_score)
     t0 = time.perf_counter()
     res, first, prepared = _initial(partial, full, config, initializer, init_mask, mass)

@@ -237,16 +237,14 @@ def _moved(P: np.ndarray, R: np.ndarray, t: np.ndarray | None = None) -> np.ndar
 
 
 def _icp(P: np.ndarray, NP: np.ndarray, tree, Nf: np.ndarray, R: np.ndarray, t: np.ndarray, steps: int,
-         trim: float, w: float, damping: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+         trim: float, w: float) -> tuple[np.ndarray, np.ndarray]:
     """Trimmed point-to-plane ICP of points ``P`` (k, 3) with normals ``NP`` onto the tree of the full
     shape's oriented points (:func:`_oriented`) with normals ``Nf``, for B hypotheses at once:
     rotations ``R`` (B, 3, 3) and translations ``t`` (B, 3) in, the fitted ones out.
 
     Each step linearises the rotation (Chen and Medioni 1991): ``min sum ((x_i - q_i) . n_i + (x_i x n_i)
     . omega + n_i . t)^2`` over each hypothesis' kept pairs (its ``trim`` share of nearest ones), the
-    minimum-norm solution of the 6 x 6 normal equations, then ``R <- exp(omega) R``. ``damping`` > 0
-    adds ``damping * trace / 6`` to their diagonal (Levenberg-Marquardt): smaller steps, less sliding
-    of a small patch along a smooth surface."""
+    minimum-norm solution of the 6 x 6 normal equations, then ``R <- exp(omega) R``."""
     Q = tree.data[:, :3]
     B, k = R.shape[0], P.shape[0]
     for _ in range(steps):
@@ -257,10 +255,7 @@ def _icp(P: np.ndarray, NP: np.ndarray, tree, Nf: np.ndarray, R: np.ndarray, t: 
         n = Nf[j]
         J = np.concatenate([np.cross(X, n), n], axis=-1) * keep                # (B, k, 6)
         r = np.einsum("bki,bki->bk", X - Q[j], n)[..., None] * keep            # (B, k, 1)
-        A = J.transpose(0, 2, 1) @ J
-        if damping > 0:
-            A = A + damping * np.trace(A, axis1=1, axis2=2)[:, None, None] / 6 * np.eye(6)
-        delta = -np.linalg.pinv(A, hermitian=True) @ (J.transpose(0, 2, 1) @ r)
+        delta = -np.linalg.pinv(J.transpose(0, 2, 1) @ J, hermitian=True) @ (J.transpose(0, 2, 1) @ r)
         dR = _spin(delta[:, :3, 0])
         R, t = dR @ R, np.einsum("bij,bj->bi", dR, t) + delta[:, 3:, 0]
     return R, t
@@ -269,6 +264,17 @@ def _icp(P: np.ndarray, NP: np.ndarray, tree, Nf: np.ndarray, R: np.ndarray, t: 
 def _trimmed(d: np.ndarray, trim: float) -> np.ndarray:
     """Mean of the ``trim`` share of smallest values along the last axis of ``d``."""
     return np.sort(d, axis=-1)[..., : max(1, int(np.ceil(trim * d.shape[-1])))].mean(axis=-1)
+
+
+def _score(X: np.ndarray, tree_f, seen: list, trim: float) -> np.ndarray:
+    """(B,) the fit score of B moved partials ``X`` (B, k, 6) (oriented points, :func:`_oriented`):
+    the trimmed distances of their points to the full shape's (``tree_f``) plus those of each
+    hypothesis' full-shape points ``seen[b]`` (m, 6) to them (inf where there are none)."""
+    from scipy.spatial import cKDTree
+
+    there = _trimmed(tree_f.query(X.reshape(-1, 6), workers=-1)[0].reshape(X.shape[:2]), trim)
+    back = [_trimmed(cKDTree(x).query(s)[0], trim) if len(s) else np.inf for x, s in zip(X, seen)]
+    return there + np.asarray(back)
 
 
 @dataclass(frozen=True)
@@ -330,12 +336,7 @@ def fit_views(Vp: np.ndarray, Fp: np.ndarray, Vf: np.ndarray, Ff: np.ndarray,
     views = [view_points(cams.region(d)) for d in dirs]
 
     def score(R: np.ndarray, t: np.ndarray, seen: list) -> np.ndarray:
-        """(B,) trimmed distances of the moved partial to the full shape plus those of each
-        hypothesis' view points ``seen[b]`` to the moved partial."""
-        X = _oriented(_moved(P, R, t), _moved(NP, R), w)
-        there = _trimmed(tree_f.query(X.reshape(-1, 6), workers=-1)[0].reshape(X.shape[:2]), config.trim)
-        back = [_trimmed(cKDTree(x).query(s)[0], config.trim) if len(s) else np.inf for x, s in zip(X, seen)]
-        return there + np.asarray(back)
+        return _score(_oriented(_moved(P, R, t), _moved(NP, R), w), tree_f, seen, config.trim)
 
     spins = np.arange(config.n_angles) * 2 * np.pi / config.n_angles
     R, t, seen = [], [], []   # every hypothesis, direction by direction, spin by spin
