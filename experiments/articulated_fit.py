@@ -80,15 +80,55 @@ def fresh_pairs(which: str):
     return fresh_engine_pairs(which == "procedural3", SEED, 3, 6, 4)
 
 
-def run(which: str, spec: str) -> None:
+def record(which: str, j: int, s, net, vc) -> dict:
+    """One pair's record: the pipeline with view settings ``vc`` ("current"), the rigid and the
+    articulated images, both fits' scores and the trivial baselines (module docstring)."""
     from mmpartial.articulate import articulate, moved_score
-    from mmpartial.inference import SHIPPED_DIR, make_initializer
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import PipelineConfig, localize_pair, normalize_pair
     from mmpartial.scores import iou, trivial_baselines
-    from mmpartial.views import ViewConfig, fit_region, match_view, single_view, working_copies
+    from mmpartial.views import fit_region, match_view, single_view, working_copies
+
+    t0 = time.perf_counter()
+    mass = lumped_mass(s.full.V, s.full.F)
+    cur = localize_pair(s.partial, s.full, PipelineConfig(view=vc), initializer=net)
+    p_n, f_n, _ = normalize_pair(s.partial, s.full)
+    p_w, f_w = working_copies(p_n, f_n, vc)
+    fit = match_view(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=single_view(p_w.V, p_w.F, vc))
+    t1 = time.perf_counter()
+    art = articulate(p_w.V, p_w.F, f_w.V, f_w.F, fit, levels=LEVELS, config=vc)
+    t_art = time.perf_counter() - t1
+    tb = trivial_baselines(s, mass=mass, seed=0, n_draws=5)
+    return {"set": which, "name": s.name, "kind": s.meta["kind"], "half": "choose" if j % 2 == 0 else "confirm",
+            "share": fit.fraction, "placed": cur.views_region,
+            "current": iou(cur.mask, s.gt_full, mass),
+            "rigid": iou(fit_region(p_n.V, p_n.F, f_n, fit, vc), s.gt_full, mass),
+            "articulated": iou(fit_region(p_n.V, p_n.F, f_n, art, vc), s.gt_full, mass),
+            "score_rigid": fit.score,
+            "score_rigid_moved": moved_score(p_w.V, p_w.F, f_w.V, f_w.F, fit, fit.region, vc),
+            "score_articulated": moved_score(p_w.V, p_w.F, f_w.V, f_w.F, art, fit.region, vc),
+            "all_ones": tb["all_ones_iou"], "random_region": tb["random_region_iou"],
+            "articulate_s": t_art, "seconds": time.perf_counter() - t0}
+
+
+def write_records(which: str, spec: str, items, net_of, lines: Path) -> None:
+    """Append the records of this shard's pending ``items`` (Samples; ``net_of[name]`` the network)
+    to ``lines``, resumable."""
+    from mmpartial.views import ViewConfig
 
     vc = ViewConfig(articulated_score=None)  # the pipeline before this experiment: "current"
+    finished = done(lines, "set", "name")
+    with lines.open("a") as f:
+        for j, s in pending(list(enumerate(items)), spec, finished, lambda it: (which, it[1].name)):
+            row = record(which, j, s, net_of[s.name], vc)
+            print(json.dumps(row), file=f, flush=True)
+            print(which, s.name, {k: round(row[k], 3) for k in ("current", "rigid", "articulated", "score_rigid",
+                                                                 "score_articulated", "all_ones")}, flush=True)
+
+
+def run(which: str, spec: str) -> None:
+    from mmpartial.inference import SHIPPED_DIR, make_initializer
+
     if which == GUARD:
         pairs = list(guard_pairs())
         items, nets = [s for s, _ in pairs], {c: make_initializer(c) for c in {c for _, c in pairs}}
@@ -96,32 +136,7 @@ def run(which: str, spec: str) -> None:
     else:
         items, net = list(fresh_pairs(which)), make_initializer(SHIPPED_DIR / "default.ckpt")
         net_of = {s.name: net for s in items}
-    finished = done(LINES, "set", "name")
-    with LINES.open("a") as f:
-        for j, s in pending(list(enumerate(items)), spec, finished, lambda it: (which, it[1].name)):
-            t0 = time.perf_counter()
-            mass = lumped_mass(s.full.V, s.full.F)
-            cur = localize_pair(s.partial, s.full, PipelineConfig(view=vc), initializer=net_of[s.name])
-            p_n, f_n, _ = normalize_pair(s.partial, s.full)
-            p_w, f_w = working_copies(p_n, f_n, vc)
-            fit = match_view(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=single_view(p_w.V, p_w.F, vc))
-            t1 = time.perf_counter()
-            art = articulate(p_w.V, p_w.F, f_w.V, f_w.F, fit, levels=LEVELS, config=vc)
-            t_art = time.perf_counter() - t1
-            tb = trivial_baselines(s, mass=mass, seed=0, n_draws=5)
-            row = {"set": which, "name": s.name, "kind": s.meta["kind"], "half": "choose" if j % 2 == 0 else "confirm",
-                   "share": fit.fraction, "placed": cur.views_region,
-                   "current": iou(cur.mask, s.gt_full, mass),
-                   "rigid": iou(fit_region(p_n.V, p_n.F, f_n, fit, vc), s.gt_full, mass),
-                   "articulated": iou(fit_region(p_n.V, p_n.F, f_n, art, vc), s.gt_full, mass),
-                   "score_rigid": fit.score,
-                   "score_rigid_moved": moved_score(p_w.V, p_w.F, f_w.V, f_w.F, fit, fit.region, vc),
-                   "score_articulated": moved_score(p_w.V, p_w.F, f_w.V, f_w.F, art, fit.region, vc),
-                   "all_ones": tb["all_ones_iou"], "random_region": tb["random_region_iou"],
-                   "articulate_s": t_art, "seconds": time.perf_counter() - t0}
-            print(json.dumps(row), file=f, flush=True)
-            print(which, s.name, {k: round(row[k], 3) for k in ("current", "rigid", "articulated", "score_rigid",
-                                                                 "score_articulated", "all_ones")}, flush=True)
+    write_records(which, spec, items, net_of, LINES)
 
 
 def _mean(values) -> float | None:

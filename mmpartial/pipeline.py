@@ -267,7 +267,7 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
         except ViewError as exc:
             raise PipelineError(f"{full_n.path or full_n.name}: {exc}") from exc
         tight = config.views == "gated" and found.score <= vc.rigid_score
-        art = _articulated(p_w, f_w, found, vc) if config.views == "gated" else None
+        art = _articulated(p_w, f_w, found, vc, tight) if config.views == "gated" else None
         if art is not None:
             region, placed = fit_region(partial_n.V, partial_n.F, full_n, art, vc), "articulated"
         elif tight or (config.views == "rigid" and not single):
@@ -279,12 +279,15 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
     return share, found, region, placed, art if art is not None else found
 
 
-def _articulated(p_w: Mesh, f_w: Mesh, found, vc):
+def _articulated(p_w: Mesh, f_w: Mesh, found, vc, tight: bool):
     """The piecewise-rigid refinement of the rigid fit ``found`` on the working copies, with its score
-    as ``.score``, when it scores at most ``vc.articulated_score``; else None."""
+    as ``.score``, when it scores at most ``vc.articulated_score``; else None. With
+    ``vc.articulated_rigid_score``, only a loose (not ``tight``) fit scoring at most it is refined."""
     from .articulate import articulate, moved_score
 
     if vc.articulated_score is None:
+        return None
+    if vc.articulated_rigid_score is not None and (tight or found.score > vc.articulated_rigid_score):
         return None
     art = articulate(p_w.V, p_w.F, f_w.V, f_w.F, found, levels=vc.articulate_levels, config=vc)
     score = moved_score(p_w.V, p_w.F, f_w.V, f_w.F, art, found.region, vc)

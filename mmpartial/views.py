@@ -71,6 +71,11 @@ class ViewConfig:
         (0.709 against 0.664; ``experiments/articulated_fit.py``, ``articulated_fit.json``), but on
         CUTS it gave 0.710 against 0.811 (``views_articulated.json``), so it is not the default;
         docs/generalisation.md, "Session 12", says why and how that was decided;
+    articulated_rigid_score: with ``articulated_score``, the refinement is tried only where the rigid
+        fit is loose but nearly right: its score above ``rigid_score`` (a tight fit keeps its rigid
+        image) and at most this (None: session 12's rule, tried on every pair, before the rigid gate).
+        A patchwork fits almost anywhere locally, so only the rigid score can tell a wrong global fit
+        (``experiments/articulated_tied.py``);
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
@@ -88,6 +93,7 @@ class ViewConfig:
     min_partial_vertices: int = 400
     min_full_vertices: int = 2000
     articulated_score: float | None = None
+    articulated_rigid_score: float | None = None
     articulate_levels: tuple = (2, 4, 8, 16, 32)
     detect_directions: int = 200
     n_views: int = 40
@@ -115,6 +121,9 @@ class ViewConfig:
                 raise ViewError(f"{lo} must be in [0, {hi}], got {getattr(self, lo)}")
         if self.articulated_score is not None and self.articulated_score < 0:
             raise ViewError(f"articulated_score must be >= 0 or None, got {self.articulated_score}")
+        if self.articulated_rigid_score is not None and self.articulated_rigid_score < self.rigid_score:
+            raise ViewError(f"articulated_rigid_score must be >= rigid_score ({self.rigid_score}) or None, "
+                            f"got {self.articulated_rigid_score}")
         if not self.articulate_levels or any(int(k) < 1 for k in self.articulate_levels):
             raise ViewError(f"articulate_levels must be patch counts >= 1, got {self.articulate_levels}")
         object.__setattr__(self, "articulate_levels", tuple(int(k) for k in self.articulate_levels))

@@ -73,3 +73,27 @@ def test_pipeline_places_by_the_articulated_image_below_its_score():
     r = localize_pair(s.partial, s.full, PipelineConfig(views="gated", view=off, init="given"),
                       init_mask=np.ones(s.full.n_vertices, bool))
     assert r.views_region != "articulated"
+
+
+def test_the_refinement_tied_to_the_rigid_score_runs_only_in_its_band():
+    """``articulated_rigid_score``: a tight rigid fit keeps its rigid image, a loose one within the band
+    is refined, one beyond it goes to the network's steps."""
+    from mmpartial.data.sources import engine_pairs, synthetic_subjects
+    from mmpartial.pipeline import PipelineConfig, localize_pair
+    from mmpartial.views import ViewError
+
+    subjects = synthetic_subjects(5, n_classes=1, n_poses=2, n_vertices=1500)
+    s = engine_pairs(subjects, 1, 3, kinds=("cut",), null_share=0.0)[0]
+
+    def placed(**kw):
+        vc = ViewConfig(n_views=20, n_angles=8, articulated_score=1.0, **kw)
+        r = localize_pair(s.partial, s.full, PipelineConfig(views="gated", view=vc, init="given", refine="off"),
+                          init_mask=np.ones(s.full.n_vertices, bool))
+        return r.views_region, r.view_fit_score
+
+    where, score = placed(rigid_score=0.0, articulated_rigid_score=10.0)
+    assert where == "articulated"
+    assert placed(rigid_score=score * 1.01, articulated_rigid_score=10.0)[0] == "rigid"
+    assert placed(rigid_score=score * 0.5, articulated_rigid_score=score * 0.99)[0] not in ("articulated", "rigid")
+    with pytest.raises(ViewError, match="articulated_rigid_score"):
+        ViewConfig(rigid_score=0.1, articulated_rigid_score=0.05)
