@@ -3,7 +3,11 @@
 * ``procedural``: engine partials of the 6 procedural subjects (``reports/generalisation/validate.py``'s
   synthetic set, 8 per subject, seed 1000), shipped model: subjects it never saw;
 * ``noisy``: engine partials of every kind, with the engine's noise, 4 per subject of the procedural
-  and the 8 real subjects (``refine_mode_noise.draws``), shipped model;
+  and the 8 real subjects (``refine_mode_noise.draws``), shipped model. Its 24 procedural pairs are
+  the very pairs of ``procedural`` (same names and meshes): ``procedural`` + ``noisy`` are 80 distinct
+  pairs, not 104; the choices made on them were re-made on the 80 in session 13
+  (``experiments/distinct_pairs.py``), and new studies should drop the repeats
+  (``distinct_pairs.distinct``);
 * ``clean``: the 32 nested validation pairs (noise-free engine cuts of the SHREC'16 null shapes),
   nested fold-0 checkpoint;
 * ``cuts``: the 120 SHREC'16 CUTS shapes, each with its fold's nested checkpoint (a test set: it
