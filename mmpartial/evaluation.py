@@ -270,6 +270,19 @@ def _file_sha(path) -> str:
     return sha256(path)
 
 
+def view_key(vc) -> dict:
+    """The resolved view settings ``vc`` as the settings key holds them: fields added later are left
+    out where they act as before them, so that earlier records keep their key
+    (``articulated_rigid_score`` None; ``rigid_score_densified`` equal to ``rigid_score``, or never used
+    because nothing is densified, ``min_full_vertices`` 0)."""
+    d = dataclasses.asdict(vc)
+    if d.get("articulated_rigid_score") is None:
+        d.pop("articulated_rigid_score", None)
+    if d["rigid_score_densified"] == d["rigid_score"] or d["min_full_vertices"] == 0:
+        d.pop("rigid_score_densified")
+    return d
+
+
 def settings_key(cfg: EvalSettings) -> str:
     """Hash of every setting that changes a per-shape result (not the fold, jobs, shard, progress,
     out; the model file is checked per shape by its sha256, so folds can be added to a folder).
@@ -285,7 +298,7 @@ def settings_key(cfg: EvalSettings) -> str:
         keep["union"] = True
     if cfg.views != "off":  # likewise; with the resolved view settings, so that a new default is a new key
         keep["views"] = cfg.views
-        keep["view"] = dataclasses.asdict(view_config(cfg))
+        keep["view"] = view_key(view_config(cfg))
     if cfg.refine == "zoomout":
         keep["zoomout"] = dataclasses.asdict(cfg.zoomout)
     elif cfg.refine != "off":

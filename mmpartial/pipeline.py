@@ -266,7 +266,7 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
             found = match_view(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=(share, camera))
         except ViewError as exc:
             raise PipelineError(f"{full_n.path or full_n.name}: {exc}") from exc
-        tight = config.views == "gated" and found.score <= vc.rigid_score
+        tight = config.views == "gated" and found.score <= vc.gate(full_n.n_vertices)
         art = _articulated(p_w, f_w, found, vc, tight) if config.views == "gated" else None
         if art is not None:
             region, placed = fit_region(partial_n.V, partial_n.F, full_n, art, vc), "articulated"

@@ -47,6 +47,15 @@ class ViewConfig:
     rigid_score: largest fit score (:func:`match_view`, unit-area full shape) at which the pipeline's
         ``views: gated`` takes the fitted partial's image as the region (the median score of those 104
         pairs, chosen there and confirmed on 80 fresh ones, ``experiments/rigid_gate.py``);
+    rigid_score_densified: the gate's threshold instead of ``rigid_score`` where the full shape is
+        fitted on a densified copy (fewer than ``min_full_vertices`` vertices): two independently
+        coarsened surfaces fit less closely than the originals, so a right fit scores higher. 0.0989,
+        the decile of the fit scores with the best gated mean on 112 validation pairs at 10 % of their
+        vertices (the clean nested cuts and the 80 distinct procedural and noisy pairs), confirmed on
+        116 fresh ones (0.692 against 0.663 with ``rigid_score``; ``experiments/gate_density.py``,
+        ``gate_density.json``). No validation or CUTS full shape at full resolution is that small. Test
+        readings: CUTS at 10 % 0.763 against 0.771 (the nested network knows CUTS's full shapes and
+        finds the newly placed regions itself), the synthetic benchmark 0.743 against 0.700;
     max_partial_vertices, max_full_vertices: the pipeline's step fits quadric-decimated copies of
         larger meshes and makes the region on the original full shape (above the sizes of the pairs
         tau was chosen and confirmed on, at most 3000 and 6005 vertices, so that the score means what it
@@ -75,7 +84,8 @@ class ViewConfig:
         fit is loose but nearly right: its score above ``rigid_score`` (a tight fit keeps its rigid
         image) and at most this (None: session 12's rule, tried on every pair, before the rigid gate).
         A patchwork fits almost anywhere locally, so only the rigid score can tell a wrong global fit
-        (``experiments/articulated_tied.py``);
+        (``experiments/articulated_tied.py``: +0.014 on 84 fresh validation pairs where +0.02 was
+        asked; not a default);
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
@@ -88,6 +98,7 @@ class ViewConfig:
 
     detect_fraction: float = 0.85
     rigid_score: float = 0.0665
+    rigid_score_densified: float = 0.0989
     max_partial_vertices: int = 4000
     max_full_vertices: int = 12000
     min_partial_vertices: int = 400
@@ -108,8 +119,9 @@ class ViewConfig:
     def __post_init__(self):
         if not 0 < self.detect_fraction <= 1 or not 0 < self.trim <= 1:
             raise ViewError("detect_fraction and trim must be in (0, 1]")
-        if self.rigid_score < 0:
-            raise ViewError(f"rigid_score must be >= 0, got {self.rigid_score}")
+        for k in ("rigid_score", "rigid_score_densified"):
+            if getattr(self, k) < 0:
+                raise ViewError(f"{k} must be >= 0, got {getattr(self, k)}")
         if self.normal_weight < 0:
             raise ViewError(f"normal_weight must be >= 0, got {self.normal_weight}")
         for k in ("detect_directions", "n_views", "n_angles", "n_points", "keep", "max_partial_vertices",
@@ -129,6 +141,11 @@ class ViewConfig:
         object.__setattr__(self, "articulate_levels", tuple(int(k) for k in self.articulate_levels))
         if self.screen_iterations < 0 or self.iterations < 0:
             raise ViewError("screen_iterations and iterations must be >= 0")
+
+    def gate(self, n_full: int) -> float:
+        """The rigid gate's threshold for a full shape of ``n_full`` vertices (``rigid_score_densified``
+        where it is fitted on a densified copy, else ``rigid_score``)."""
+        return self.rigid_score_densified if n_full < self.min_full_vertices else self.rigid_score
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "ViewConfig":

@@ -112,8 +112,10 @@ def synthetic() -> str:
                         ("dual", "network + dual refinement (the previous default pipeline)"),
                         ("default", "the default pipeline before session 11 (expected-IoU mask ∪ ZoomOut)"),
                         ("gated", "the default pipeline of session 11 (the rigid view step first, then the above)"),
-                        ("gated12", "**the default pipeline** (session 12: the same, coarse meshes fitted on "
+                        ("gated12", "the default pipeline of session 12 (the same, coarse meshes fitted on "
                                     "densified copies)"),
+                        ("gated13", "**the default pipeline** (session 13: the gate's own threshold where the full "
+                                    "shape is fitted densified)"),
                         ("articulated", "session 12's candidate, not adopted: the piecewise-rigid refinement's image "
                                         "where it scores <= 0.0914 (lost on CUTS: README session-12 table)")):
         if name in s:
@@ -836,7 +838,8 @@ def cuts_gated() -> str:
     for key, label in (("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)"),
                        ("before", "the default pipeline before session 11 (expected-IoU mask ∪ ZoomOut)"),
                        ("iou", "**the default pipeline** (the rigid view step first; session 12: full shapes fitted "
-                               "undecimated up to 12 000 vertices, coarse meshes densified)")):
+                               "undecimated up to 12 000 vertices, coarse meshes densified; session 13: the gate's own "
+                               "threshold on densified full shapes, which changes nothing at full resolution)")):
         rows.append(f"| {label} | {_f(d['all'][key])} | " + " | ".join(_f(d["per_fold"][f][key]) for f in "012") + " |")
     s11 = _load("reports/eval/nested/views_gated_s11.json")
     rows.insert(-1, "| the default pipeline of session 11 (full shapes decimated to 8000 vertices for the fit; "
@@ -850,12 +853,14 @@ def cuts_gated() -> str:
     rows.append(f"| the {pr['n']} shapes placed by the rigid image: before / now / all-ones | "
                 f"{_f(pr['before'])} / {_f(pr['iou'])} / {_f(pr['all_ones_iou'])} | | | |")
     rows.append(f"| shapes placed by a single view's view | {d['placed']['view']} | | | |")
-    t = d.get("ten_percent")
+    t, t12 = d.get("ten_percent"), _load("reports/eval/nested/views_gated_s12.json")["ten_percent"]
     if t:
-        rows.append(f"| full shapes at 10 % of their vertices (paper Fig. 8): the default pipeline now (session 12: "
-                    f"fitted on densified copies) / before session 11 | {_f(t['iou'])} / {_f(t['before'])} | | | |")
-        rows.append(f"| 10 % minus 100 %, same shapes: now / before | {-t['drop_from_100_same_shapes']:+.3f} / "
-                    f"{-t['before_drop_from_100_same_shapes']:+.3f} | | | |")
+        rows.append(f"| full shapes at 10 % of their vertices (paper Fig. 8): the default pipeline now (session 13: "
+                    f"the gate's own threshold, {t['placed']['rigid']} placed by the rigid image) / session 12 "
+                    f"({t12['placed']['rigid']} placed; `views_gated_s12.json`) / before session 11 | {_f(t['iou'])} / "
+                    f"{_f(t12['iou'])} / {_f(t['before'])} | | | |")
+        rows.append(f"| 10 % minus 100 %, same shapes: now / session 12 / before | {-t['drop_from_100_same_shapes']:+.3f} / "
+                    f"{-t12['drop_from_100_same_shapes']:+.3f} / {-t['before_drop_from_100_same_shapes']:+.3f} | | | |")
     return "\n".join(rows)
 
 
@@ -877,7 +882,7 @@ def session12() -> str:
     vd = _load("reports/eval/nested/view_density.json")
     af = _load("reports/eval/nested/articulated_fit.json")
     va = _load("reports/eval/nested/views_articulated.json")
-    vg = _load("reports/eval/nested/views_gated.json")
+    vg = _load("reports/eval/nested/views_gated_s12.json")   # session 12's default, as it was read then
     nd = _load("reports/eval/nested/network_density.json")
     cap = _load("reports/eval/nested/view_cap.json")
     s11 = _load("reports/eval/nested/views_gated_s11.json")
@@ -907,7 +912,45 @@ def session12() -> str:
     return "\n".join(rows)
 
 
-TABLES = {"session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+def session13() -> str:
+    """Session 13's candidates (coarse meshes, other poses), each beside its rule and test reading."""
+    at = _load("reports/eval/nested/articulated_tied.json")
+    ud = _load("reports/eval/nested/union_density.json")
+    gd = _load("reports/eval/nested/gate_density.json")
+    dp = _load("reports/eval/nested/distinct_pairs.json")
+    vg = _load("reports/eval/nested/views_gated.json")
+    s12 = _load("reports/eval/nested/views_gated_s12.json")
+    f, ps = at["fresh"], at["fresh_per_set"]
+    u, uc = ud["at_10"]["all"], ud["at_10"]["clean"]
+    g, gc = gd["confirming"], gd["choosing"]
+    rg = dp["rigid_gate_choice"]
+    return "\n".join([
+        "| candidate (validation: training side only) | validation | rule met | test reading | default |",
+        "| --- | --- | --- | --- | --- |",
+        f"| the view step's choices re-made on the {dp['scan_views']['n']} distinct procedural + noisy pairs "
+        f"({dp['duplicates_dropped']} repeats dropped; `distinct_pairs.py`) | single view {dp['scan_views']['chosen']} "
+        f"as before; densify agrees {dp['view_density']['densify']['agree_with_full_res']} vs "
+        f"{dp['view_density']['off']['agree_with_full_res']}; tau's decile {rg['tau']:.4f} vs the shipped "
+        f"{rg['shipped_tau']:.4f}, {_f(rg['adoption_pairs_distinct_tau']['gated'])} vs "
+        f"{_f(rg['adoption_pairs_shipped_tau']['gated'])} on the adoption pairs (keep unless +0.01) | "
+        f"{'yes' if dp['scan_views']['passed'] and dp['view_density']['passed'] else 'no'}; tau kept | not run | "
+        "unchanged |",
+        f"| the piecewise-rigid refinement only where the rigid score is <= {at['choosing']['tau_rigid']:.4f} "
+        f"(`articulated_tied.py`; chosen on {at['choosing']['n']} pairs, confirmed on {f['n']} fresh) | "
+        f"{_f(f['chosen'])} vs {_f(f['current'])} (real poses {_f(ps['real2']['chosen'])} vs "
+        f"{_f(ps['real2']['current'])}; rule +0.02) | {'yes' if at['adopted'] else 'no'} | not run | no |",
+        f"| ZoomOut's region alone on full shapes below 2000 vertices (`union_density.py`, {u['n']} pairs at 10 %) | "
+        f"{_f(u['candidate'])} vs {_f(u['union'])} (clean cuts {_f(uc['candidate'])} vs {_f(uc['union'])}; rule "
+        f"+0.01); the view step placed {u['placed']} at 10 % vs {ud['at_100']['all']['placed']} at 100 % | "
+        f"{'yes' if ud['adopted'] else 'no'} | not run | no |",
+        f"| the gate's own threshold on densified full shapes, {gd['chosen']:.4f} (`gate_density.py`; chosen on "
+        f"{gc['n']} pairs at 10 %, confirmed on {g['n']} fresh) | {_f(g['chosen'])} vs {_f(g['current'])} (new clean "
+        f"cuts {_f(g['clean2']['chosen'])} vs {_f(g['clean2']['current'])}, real poses {_f(g['real2']['chosen'])} vs "
+        f"{_f(g['real2']['current'])}) | {'yes' if gd['adopted'] else 'no'} | CUTS at 10 %: "
+        f"{_f(vg['ten_percent']['iou'])} vs session 12's {_f(s12['ten_percent']['iou'])} | yes |"])
+
+
+TABLES = {"session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,

@@ -86,7 +86,7 @@ def test_the_refinement_tied_to_the_rigid_score_runs_only_in_its_band():
     s = engine_pairs(subjects, 1, 3, kinds=("cut",), null_share=0.0)[0]
 
     def placed(**kw):
-        vc = ViewConfig(n_views=20, n_angles=8, articulated_score=1.0, **kw)
+        vc = ViewConfig(n_views=20, n_angles=8, articulated_score=1.0, rigid_score_densified=kw["rigid_score"], **kw)
         r = localize_pair(s.partial, s.full, PipelineConfig(views="gated", view=vc, init="given", refine="off"),
                           init_mask=np.ones(s.full.n_vertices, bool))
         return r.views_region, r.view_fit_score

@@ -116,6 +116,26 @@ def test_evaluation_settings_keep_their_key_and_settings_json(tmp_path):
         load_settings(None, ["--refine_settings.mode", "xyz"])
 
 
+def test_view_fields_added_later_keep_earlier_keys():
+    """A view setting added later, at the value that acts as before it, leaves the settings key as it
+    was: session 12's CUTS key with ``rigid_score_densified`` equal to ``rigid_score``; the new default
+    (a threshold of its own) is a new key."""
+    from mmpartial.evaluation import load_settings, settings_key, view_key
+    from mmpartial.views import ViewConfig
+
+    base = ["--fold", "all", "--init", "learned", "--refine", "zoomout", "--mask_rule", "expected_iou", "--union",
+            "true", "--views", "gated", "--checkpoint", "checkpoints/nested_fold{fold}.ckpt"]
+
+    def key(view):
+        return settings_key(load_settings(REPO / "configs/eval/default.yaml", base + ["--view", view]))
+
+    assert key("{rigid_score_densified: 0.0665}") == "205897d6792fd786"   # runs/eval/nested-gated/default-s12
+    assert key("{}") != "205897d6792fd786"
+    assert "rigid_score_densified" not in view_key(ViewConfig(min_full_vertices=0))
+    assert "articulated_rigid_score" not in view_key(ViewConfig())
+    assert view_key(ViewConfig(articulated_score=0.1, articulated_rigid_score=0.1))["articulated_rigid_score"] == 0.1
+
+
 @dataclass
 class WithOwnDefault:
     inner: Inner = field(default_factory=lambda: Inner(k=9, band=0.25))

@@ -88,6 +88,26 @@ def test_pipeline_rigid_places_every_partial(blob):
     assert iou(r.mask, holes.gt_full, lumped_mass(blob.V, blob.F)) > 0.8
 
 
+def test_the_gate_has_its_own_threshold_on_densified_full_shapes(blob):
+    """A full shape below ``min_full_vertices`` is fitted densified and gated by ``rigid_score_densified``."""
+    from mmpartial.pipeline import PipelineConfig, localize_pair
+
+    vc = ViewConfig()
+    assert vc.gate(vc.min_full_vertices - 1) == vc.rigid_score_densified
+    assert vc.gate(vc.min_full_vertices) == vc.rigid_score
+    with pytest.raises(ViewError, match="rigid_score_densified"):
+        ViewConfig(rigid_score_densified=-1)
+    holes = make_partial(blob, "holes", 1)
+
+    def placed(min_full):
+        view = ViewConfig(n_views=20, n_angles=8, rigid_score=0.0, rigid_score_densified=1.0, min_full_vertices=min_full)
+        config = PipelineConfig(init="given", refine="off", union=False, views="gated", view=view)
+        return localize_pair(holes.partial, blob, config, init_mask=np.zeros(blob.n_vertices, bool)).views_region
+
+    assert blob.n_vertices < 3000
+    assert placed(3000) == "rigid" and placed(0) is None
+
+
 def test_icp_of_a_batch_is_each_hypothesis_alone(blob):
     """The ICP runs all hypotheses at once; each must come out as if fitted alone, and an exactly
     placed copy must stay where it is."""

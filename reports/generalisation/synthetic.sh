@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Protocol part (c): make_benchmark(seed=0) (3 classes x 2 poses x 2 partials, 2000 vertices; no model trained
 # on it) with the shipped model: network alone, + ZoomOut, + dual, the default pipeline before session 11
-# (expected-IoU mask ∪ ZoomOut), the default of session 11 (views: gated first), the default since session 12
-# (the same, coarse meshes fitted on densified copies) and session 12's candidate that was not adopted (the
+# (expected-IoU mask ∪ ZoomOut), the default of session 11 (views: gated first), the default of session 12
+# (the same, coarse meshes fitted on densified copies), the default since session 13 (the gate's own
+# threshold on densified full shapes: one benchmark class has 1996 vertices) and session 12's candidate that was not adopted (the
 # piecewise-rigid refinement's image gated by its score). Resumable.
 #   bash reports/generalisation/synthetic.sh     # -> reports/generalisation/synthetic/ (then python reports/tables.py)
 set -euo pipefail
@@ -20,9 +21,12 @@ $PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union tru
 s11='{articulated_score: null, min_partial_vertices: 0, min_full_vertices: 0}'  # the view step of session 11
 $PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated --view "$s11" \
   --out $out/learned-gated
-$PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated --out $out/learned-gated12
+s12='{rigid_score_densified: 0.0665}'  # session 12's view step: one gate threshold at every resolution
+$PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated --view "$s12" \
+  --out $out/learned-gated12
+$PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated --out $out/learned-gated13
 $PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated \
-  --view '{articulated_score: 0.0914}' --out $out/learned-articulated   # session 12's candidate, not adopted
+  --view '{articulated_score: 0.0914, rigid_score_densified: 0.0665}' --out $out/learned-articulated   # session 12's candidate, not adopted
 $PY eval.py --collect $out/learned-off $out/learned-zoomout $out/learned-dual $out/learned-default $out/learned-gated \
-  $out/learned-gated12 $out/learned-articulated --labels network zoomout dual default gated gated12 articulated \
+  $out/learned-gated12 $out/learned-gated13 $out/learned-articulated --labels network zoomout dual default gated gated12 gated13 articulated \
   --out reports/generalisation/synthetic

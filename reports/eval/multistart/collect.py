@@ -28,7 +28,8 @@ sys.path.insert(0, str(HERE.parent / "nested"))
 from collect import check_summary, records, summarise  # noqa: E402  (reports/eval/nested/collect.py)
 
 SETTINGS = ("multistart-dual", "multistart-lbo", "multistart-si", "multistart-dual-full", "multistart-lbo-full",
-            "multistart-si-full", "multistart-dual-wide", "proposals-dual", "proposals-lbo", "proposals-si")
+            "multistart-si-full", "multistart-dual-wide", "proposals-dual", "proposals-lbo", "proposals-si",
+            "proposals-dual-gated")
 SEARCH = {
     "multistart-dual": "RefineConfig defaults: 41 starts screened 5 iterations, the best 2 continued 80, SHOT selection",
     "multistart-lbo": "as multistart-dual, mode lbo (40 LBO eigenvalues)",
@@ -41,6 +42,8 @@ SEARCH = {
                       "the lowest final cost",
     "proposals-lbo": "as proposals-dual, mode lbo (40 LBO eigenvalues)",
     "proposals-si": "as proposals-dual, mode si (40 SI eigenvalues)",
+    "proposals-dual-gated": "the gated rigid view step first (the pipeline's views: gated, as `mmpartial localize "
+                            "--init multistart` runs it), then proposals-dual for the shapes it does not place",
 }
 
 

@@ -32,6 +32,8 @@ declare -A args=(
   [proposals-dual]="--refine dual"
   [proposals-lbo]="--refine lbo"
   [proposals-si]="--refine si"
+  # session 13: what `mmpartial localize --init multistart` runs, the gated rigid view step first
+  [proposals-dual-gated]="--refine dual --views gated"
 )
 order=(multistart-dual multistart-lbo multistart-si multistart-dual-full multistart-dual-wide)
 [ $# -gt 0 ] && order=("$@")

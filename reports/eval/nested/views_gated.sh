@@ -10,7 +10,7 @@ cd "$(dirname "$0")/../../.."
 PY=${PY:-.venv/bin/python}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 # VIEW: ViewConfig overrides, OUT: the run folder; session 12's candidate (not adopted):
-#   VIEW='{articulated_score: 0.0914}' OUT=runs/eval/nested-gated/articulated bash reports/eval/nested/views_gated.sh --jobs 2
+#   VIEW='{articulated_score: 0.0914, rigid_score_densified: 0.0665}' OUT=runs/eval/nested-gated/articulated bash reports/eval/nested/views_gated.sh --jobs 2
 #   python reports/eval/nested/views_gated_collect.py --runs runs/eval/nested-gated/articulated --stem views_articulated
 VIEW=${VIEW:-"{}"}
 dec=(); out=${OUT:-runs/eval/nested-gated/default-pipeline}
