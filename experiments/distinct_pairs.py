@@ -18,7 +18,9 @@ committed ones):
   of a confirmed default needs a confirmation of its own);
 * ``experiments/view_density.py``: the densified copies (no full-resolution pair below the minimums,
   more decisions agreeing with full resolution than the plain fit, at most 5 placed that full
-  resolution does not place).
+  resolution does not place);
+* ``experiments/network_density.py`` (not adopted there, the closest call among the studies on these
+  pairs): resampling, +0.01 at 10 % and >= -0.005 at full resolution.
 """
 from __future__ import annotations
 
@@ -111,13 +113,25 @@ def view_density(rows: list[dict]) -> dict:
     return out
 
 
+def network_density(rows: list[dict]) -> dict:
+    """``experiments/network_density.py``'s rule (not adopted there): resample, +0.01 at 10 %, >= -0.005
+    at full resolution on the pairs below the working resolution."""
+    at100 = [r for r in rows if "on_100" in r]
+    out = {"n": len(rows), "on_10": float(np.mean([r["on_10"] for r in rows])),
+           "off_10": float(np.mean([r["off_10"] for r in rows])), "n_below_at_100": len(at100),
+           "on_100": float(np.mean([r["on_100"] for r in at100])), "off_100": float(np.mean([r["off_100"] for r in at100]))}
+    out["passed"] = out["on_10"] >= out["off_10"] + 0.01 and out["on_100"] >= out["off_100"] - 0.005
+    return out
+
+
 def main() -> dict:
     sv_all = load("scan_views")
     sv = distinct(sv_all)
     vd = distinct(load("view_density"))
     out = {"command": "python experiments/distinct_pairs.py",
            "duplicates_dropped": len(sv_all) - len(sv),
-           "scan_views": scan_views(sv), "rigid_gate_choice": rigid_gate(sv), "view_density": view_density(vd)}
+           "scan_views": scan_views(sv), "rigid_gate_choice": rigid_gate(sv), "view_density": view_density(vd),
+           "network_density": network_density(distinct(load("network_density")))}
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 
