@@ -146,3 +146,15 @@ def test_dask_cluster_gives_the_same_records(eval_run, fold_models, tmp_path):
         assert {k: v for k, v in a[name].items() if k not in skip} == {k: v for k, v in b[name].items()
                                                                       if k not in skip}, name
     assert eval_run(tmp_path / "x", *common, "--backend", "ray") == 2  # unknown backend: a clear error
+
+
+def test_a_spectral_refinement_after_the_view_step_records_what_placed_each_pair(eval_run, tmp_path):
+    """``--refine dual`` with the view step (as ``mmpartial localize --init multistart`` runs it): a pair
+    the view step places has no refinement record, only the view step's (session 13: this crashed)."""
+    out = tmp_path / "views"
+    assert eval_run(out, "--init", "gt-corrupt", "--refine", "dual", "--views", "rigid",
+                    "--view", "{n_views: 8, n_angles: 4}") == 0
+    recs = [json.loads(p.read_text()) for p in (out / "per_shape").glob("*.json")]
+    assert len(recs) == 6
+    for r in recs:
+        assert r["views_region"] in ("rigid", "view") and "refine_cost" not in r and 0.0 <= r["iou"] <= 1.0
