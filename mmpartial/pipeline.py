@@ -18,7 +18,8 @@
    ``multistart``: none (the axiomatic search of :func:`mmpartial.multistart.multistart` is the refinement);
    2b. **rigid views** (``config.views``): the partial is fitted rigidly to the full shape by its
    camera views (:func:`mmpartial.views.match_view`). Where the fit is tight (``gated``, the default:
-   score <= ``view.rigid_score``) the region is the fitted partial's image
+   score <= ``view.gate(n_full)``: ``rigid_score``, or ``rigid_score_densified`` where a coarse full
+   shape is fitted on a densified copy) the region is the fitted partial's image
    (:func:`mmpartial.views.fit_region`); else a partial that one camera sees (almost) whole
    (:func:`mmpartial.views.single_view`) gets the full shape's view from the fitted camera; the steps
    below are skipped for a pair placed here;
@@ -77,7 +78,7 @@ class PipelineConfig:
     threshold: network probability of the ``threshold`` rule; max_area_ratio: largest accepted
     ``area(partial) / area(full)``; views: ``single``: a partial that one camera sees whole is
     placed by the rigid view fit of :mod:`mmpartial.views` (step 2b); ``gated`` (the default): also
-    a partial whose rigid fit is tight (score <= ``view.rigid_score``) is placed, by its fitted image;
+    a partial whose rigid fit is tight (score <= ``view.gate(n_full)``) is placed, by its fitted image;
     ``rigid``: every partial is (single views by their view, the others by their fitted image);
     ``off``: never; view: its
     :class:`mmpartial.views.ViewConfig` (None: the defaults); refinement: :class:`mmpartial.align.RefineConfig` (None: its

@@ -499,6 +499,35 @@ def cuts_multistart() -> str:
     return "\n".join(out)
 
 
+def axiomatic_gated() -> str:
+    """The shipped axiomatic path (gated view step, then region proposals) on all 120 CUTS shapes,
+    beside region proposals alone on the same shapes (reports/eval/multistart)."""
+    rows = [r for r in _records("reports/eval/multistart/per_shape.jsonl") if r["setting"] == "proposals-dual-gated"]
+    alone = {}
+    for line in (REPO / "reports/eval/multistart/proposals_per_pair.jsonl").open():
+        r = json.loads(line)
+        if r["set"] == "cuts":
+            alone[r["name"]] = min(r["refined"][:8], key=lambda x: x["cost"])["iou"]   # proposals.json's rule
+
+    def mean(values):
+        values = list(values)
+        return _f(sum(values) / len(values)) if values else ""
+
+    placed = [r for r in rows if r.get("views_region")]
+    folds = " | ".join(mean(r["iou"] for r in rows if r["fold"] == k) for k in (0, 1, 2))
+    folds_alone = " | ".join(mean(alone[r["shape"]] for r in rows if r["fold"] == k) for k in (0, 1, 2))
+    return "\n".join([
+        f"| CUTS, no network ({len(rows)} shapes) | mean IoU | fold 0 | fold 1 | fold 2 |", "| --- | --- | --- | --- | --- |",
+        f"| all-ones mask (baseline) | {mean(r['all_ones_iou'] for r in rows)} | | | |",
+        f"| random region (baseline) | {mean(r['random_region_iou'] for r in rows)} | | | |",
+        f"| region proposals alone (`proposals.json`'s rule, same shapes) | {mean(alone[r['shape']] for r in rows)} | "
+        f"{folds_alone} |",
+        f"| **what `mmpartial localize --init multistart` runs**: the gated rigid view step, then region proposals "
+        f"(`bash reports/eval/multistart/run.sh proposals-dual-gated`) | {mean(r['iou'] for r in rows)} | {folds} |",
+        f"| the {len(placed)} shapes the view step placed: proposals alone / now | "
+        f"{mean(alone[r['shape']] for r in placed)} / {mean(r['iou'] for r in placed)} | | | |"])
+
+
 def dual_after_zoomout() -> str:
     """The dual refinement started from ZoomOut's mask (reports/eval/nested/dual_after_zoomout.json)."""
     d = _load("reports/eval/nested/dual_after_zoomout.json")
@@ -924,6 +953,11 @@ def session13() -> str:
     u, uc = ud["at_10"]["all"], ud["at_10"]["clean"]
     g, gc = gd["confirming"], gd["choosing"]
     rg = dp["rigid_gate_choice"]
+    now10 = {r["shape"]: r for r in _records("reports/eval/nested/views_gated_10_per_shape.jsonl")}
+    then10 = {r["shape"]: r for r in _records("reports/eval/nested/views_gated_s12_10_per_shape.jsonl")}
+    moved = [k for k in now10 if now10[k]["views_region"] != then10[k]["views_region"]]
+    moved_now = _f(sum(now10[k]["iou"] for k in moved) / len(moved)) if moved else ""
+    moved_then = _f(sum(then10[k]["iou"] for k in moved) / len(moved)) if moved else ""
     return "\n".join([
         "| candidate (validation: training side only) | validation | rule met | test reading | default |",
         "| --- | --- | --- | --- | --- |",
@@ -947,10 +981,11 @@ def session13() -> str:
         f"{gc['n']} pairs at 10 %, confirmed on {g['n']} fresh) | {_f(g['chosen'])} vs {_f(g['current'])} (new clean "
         f"cuts {_f(g['clean2']['chosen'])} vs {_f(g['clean2']['current'])}, real poses {_f(g['real2']['chosen'])} vs "
         f"{_f(g['real2']['current'])}) | {'yes' if gd['adopted'] else 'no'} | CUTS at 10 %: "
-        f"{_f(vg['ten_percent']['iou'])} vs session 12's {_f(s12['ten_percent']['iou'])} | yes |"])
+        f"{_f(vg['ten_percent']['iou'])} vs session 12's {_f(s12['ten_percent']['iou'])}; the {len(moved)} shapes "
+        f"placed differently: {moved_now} vs {moved_then} | yes |"])
 
 
-TABLES = {"session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,

@@ -35,7 +35,7 @@ REPO = HERE.parents[2]
 SETTINGS = ("network-alone", "learned-zoomout", "learned-dual", "learned-dual-nested", "learned-dual-fullres")
 FIELDS = ("iou", "precision", "recall", "init_iou", "iou_best_of_sym", "all_ones_iou", "random_region_iou",
           "guarded_iou", "refine_cost", "mask_cost", "gt_mask_cost", "init_mask_cost", "refine_iterations", "init_s",
-          "refine_s")
+          "refine_s", "views_region", "view_fit_score")
 TIE = 1e-6  # |refined - initial IoU| below this counts as unchanged
 
 
