@@ -12,6 +12,7 @@ from mmpartial.io import read_mesh, write_off
 from mmpartial.localize import LocalizeError, localize
 from mmpartial.models.dataset import DataSettings
 from mmpartial.scores import iou
+from mmpartial.views import ViewConfig
 
 SMALL = dict(width=16, n_blocks=2, head_blocks=1, n_attention=1, heads=2, n_hks=8)
 FAST = ["--set", "max_iter=8", "--set", "n_work=500", "--set", "k=10", "--cache", "none", "--quiet"]
@@ -59,8 +60,10 @@ def test_localize_writes_all_outputs(model, pair, tmp_path, capsys):
     assert summ["scale"] == pytest.approx(1 / np.sqrt(summ["full"]["area"]))
     assert set(summ["stage_seconds"]) >= {"load the network", "write outputs"}
     assert any(k.startswith("localise: network initialisation, zoomout") for k in summ["stage_seconds"])
-    assert set(summ["pipeline_seconds"]) == {"views", "init", "refine"}  # a cut, fitted loosely: the network decides
-    assert summ["views"] == "gated" and summ["views_region"] is None and summ["view_share"] < 0.85
+    # a cut of a 700-vertex full shape: fitted on a densified copy, so gated by rigid_score_densified, and placed
+    assert set(summ["pipeline_seconds"]) == {"views"}
+    assert summ["views"] == "gated" and summ["views_region"] == "rigid" and summ["view_share"] < 0.85
+    assert ViewConfig().rigid_score < summ["view_fit_score"] <= ViewConfig().rigid_score_densified
     assert (out / "view.png").stat().st_size > 10_000
     assert leftovers(tmp_path) == []
     # an existing folder is not replaced without --force
