@@ -947,6 +947,7 @@ def session13() -> str:
     ud = _load("reports/eval/nested/union_density.json")
     gd = _load("reports/eval/nested/gate_density.json")
     dp = _load("reports/eval/nested/distinct_pairs.json")
+    rc = _load("reports/eval/nested/rigid_candidate.json")
     vg = _load("reports/eval/nested/views_gated.json")
     s12 = _load("reports/eval/nested/views_gated_s12.json")
     f, ps = at["fresh"], at["fresh_per_set"]
@@ -982,7 +983,10 @@ def session13() -> str:
         f"cuts {_f(g['clean2']['chosen'])} vs {_f(g['clean2']['current'])}, real poses {_f(g['real2']['chosen'])} vs "
         f"{_f(g['real2']['current'])}) | {'yes' if gd['adopted'] else 'no'} | CUTS at 10 %: "
         f"{_f(vg['ten_percent']['iou'])} vs session 12's {_f(s12['ten_percent']['iou'])}; the {len(moved)} shapes "
-        f"placed differently: {moved_now} vs {moved_then} | yes |"])
+        f"placed differently: {moved_now} vs {moved_then} | yes |",
+        f"| the loose rigid image as one more refined candidate of the axiomatic search (`rigid_candidate.py`, "
+        f"{rc['all']['n']} pairs, no network) | {_f(rc['all']['candidate'])} vs the shipped axiomatic path "
+        f"{_f(rc['all']['shipped'])} (rule +0.02) | {'yes' if rc['adopted'] else 'no'} | not run | no (not built) |"])
 
 
 TABLES = {"axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
