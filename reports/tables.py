@@ -971,7 +971,7 @@ def session13() -> str:
         f"{'yes' if dp['scan_views']['passed'] and dp['view_density']['passed'] else 'no'}; tau kept | not run | "
         "unchanged |",
         f"| the piecewise-rigid refinement only where the rigid score is <= {at['choosing']['tau_rigid']:.4f} "
-        f"(`articulated_tied.py`; chosen on {at['choosing']['n']} pairs, confirmed on {f['n']} fresh) | "
+        f"(`articulated_tied.py`; chosen on {at['choosing']['n']} pairs, then {f['n']} fresh) | "
         f"{_f(f['chosen'])} vs {_f(f['current'])} (real poses {_f(ps['real2']['chosen'])} vs "
         f"{_f(ps['real2']['current'])}; rule +0.02) | {'yes' if at['adopted'] else 'no'} | not run | no |",
         f"| ZoomOut's region alone on full shapes below 2000 vertices (`union_density.py`, {u['n']} pairs at 10 %) | "
