@@ -46,7 +46,9 @@ class ViewConfig:
         of their 26 scans, 13 of 26 mixtures and none of 52 cuts and holes);
     rigid_score: largest fit score (:func:`match_view`, unit-area full shape) at which the pipeline's
         ``views: gated`` takes the fitted partial's image as the region (the median score of those 104
-        pairs, chosen there and confirmed on 80 fresh ones, ``experiments/rigid_gate.py``);
+        pairs, chosen there and confirmed on 80 fresh ones, ``experiments/rigid_gate.py``; those 104 hold
+        80 distinct pairs, whose decile rule picks 0.0723, kept at 0.0665 since 0.0723 gains under 0.01 on
+        the 80 fresh ones, ``distinct_pairs.json``);
     rigid_score_densified: the gate's threshold instead of ``rigid_score`` where the full shape is
         fitted on a densified copy (fewer than ``min_full_vertices`` vertices): two independently
         coarsened surfaces fit less closely than the originals, so a right fit scores higher. 0.0989,
