@@ -65,14 +65,10 @@ GUARD = "clean"  # added after the CUTS test reading (module docstring, "After t
 def guard_pairs():
     """The 32 clean nested validation cuts (``experiments/pair_sets.py``: SHREC'16 null shapes, the
     nested fold-0 checkpoint) as (Sample, checkpoint)."""
-    from experiments.pair_sets import samples
-
-    from mmpartial.data import Sample
+    from experiments.pair_sets import as_sample, samples
 
     for name, kind, ckpt, partial, full, gt in samples(GUARD):
-        n = partial.n_vertices
-        yield Sample(name=name, cls=kind, partial=partial, full=full, gt_full=gt, gt_partial=np.ones(n, bool),
-                     corr=np.full(n, -1, np.int64), meta={"kind": kind}), ckpt
+        yield as_sample(name, kind, partial, full, gt), ckpt
 
 
 def fresh_pairs(which: str):

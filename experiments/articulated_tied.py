@@ -50,10 +50,15 @@ SEED = 1600
 GATE = 0.0665  # ViewConfig.rigid_score, the current gate
 
 
+def fresh_pairs(which: str) -> list:
+    """The fresh engine samples of set ``which`` (module docstring), in a fixed order."""
+    return fresh_engine_pairs(which == "procedural4", SEED, 4, 6, 6)
+
+
 def run(which: str, spec: str) -> None:
     from mmpartial.inference import SHIPPED_DIR, make_initializer
 
-    items = list(fresh_engine_pairs(which == "procedural4", SEED, 4, 6, 6))
+    items = list(fresh_pairs(which))
     net = make_initializer(SHIPPED_DIR / "default.ckpt")
     write_records(which, spec, items, {s.name: net for s in items}, LINES)
 

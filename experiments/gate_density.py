@@ -66,24 +66,20 @@ def clean2():
 
 def items(which: str):
     """(Sample, checkpoint) of set ``which`` in a fixed order (module docstring)."""
-    from experiments.articulated_tied import SEED
-    from experiments.pair_sets import fresh_engine_pairs
+    from experiments.articulated_tied import fresh_pairs
+    from experiments.pair_sets import as_sample, distinct_samples
     from experiments.refine_k import CHECKPOINT
-    from experiments.union_density import distinct_samples
 
-    from mmpartial.data import Sample
     from mmpartial.inference import SHIPPED_DIR
 
     if which in ("clean", "procedural", "noisy"):
         for name, kind, ckpt, partial, full, gt in distinct_samples(which):
-            n = partial.n_vertices
-            yield Sample(name=name, cls=kind, partial=partial, full=full, gt_full=gt, gt_partial=np.ones(n, bool),
-                         corr=np.full(n, -1, np.int64), meta={"kind": kind}), ckpt
+            yield as_sample(name, kind, partial, full, gt), ckpt
     elif which == "clean2":
         for s in clean2():
             yield s, CHECKPOINT
     else:
-        for s in fresh_engine_pairs(which == "procedural4", SEED, 4, 6, 6):
+        for s in fresh_pairs(which):
             yield s, SHIPPED_DIR / "default.ckpt"
 
 

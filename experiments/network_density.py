@@ -32,7 +32,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from experiments.pair_sets import samples  # noqa: E402
+from experiments.pair_sets import as_sample, samples  # noqa: E402
 from experiments.records import done, pending, run_summary_main, write_summary  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
@@ -44,7 +44,6 @@ VARIANTS = ("off", "on")
 
 
 def run(which: str, spec: str) -> None:
-    from mmpartial.data import Sample
     from mmpartial.data.decimated import decimated_sample
     from mmpartial.inference import SHIPPED_DIR, make_initializer
     from mmpartial.operators import lumped_mass
@@ -60,8 +59,7 @@ def run(which: str, spec: str) -> None:
         for name, kind, _, partial, full, gt in pending(list(samples(which)), spec, finished, lambda it: (which, it[0])):
             t0 = time.perf_counter()
             n = partial.n_vertices
-            s = Sample(name=name, cls=kind, partial=partial, full=full, gt_full=gt, gt_partial=np.ones(n, bool),
-                       corr=np.full(n, -1, np.int64))
+            s = as_sample(name, kind, partial, full, gt)
             d = decimated_sample(s, FRACTION)
             row = {"set": which, "name": name, "kind": kind, "n_vertices": [n, full.n_vertices],
                    "n_decimated": [d.partial.n_vertices, d.full.n_vertices]}

@@ -7,7 +7,7 @@
   the very pairs of ``procedural`` (same names and meshes): ``procedural`` + ``noisy`` are 80 distinct
   pairs, not 104; the choices made on them were re-made on the 80 in session 13
   (``experiments/distinct_pairs.py``), and new studies should drop the repeats
-  (``distinct_pairs.distinct``);
+  (:func:`distinct_samples`);
 * ``clean``: the 32 nested validation pairs (noise-free engine cuts of the SHREC'16 null shapes),
   nested fold-0 checkpoint;
 * ``cuts``: the 120 SHREC'16 CUTS shapes, each with its fold's nested checkpoint (a test set: it
@@ -66,6 +66,24 @@ def samples(which: str):
             yield n, "cut", REPO / "checkpoints" / f"nested_fold{s.fold}.ckpt", s.partial, s.full, s.gt_full
     else:
         raise ValueError(f"unknown pair set {which!r}; known: {SETS}")
+
+
+def distinct_samples(which: str) -> list:
+    """The pairs of ``which`` (:func:`samples`); for ``noisy`` without its repeats of ``procedural`` pairs."""
+    twice = {it[0] for it in samples("procedural")} if which == "noisy" else set()
+    return [it for it in samples(which) if it[0] not in twice]
+
+
+def as_sample(name, kind, partial, full, gt):
+    """One pair of :func:`samples` (without its checkpoint) as a :class:`mmpartial.data.Sample`: ground
+    truth on the full shape only (no correspondence), ``meta`` its kind."""
+    import numpy as np
+
+    from mmpartial.data import Sample
+
+    n = partial.n_vertices
+    return Sample(name=name, cls=kind, partial=partial, full=full, gt_full=gt, gt_partial=np.ones(n, bool),
+                  corr=np.full(n, -1, np.int64), meta={"kind": kind})
 
 
 def fresh_engine_pairs(procedural: bool, seed: int, procedural_seed: int, per_procedural: int, per_real: int):

@@ -78,10 +78,9 @@ def record(which: str, s) -> dict:
 
 
 def run(which: str, spec: str) -> None:
-    from experiments.articulated_tied import SEED
-    from experiments.pair_sets import fresh_engine_pairs
+    from experiments.articulated_tied import fresh_pairs
 
-    items = list(fresh_engine_pairs(which == "procedural4", SEED, 4, 6, 6))
+    items = list(fresh_pairs(which))
     finished = done(LINES, "set", "name")
     with LINES.open("a") as f:
         for s in pending(items, spec, finished, lambda s: (which, s.name)):

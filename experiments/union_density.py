@@ -36,7 +36,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from experiments.pair_sets import initializer, samples  # noqa: E402
+from experiments.pair_sets import as_sample, distinct_samples, initializer  # noqa: E402
 from experiments.records import done, pending, run_summary_main, write_summary  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
@@ -45,12 +45,6 @@ SUMMARY = OUT / "union_density.json"
 SETS = ("clean", "procedural", "noisy")
 FRACTION = 0.1
 MIN_FULL = 2000  # the network's full-shape working resolution (DataSettings.n_full of the shipped model)
-
-
-def distinct_samples(which: str):
-    """The pairs of ``which``; for ``noisy`` without the repeats of ``procedural`` pairs."""
-    twice = {it[0] for it in samples("procedural")} if which == "noisy" else set()
-    return [it for it in samples(which) if it[0] not in twice]
 
 
 def scores(result, gt, mass) -> dict:
@@ -65,7 +59,6 @@ def scores(result, gt, mass) -> dict:
 
 
 def run(which: str, spec: str) -> None:
-    from mmpartial.data import Sample
     from mmpartial.data.decimated import decimated_sample
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import PipelineConfig, localize_pair
@@ -76,9 +69,7 @@ def run(which: str, spec: str) -> None:
         for name, kind, ckpt, partial, full, gt in pending(distinct_samples(which), spec, finished,
                                                            lambda it: (which, it[0])):
             t0 = time.perf_counter()
-            n = partial.n_vertices
-            s = Sample(name=name, cls=kind, partial=partial, full=full, gt_full=gt, gt_partial=np.ones(n, bool),
-                       corr=np.full(n, -1, np.int64))
+            s = as_sample(name, kind, partial, full, gt)
             row = {"set": which, "name": name, "kind": kind}
             for res, pair in (("100", s), ("10", decimated_sample(s, FRACTION))):
                 mass = lumped_mass(pair.full.V, pair.full.F)

@@ -36,7 +36,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from experiments.pair_sets import samples  # noqa: E402
+from experiments.pair_sets import as_sample, samples  # noqa: E402
 from experiments.records import done, pending, run_summary_main, write_summary  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
@@ -63,7 +63,6 @@ def fit(partial, full, gt, mass, overrides: dict) -> dict:
 
 
 def run(which: str, spec: str) -> None:
-    from mmpartial.data import Sample
     from mmpartial.data.decimated import decimated_sample
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import normalize_pair
@@ -76,8 +75,7 @@ def run(which: str, spec: str) -> None:
                                                         lambda it: (which, it[0])):
             t0 = time.perf_counter()
             n = partial.n_vertices
-            s = Sample(name=name, cls=kind, partial=partial, full=full, gt_full=gt, gt_partial=np.ones(n, bool),
-                       corr=np.full(n, -1, np.int64))
+            s = as_sample(name, kind, partial, full, gt)
             d = decimated_sample(s, FRACTION)
             p_n, f_n, _ = normalize_pair(d.partial, d.full)
             mass = lumped_mass(d.full.V, d.full.F)

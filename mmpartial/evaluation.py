@@ -480,8 +480,8 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
     if r.init_mask is not None:
         rec.update(_prefixed(score_sample(r.init_mask, sample, mass), "init_"))
         rec["init_area_fraction"] = float(mass[r.init_mask].sum() / mass.sum())
-    if cfg.refine in SPECTRAL and r.views_region is None:  # else the view step placed it: no refinement ran
-        rec.update(_refine_record(r.refined, r.start, sample, mass))
+    if r.spectral is not None:
+        rec.update(_refine_record(r.spectral, r.start, sample, mass))
     rec["refine_s"] = r.seconds.get("refine", 0.0)
     rec.update(_prefixed(score_sample(r.mask, sample, mass), ""))
     rec["area_fraction"] = float(mass[r.mask].sum() / mass.sum())

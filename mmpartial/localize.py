@@ -474,8 +474,7 @@ def _fraction(mask, mass) -> float | None:
 def _summary(command, partial, full, mass, r, config, initializer, partial_scale, ratio, caught) -> dict:
     """summary.json's entries for one localisation (before ground truth and output files); mass:
     the full shape's vertex areas."""
-    spectral = config.refine in ("dual", "lbo", "si") and r.views_region is None  # else the view step placed it
-    res, ref = r.init, (r.refined if spectral else None)
+    res, ref = r.init, r.spectral
     return {
         "command": command, "partial": {"path": str(partial.path or partial.name), "n_vertices": partial.n_vertices,
                                         "n_faces": partial.n_faces, "area": mesh_area(partial)},

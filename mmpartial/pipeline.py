@@ -174,6 +174,14 @@ class PairResult:
         """The region is a single view's fitted camera view."""
         return self.views_region == "view"
 
+    @property
+    def spectral(self):
+        """The spectral refinement's :class:`mmpartial.align.RefineResult`, or None where none ran
+        (another refinement, or the view step placed the pair)."""
+        from .align import RefineResult
+
+        return self.refined if self.views_region is None and isinstance(self.refined, RefineResult) else None
+
 
 def mesh_area(mesh: Mesh) -> float:
     """Total surface area (mesh units squared)."""

@@ -503,11 +503,12 @@ def axiomatic_gated() -> str:
     """The shipped axiomatic path (gated view step, then region proposals) on all 120 CUTS shapes,
     beside region proposals alone on the same shapes (reports/eval/multistart)."""
     rows = [r for r in _records("reports/eval/multistart/per_shape.jsonl") if r["setting"] == "proposals-dual-gated"]
-    alone = {}
-    for line in (REPO / "reports/eval/multistart/proposals_per_pair.jsonl").open():
-        r = json.loads(line)
-        if r["set"] == "cuts":
-            alone[r["name"]] = min(r["refined"][:8], key=lambda x: x["cost"])["iou"]   # proposals.json's rule
+    sys.path.insert(0, str(REPO))
+    from experiments.proposals import rule_iou
+
+    rule = _load("reports/eval/multistart/proposals.json")["chosen"]["rule"]
+    alone = {r["name"]: rule_iou(r, rule) for r in _records("reports/eval/multistart/proposals_per_pair.jsonl")
+             if r["set"] == "cuts"}
 
     def mean(values):
         values = list(values)
