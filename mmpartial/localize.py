@@ -327,18 +327,23 @@ def _scores(mask, gt, mass) -> dict:
     return {"iou": iou(mask, gt, mass), "precision": precision(mask, gt, mass), "recall": recall(mask, gt, mass)}
 
 
-def _initializer(initializer, model, cache, threshold, threads):
-    """The given initializer, else one for ``model`` (default: the shipped model)."""
+def _initializer(initializer, model, cache, threshold, threads, adapt: bool = False):
+    """The given initializer, else one for ``model`` (default: the shipped model); with ``adapt`` a
+    :class:`mmpartial.adapt.TemplateAdapter` of the model's checkpoint (default: the shipped one)."""
     from .cache import OperatorCache
     from .inference import make_initializer, shipped_model
 
     if initializer is not None:
         return initializer
-    m = model or shipped_model("onnx") or shipped_model("torch")
+    m = model or (shipped_model("torch") if adapt else shipped_model("onnx") or shipped_model("torch"))
     if m is None:
         raise LocalizeError("no shipped model found (mmpartial/models/shipped/default.onnx, or $MMPARTIAL_MODEL); "
                             "pass --model M.onnx|M.ckpt, or use --init multistart (no network)")
     c = OperatorCache(None if cache == "default" else cache) if cache else None
+    if adapt:
+        from .adapt import TemplateAdapter
+
+        return TemplateAdapter(m, cache=c, threshold=threshold)
     return make_initializer(m, cache=c, threshold=threshold, threads=threads)
 
 
@@ -351,7 +356,7 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
              initializer=None, command: str = "localize", reusable=None, threads: int | None = None,
              init: str = "network", partial_scale: float = 1.0, extra_files: dict | None = None,
              extra_summary: dict | None = None, mask_rule: str = DEFAULT.mask_rule, union: bool = DEFAULT.union,
-             views: str = DEFAULT.views) -> dict:
+             views: str = DEFAULT.views, adapt: bool = False) -> dict:
     """Run the pipeline of the module docstring; returns the summary (also in ``out/summary.json``).
 
     Args:
@@ -377,6 +382,9 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
             partial in other units than the full shape; e.g. 0.001 for millimetres against metres).
         extra_files: {relative name: source file} copied into the output folder with the outputs.
         extra_summary: entries added to ``summary.json``.
+        adapt: fine-tune the network on engine partials of the full shape first
+            (:mod:`mmpartial.adapt`; a checkpoint, default the shipped one; about a minute
+            once per full shape, kept in the cache).
     """
     refine = PipelineConfig.default_refine(init) if refine is None else refine
     partial_scale = _check_options(refine, init, partial_scale)
@@ -389,7 +397,8 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
     ratio = check_pair(partial, full, max_area_ratio)
     gt_mask = None if gt is None else _ground_truth(gt, partial, full)
     if init == "network" or refine == "zoomout":
-        initializer = stages.run("load the network", _initializer, initializer, model, cache, threshold, threads)
+        initializer = stages.run("load the network", _initializer, initializer, model, cache, threshold, threads,
+                                 adapt)
         caught.extend(training_set_notes(getattr(initializer, "info", None) or {}, original, full))
     config = _pipeline_config(init, refine, mask_rule, union, threshold, max_area_ratio, refine_config,
                               refine_overrides, views)
@@ -545,7 +554,7 @@ def _write_outputs(out: Path, partial, full, r, gt_mask, summary, stages, up, ex
 
 def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000, refine: str | None = None,
          refine_overrides: dict | None = None, quiet: bool = False, cache="default", initializer=None,
-         init: str = "network", force: bool = False) -> dict:
+         init: str = "network", force: bool = False, adapt: bool = False) -> dict:
     """Make a synthetic pair (:mod:`mmpartial.data.synthetic`), localize it, and score it beside the
     all-ones and random-region baselines. Returns the summary (with ``baselines``). Without a model
     (none given and none shipped) it says so and runs the multi-start refinement instead.
@@ -583,7 +592,7 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
                                "random_region_draws": b["n_draws"]}}
         summary = localize(pp, fp, out, model=model, refine=refine, refine_overrides=refine_overrides, gt=gp,
                            cache=cache, quiet=quiet, command="demo", reusable=_is_demo_dir, initializer=initializer,
-                           init=init, force=force, extra_files={f"inputs/{p.name}": p for p in (pp, fp, gp)},
+                           init=init, force=force, adapt=adapt, extra_files={f"inputs/{p.name}": p for p in (pp, fp, gp)},
                            extra_summary=extra)
     return summary
 

@@ -309,7 +309,9 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
 
     Args:
         partial, full: meshes in the same units (any unit).
-        initializer: an :class:`mmpartial.inference.Initializer` (init "network", refine "zoomout").
+        initializer: an :class:`mmpartial.inference.Initializer` (init "network", refine "zoomout"), or
+            a :class:`mmpartial.adapt.TemplateAdapter`: the network adapted to ``full`` (after the view
+            step, so a pair the view step places costs no adaptation; ``seconds["adapt"]``).
         init_mask: (n_full,) bool, the initial mask of init "given".
         gt_mask: (n_full,) bool, for evaluation diagnostics only: a spectral refinement reports its
             cost (``refined.gt_mask_cost``); never used to choose anything.
@@ -331,6 +333,11 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
             return PairResult(mask=region.copy(), init_mask=None, start=None, prob=None, quality=None,
                               area_ratio=ratio, scale=c, refined=fitted, notes=notes, seconds=seconds,
                               view_share=share, views_region=placed, view_fit_score=fit_score)
+    if getattr(initializer, "adapts", False) and (config.init == "network" or config.refine == "zoomout"):
+        # a TemplateAdapter: the network adapted to this full shape
+        t0 = time.perf_counter()
+        initializer = initializer.initializer(full)
+        seconds["adapt"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     res, first, prepared = _initial(partial, full, config, initializer, init_mask, mass)
     seconds["init"] = time.perf_counter() - t0

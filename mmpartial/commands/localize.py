@@ -48,7 +48,7 @@ def run(args) -> int:
                      cache=None if args.cache == "none" else args.cache, threshold=args.threshold,
                      force=args.force, quiet=args.quiet, up=args.up, max_area_ratio=args.max_area_ratio,
                      threads=args.threads, init=args.init, partial_scale=args.partial_scale,
-                     mask_rule=args.mask_rule, union=args.union, views=args.views)
+                     mask_rule=args.mask_rule, union=args.union, views=args.views, adapt=args.adapt)
     except errors() as exc:
         print(f"mmpartial localize: error: {message(exc)}", file=sys.stderr)
         return 2
@@ -74,6 +74,9 @@ def add_common(p) -> None:
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="refinement setting override, e.g. --set max_iter=50 (repeatable)")
     p.add_argument("--cache", default="default", help="operator cache folder, or 'none'")
+    p.add_argument("--adapt", action="store_true",
+                   help="fine-tune the network on engine partials of FULL first (template adaptation; a "
+                        "checkpoint, default the shipped one; about a minute once per full shape, cached)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 

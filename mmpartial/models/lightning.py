@@ -132,8 +132,12 @@ class OverlapModule(pl.LightningModule):
                                                                  c.temperature)
         return loss, lf
 
+    def training_loss(self, pair: dict):
+        """(loss, full-shape logits) of one training pair, after the rotation augmentation."""
+        return self.pair_loss(self._augment(pair))
+
     def training_step(self, pair, batch_idx):
-        loss, _ = self.pair_loss(self._augment(pair))
+        loss, _ = self.training_loss(pair)
         self.log("train_loss", loss, on_step=True, on_epoch=True, prog_bar=True, batch_size=1)
         return loss
 
