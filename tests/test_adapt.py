@@ -78,3 +78,34 @@ def test_adapter_memo_cache_and_refusals(full, checkpoint, tmp_path):
     assert cache.misses == 2  # other settings, other entry
     with pytest.raises(AdaptError, match="ONNX"):
         TemplateAdapter(tmp_path / "model.onnx")
+
+
+def test_pipeline_adapts_after_the_view_step_and_matches_the_adapted_network(full, checkpoint):
+    from mmpartial.data.partiality import PartialitySettings, make_partial
+    from mmpartial.inference import TorchInitializer
+    from mmpartial.pipeline import PipelineConfig, localize_pair
+
+    s = make_partial(full, "cut", 5, PartialitySettings(n_vertices=(150, 200)))
+    adapter = TemplateAdapter(checkpoint, AdaptConfig(**QUICK))
+    r = localize_pair(s.partial, s.full, PipelineConfig(views="off"), initializer=adapter)
+    assert "adapt" in r.seconds and r.mask.shape == (full.n_vertices,)
+    direct = TorchInitializer(net=adapter.adapted(full), settings=adapter.settings)
+    d = localize_pair(s.partial, s.full, PipelineConfig(views="off"), initializer=direct)
+    assert np.array_equal(r.mask, d.mask) and np.allclose(r.prob, d.prob)
+    m = localize_pair(s.partial, s.full, PipelineConfig(init="given", refine="off", views="off"),
+                      initializer=TemplateAdapter(checkpoint, AdaptConfig(**QUICK)), init_mask=s.gt_full)
+    assert "adapt" not in m.seconds  # no network in this pipeline: nothing adapted
+
+
+def test_cli_adapt_refuses_an_onnx_model_in_one_line(full, tmp_path, capsys):
+    from mmpartial.cli import main as cli_main
+    from mmpartial.data.partiality import PartialitySettings, make_partial
+    from mmpartial.io import write_off
+
+    s = make_partial(full, "cut", 6, PartialitySettings(n_vertices=(150, 200)))
+    write_off(tmp_path / "p.off", s.partial.V, s.partial.F)
+    write_off(tmp_path / "f.off", full.V, full.F)
+    code = cli_main(["localize", str(tmp_path / "p.off"), str(tmp_path / "f.off"), "--out", str(tmp_path / "o"),
+                     "--adapt", "--model", str(tmp_path / "model.onnx"), "--views", "off", "--cache", "none"])
+    err = capsys.readouterr().err
+    assert code == 2 and "model.onnx" in err and "checkpoint" in err and "Traceback" not in err
