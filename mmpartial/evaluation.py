@@ -144,6 +144,7 @@ class EvalSettings:
     union: bool = False
     views: str = "off"
     view: dict = field(default_factory=dict)
+    adapt: bool = False
     normalize: str = "area"
     gt_corrupt: GtCorrupt = field(default_factory=GtCorrupt)
     refine_config: str | None = None
@@ -176,6 +177,9 @@ class EvalSettings:
         if self.refine == "zoomout" and self.init not in ("learned", "onnx"):
             raise EvalError("refine zoomout refines the network's features: it needs init learned (a checkpoint) "
                             "or onnx (an ONNX file exported with features)")
+        if self.adapt and self.init != "learned":
+            raise EvalError("adapt fine-tunes the network in torch (mmpartial.adapt): it needs init learned "
+                            f"(a checkpoint), not init {self.init!r}")
         if self.init == "multistart" and self.refine == "off":
             raise EvalError("init multistart is a refinement: it needs refine dual, lbo or si")
         try:
@@ -299,6 +303,10 @@ def settings_key(cfg: EvalSettings) -> str:
     if cfg.views != "off":  # likewise; with the resolved view settings, so that a new default is a new key
         keep["views"] = cfg.views
         keep["view"] = view_key(view_config(cfg))
+    if cfg.adapt:  # likewise; with the adaptation's settings
+        from .adapt import AdaptConfig
+
+        keep["adapt"] = AdaptConfig().key()
     if cfg.refine == "zoomout":
         keep["zoomout"] = dataclasses.asdict(cfg.zoomout)
     elif cfg.refine != "off":
@@ -383,11 +391,16 @@ def initializer_for(path, cfg: EvalSettings):
     """One initializer per model file and initializer setting (cache, threshold, threads) per process."""
     from .inference import make_initializer
 
-    key = (str(path), cfg.cache, float(cfg.threshold), cfg.threads)
+    key = (str(path), cfg.cache, float(cfg.threshold), cfg.threads, cfg.adapt)
     if key not in _INITIALIZERS:
         cache = OperatorCache(cfg.cache) if cfg.cache != "none" else None
-        _INITIALIZERS[key] = make_initializer(path, cache=cache, threshold=float(cfg.threshold),
-                                              threads=cfg.threads)
+        if cfg.adapt:  # the network adapted to each full shape (mmpartial.adapt), once per shape and process
+            from .adapt import TemplateAdapter
+
+            _INITIALIZERS[key] = TemplateAdapter(path, cache=cache, threshold=float(cfg.threshold))
+        else:
+            _INITIALIZERS[key] = make_initializer(path, cache=cache, threshold=float(cfg.threshold),
+                                                  threads=cfg.threads)
     return _INITIALIZERS[key]
 
 
@@ -495,6 +508,8 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
         if r.view_fit_score is not None:
             rec["view_fit_score"] = r.view_fit_score
         rec["views_s"] = r.seconds["views"]
+    if "adapt" in r.seconds:  # the network adapted to this full shape here (not memoised or cached)
+        rec["adapt_s"] = r.seconds["adapt"]
     rec["notes"] = r.notes
     rec["total_s"] = time.perf_counter() - t_all
     return rec

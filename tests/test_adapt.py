@@ -109,3 +109,13 @@ def test_cli_adapt_refuses_an_onnx_model_in_one_line(full, tmp_path, capsys):
                      "--adapt", "--model", str(tmp_path / "model.onnx"), "--views", "off", "--cache", "none"])
     err = capsys.readouterr().err
     assert code == 2 and "model.onnx" in err and "checkpoint" in err and "Traceback" not in err
+
+
+def test_eval_settings_adapt_needs_a_checkpoint_and_changes_the_key():
+    from mmpartial.evaluation import EvalError, load_settings, settings_key
+
+    plain = load_settings(overrides=["--init", "learned", "--refine", "zoomout"])
+    adapted = load_settings(overrides=["--init", "learned", "--refine", "zoomout", "--adapt", "true"])
+    assert adapted.adapt and settings_key(plain) != settings_key(adapted)
+    with pytest.raises(EvalError, match="adapt"):
+        load_settings(overrides=["--init", "onnx", "--refine", "zoomout", "--adapt", "true"])
