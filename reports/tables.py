@@ -117,7 +117,9 @@ def synthetic() -> str:
                         ("gated13", "**the default pipeline** (session 13: the gate's own threshold where the full "
                                     "shape is fitted densified)"),
                         ("articulated", "session 12's candidate, not adopted: the piecewise-rigid refinement's image "
-                                        "where it scores <= 0.0914 (lost on CUTS: README session-12 table)")):
+                                        "where it scores <= 0.0914 (lost on CUTS: README session-12 table)"),
+                        ("adapted", "the default pipeline with template adaptation (session 14, `--adapt`: the network "
+                                    "fine-tuned on engine partials of each full shape first; an option)")):
         if name in s:
             rows.append(f"| {label} | {_f(s[name]['mean']['iou'])} |")
     return "\n".join(rows)

@@ -4,7 +4,8 @@
 # (expected-IoU mask ∪ ZoomOut), the default of session 11 (views: gated first), the default of session 12
 # (the same, coarse meshes fitted on densified copies), the default since session 13 (the gate's own
 # threshold on densified full shapes: one benchmark class has 1996 vertices) and session 12's candidate that was not adopted (the
-# piecewise-rigid refinement's image gated by its score). Resumable.
+# piecewise-rigid refinement's image gated by its score), and the default with template adaptation (session 14,
+# `--adapt`, mmpartial.adapt). Resumable.
 #   bash reports/generalisation/synthetic.sh     # -> reports/generalisation/synthetic/ (then python reports/tables.py)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -27,6 +28,9 @@ $PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union tru
 $PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated --out $out/learned-gated13
 $PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated \
   --view '{articulated_score: 0.0914, rigid_score_densified: 0.0665}' --out $out/learned-articulated   # session 12's candidate, not adopted
+$PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated --adapt true \
+  --cache runs/cache-adapt --out $out/learned-adapted   # session 14: the default with template adaptation (--adapt)
 $PY eval.py --collect $out/learned-off $out/learned-zoomout $out/learned-dual $out/learned-default $out/learned-gated \
-  $out/learned-gated12 $out/learned-gated13 $out/learned-articulated --labels network zoomout dual default gated gated12 gated13 articulated \
+  $out/learned-gated12 $out/learned-gated13 $out/learned-articulated $out/learned-adapted \
+  --labels network zoomout dual default gated gated12 gated13 articulated adapted \
   --out reports/generalisation/synthetic
