@@ -141,14 +141,15 @@ def generalisation_subjects() -> str:
 def demo() -> str:
     rows = ["| `mmpartial demo` | IoU | network alone | all-ones | random region | wall time |",
             "| --- | --- | --- | --- | --- | --- |"]
-    for init in ("network", "multistart"):
-        path = REPO / "reports" / "demo" / f"{init}.json"
+    for mode, label in (("network", "--init network"), ("multistart", "--init multistart"),
+                        ("adapted", "--init network --adapt")):
+        path = REPO / "reports" / "demo" / f"{mode}.json"
         if not path.is_file():
             continue
         d = json.loads(path.read_text())
         alone = (d.get("init_scores") or {}).get("iou")
         b = d["baselines"]
-        rows.append(f"| `--init {init}` | **{_f(d['iou'])}** | {_f(alone)} | {_f(b['all_ones_iou'])} | "
+        rows.append(f"| `{label}` | **{_f(d['iou'])}** | {_f(alone)} | {_f(b['all_ones_iou'])} | "
                     f"{_f(b['random_region_iou'])} | {d['total_seconds']:.0f} s |")
     return "\n".join(rows)
 

@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
 # The demo pair (a synthetic pair no model trained on) through each initialisation; the summaries
 # are what README's demo table is generated from (python reports/tables.py).
-#   bash reports/demo/run.sh [network|multistart ...]
+#   bash reports/demo/run.sh [network|multistart|adapted ...]   (adapted: --init network --adapt, session 14)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 MM=${MM:-.venv/bin/mmpartial}
-for init in ${@:-network multistart}; do
-  $MM demo --init "$init" --out "runs/demo/$init" --force --quiet
-  cp "runs/demo/$init/summary.json" "reports/demo/$init.json"
+for mode in ${@:-network multistart adapted}; do
+  case $mode in
+    adapted) args=(--init network --adapt --cache none) ;;   # no cache: the wall time includes the adaptation
+    *) args=(--init "$mode") ;;
+  esac
+  $MM demo "${args[@]}" --out "runs/demo/$mode" --force --quiet
+  cp "runs/demo/$mode/summary.json" "reports/demo/$mode.json"
 done
