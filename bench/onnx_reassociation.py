@@ -27,7 +27,6 @@ import os
 import platform
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -68,13 +67,14 @@ def rewritten():
 
 
 def median_time(fn, repeats: int) -> float:
-    fn()
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
+    """``bench/onnx.py``'s timer (one warm-up, then the median of ``repeats`` calls), loaded from its
+    file: the folder is off ``sys.path`` so that ``import onnx`` finds the package."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_onnx", Path(__file__).with_name("onnx.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.median_time(fn, repeats)
 
 
 def main(argv=None) -> int:
