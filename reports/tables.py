@@ -993,7 +993,65 @@ def session13() -> str:
         f"{_f(rc['all']['shipped'])} (rule +0.02) | {'yes' if rc['adopted'] else 'no'} | not run | no (not built) |"])
 
 
-TABLES = {"axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+def template_adapt() -> str:
+    """Template adaptation (session 14): validation (reports/eval/nested/template_adapt*.json) and the
+    held-out subjects' reading (reports/generalisation/loso_v7_adapt.json)."""
+    t = _load("reports/eval/nested/template_adapt.json")
+    tn = _load("reports/eval/nested/template_adapt_network.json")["per_set"]
+    lo = _load("reports/generalisation/loso_v7_adapt.json")
+    g = t["grid"]["settings"][t["grid"]["chosen"]]
+    ps = t["per_set"]
+
+    def row(label, b, base, adapted, net0=None, net1=None, extra=""):
+        nets = f"{_f(net0)} / {_f(net1)}" if net0 is not None else ""
+        return (f"| {label} | {b} | {_f(base)} | **{_f(adapted)}** | {nets} | {_f(extra)} |")
+
+    rows = ["| pairs (training-side validation unless said) | n | without adaptation | with `--adapt` | network alone "
+            "without / with | all-ones |", "| --- | --- | --- | --- | --- | --- |",
+            row(f"settings grid, chosen {t['grid']['chosen']} (self-pairs / steps / lr), network path, view step "
+                "off", g["n"], g["base_pipe"], g["adapt_pipe"], g["base_net"], g["adapt_net"], g["all_ones"])]
+    for key, label in (("fresh", "new procedural subjects (seed 2500), **the deciding set**, default pipeline"),
+                       ("clean", "clean nested cuts (memorised full shapes; the guard), default pipeline"),
+                       ("procedural", "procedural validation subjects, default pipeline"),
+                       ("real", "real TOSCA poses (the shipped model trained on these subjects), default pipeline")):
+        b = ps[key]
+        rows.append(row(f"{label} (view step places {b['n'] - b['n_not_placed']})", b["n"], b["base"], b["adapted"],
+                        extra=b["all_ones"]))
+        if b["n_not_placed"]:
+            u = b["not_placed"]
+            rows.append(row("&nbsp;&nbsp;the same, the pairs the view step does not place", b["n_not_placed"],
+                            u["base"], u["adapted"], u["base_net"], u["adapted_net"], u["all_ones"]))
+    for key, label in (("fresh", "new procedural subjects, network path (view step off)"),
+                       ("procedural", "procedural validation subjects, network path (view step off)")):
+        if key in tn:
+            b = tn[key]
+            rows.append(row(f"{label}; better / worse by 0.01: {b['better']} / {b['worse']}", b["n"], b["base"],
+                            b["adapted"], b["base_net"], b["adapted_net"], b["all_ones"]))
+    a, u = lo["all"], lo["not_placed"]
+    subjects = ", ".join(lo["subjects"])
+    rows.append(row(f"**test reading**: held-out subjects {subjects} (seventh-recipe LOSO models), default pipeline",
+                    a["n"], a["default"], a["adapted"], extra=a["all_ones"]))
+    rows.append(row("&nbsp;&nbsp;the same, the pairs the view step does not place", u["n"], u["default"],
+                    u["adapted"], u["network"], u["network_adapted"], u["all_ones"]))
+    return "\n".join(rows)
+
+
+def onnx_reassociation() -> str:
+    """The spectral-gradient rewrite timed in both engines (bench/results/onnx_reassociation.json)."""
+    m = _load("bench/results/onnx_reassociation.json")["median"]
+    ms = lambda x: f"{1000 * x:.0f} ms"  # noqa: E731
+    return "\n".join([
+        "| `python bench/onnx_reassociation.py` (4 CUTS pairs, working resolution, 1 thread, medians) | torch eager | "
+        "onnxruntime | torch eager / onnxruntime |", "| --- | --- | --- | --- |",
+        f"| the model as shipped | {ms(m['torch_s'])} | {ms(m['ort_s'])} | {m['ratio_shipped']:.2f} |",
+        f"| gradient as (G Phi) @ spec in both (largest logit change, median over the pairs: "
+        f"{m['max_abs_logit_diff_rewritten']:.0e}) | "
+        f"{ms(m['torch_rewritten_s'])} | {ms(m['ort_rewritten_s'])} | {m['ratio_rewritten_both']:.2f} |",
+        f"| the rewrite in the ONNX graph only, against the unchanged torch model | {ms(m['torch_s'])} | "
+        f"{ms(m['ort_rewritten_s'])} | {m['ratio_rewritten_ort_only']:.2f} |"])
+
+
+TABLES = {"template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
