@@ -119,3 +119,21 @@ def test_eval_settings_adapt_needs_a_checkpoint_and_changes_the_key():
     assert adapted.adapt and settings_key(plain) != settings_key(adapted)
     with pytest.raises(EvalError, match="adapt"):
         load_settings(overrides=["--init", "onnx", "--refine", "zoomout", "--adapt", "true"])
+
+
+def test_localize_adapt_end_to_end_with_a_checkpoint(full, checkpoint, tmp_path, monkeypatch):
+    import mmpartial.adapt as adapt_mod
+    from mmpartial.data.partiality import PartialitySettings, make_partial
+    from mmpartial.io import write_off
+    from mmpartial.localize import localize
+
+    monkeypatch.setattr(adapt_mod, "AdaptConfig", lambda: AdaptConfig(**QUICK))  # the CLI's defaults, shortened
+    s = make_partial(full, "holes", 7, PartialitySettings(n_vertices=(150, 200)))
+    write_off(tmp_path / "p.off", s.partial.V, s.partial.F)
+    write_off(tmp_path / "f.off", full.V, full.F)
+    np.save(tmp_path / "gt.npy", s.gt_full)
+    out = localize(tmp_path / "p.off", tmp_path / "f.off", tmp_path / "out", model=checkpoint, adapt=True,
+                   views="off", cache=tmp_path / "cache", gt=tmp_path / "gt.npy", quiet=True)
+    assert 0.0 <= out["iou"] <= 1.0 and (tmp_path / "out" / "mask.npy").is_file()
+    entries = [set(np.load(f).files) for f in (tmp_path / "cache").glob("*.npz")]
+    assert any("extractor.lin_in.weight" in e for e in entries)  # the adapted weights were cached
