@@ -1004,7 +1004,7 @@ def template_adapt() -> str:
 
     def row(label, b, base, adapted, net0=None, net1=None, extra=""):
         nets = f"{_f(net0)} / {_f(net1)}" if net0 is not None else ""
-        return (f"| {label} | {b} | {_f(base)} | **{_f(adapted)}** | {nets} | {_f(extra)} |")
+        return f"| {label} | {b} | {_f(base)} | {_f(adapted)} | {nets} | {_f(extra)} |"
 
     rows = ["| pairs (training-side validation unless said) | n | without adaptation | with `--adapt` | network alone "
             "without / with | all-ones |", "| --- | --- | --- | --- | --- | --- |",
