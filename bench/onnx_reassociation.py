@@ -21,7 +21,6 @@ torch path). Nothing in the package changes.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
 import platform
@@ -54,16 +53,13 @@ def spectral_gradient_forward(self, x, mass, evals, evecs, rows, cols, gx, gy):
     return self.lin_out(x)
 
 
-@contextlib.contextmanager
 def rewritten():
+    """A context in which every DiffusionNet runs :func:`spectral_gradient_forward`."""
+    from unittest import mock
+
     from mmpartial.models import diffusionnet as dn
 
-    saved = dn.DiffusionNet.forward
-    dn.DiffusionNet.forward = spectral_gradient_forward
-    try:
-        yield
-    finally:
-        dn.DiffusionNet.forward = saved
+    return mock.patch.object(dn.DiffusionNet, "forward", spectral_gradient_forward)
 
 
 def median_time(fn, repeats: int) -> float:
