@@ -1027,12 +1027,16 @@ def template_adapt() -> str:
             b = tn[key]
             rows.append(row(f"{label}; better / worse by 0.01: {b['better']} / {b['worse']}", b["n"], b["base"],
                             b["adapted"], b["base_net"], b["adapted_net"], b["all_ones"]))
-    a, u = lo["all"], lo["not_placed"]
-    subjects = ", ".join(lo["subjects"])
-    rows.append(row(f"**test reading**: held-out subjects {subjects} (seventh-recipe LOSO models), default pipeline",
-                    a["n"], a["default"], a["adapted"], extra=a["all_ones"]))
-    rows.append(row("&nbsp;&nbsp;the same, the pairs the view step does not place", u["n"], u["default"],
-                    u["adapted"], u["network"], u["network_adapted"], u["all_ones"]))
+    readings = [(lo, "seventh")]
+    v5 = REPO / "reports" / "generalisation" / "loso_v5_adapt.json"
+    if v5.is_file():
+        readings.append((json.loads(v5.read_text()), "fifth, the protocol's"))
+    for r, recipe in readings:
+        a, u = r["all"], r["not_placed"]
+        rows.append(row(f"**test reading**: held-out subjects {', '.join(r['subjects'])} ({recipe} recipe's LOSO "
+                        "models), default pipeline", a["n"], a["default"], a["adapted"], extra=a["all_ones"]))
+        rows.append(row("&nbsp;&nbsp;the same, the pairs the view step does not place", u["n"], u["default"],
+                        u["adapted"], u["network"], u["network_adapted"], u["all_ones"]))
     return "\n".join(rows)
 
 
