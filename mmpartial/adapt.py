@@ -20,8 +20,9 @@ entry keyed by the mesh, the checkpoint's sha256, the settings and this module's
 
 The defaults (24 self-pairs, 250 steps, lr 3e-4) were chosen on 16 procedural validation pairs
 (``experiments/template_adapt_grid.py``; ``reports/eval/nested/template_adapt.json`` → ``grid``).
-Cost (2-core machine, working resolution 2000 / 1000 vertices): about 0.2 s a step and 0.15 s a
-self-pair, about a minute for the defaults, once per full shape.
+Cost (2-core machine, working resolution 2000 / 1000 vertices; the grid's records): about 0.2 s a
+step and 0.17 s a self-pair; a median of 50-75 s a full shape for the defaults in the session-14 runs
+(``template_adapt.json``, ``loso_v7_adapt.json``), once per full shape.
 """
 from __future__ import annotations
 
