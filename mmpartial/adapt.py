@@ -168,9 +168,10 @@ class TemplateAdapter:
         if path.suffix.lower() == ".onnx":
             raise AdaptError(f"{path}: template adaptation fine-tunes the network in torch; give its "
                              "checkpoint (.ckpt), not the ONNX file")
-        self.net, self.settings, self.info = load_checkpoint(path)
+        self.net, self.settings, info = load_checkpoint(path)
         self.hyper = torch.load(path, map_location="cpu", weights_only=False)["hyper_parameters"]
         self.config = config or AdaptConfig()
+        self.info = {**info, "adapt": self.config.key()}  # what summaries record of the model
         self.cache, self.threshold = cache, float(threshold)
         self._memo: dict = {}
 
@@ -207,5 +208,5 @@ class TemplateAdapter:
 
         init = TorchInitializer(net=self.adapted(full), settings=self.settings, cache=self.cache,
                                 threshold=self.threshold)
-        init.info = {**self.info, "adapted_to": full.path or full.name, "adapt": self.config.key()}
+        init.info = {**self.info, "adapted_to": full.path or full.name}
         return init

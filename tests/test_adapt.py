@@ -135,5 +135,6 @@ def test_localize_adapt_end_to_end_with_a_checkpoint(full, checkpoint, tmp_path,
     out = localize(tmp_path / "p.off", tmp_path / "f.off", tmp_path / "out", model=checkpoint, adapt=True,
                    views="off", cache=tmp_path / "cache", gt=tmp_path / "gt.npy", quiet=True)
     assert 0.0 <= out["iou"] <= 1.0 and (tmp_path / "out" / "mask.npy").is_file()
+    assert out["model"]["adapt"]["steps"] == QUICK["steps"]  # the summary says the network was adapted
     entries = [set(np.load(f).files) for f in (tmp_path / "cache").glob("*.npz")]
     assert any("extractor.lin_in.weight" in e for e in entries)  # the adapted weights were cached
