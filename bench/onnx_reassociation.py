@@ -21,6 +21,7 @@ torch path). Nothing in the package changes.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import platform
@@ -62,15 +63,21 @@ def rewritten():
     return mock.patch.object(dn.DiffusionNet, "forward", spectral_gradient_forward)
 
 
-def median_time(fn, repeats: int) -> float:
-    """``bench/onnx.py``'s timer (one warm-up, then the median of ``repeats`` calls), loaded from its
-    file: the folder is off ``sys.path`` so that ``import onnx`` finds the package."""
+@functools.lru_cache(maxsize=1)
+def _bench_onnx():
+    """``bench/onnx.py`` as a module, loaded once from its file (the folder is off ``sys.path`` so
+    that ``import onnx`` finds the package)."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("bench_onnx", Path(__file__).with_name("onnx.py"))
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    return mod.median_time(fn, repeats)
+    return mod
+
+
+def median_time(fn, repeats: int) -> float:
+    """``bench/onnx.py``'s timer: one warm-up, then the median of ``repeats`` calls."""
+    return _bench_onnx().median_time(fn, repeats)
 
 
 def main(argv=None) -> int:

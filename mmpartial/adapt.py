@@ -29,7 +29,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
-import hashlib
 import logging
 import time
 from dataclasses import dataclass, field
@@ -140,15 +139,15 @@ def adapt_net(net, settings, full: Mesh, config: AdaptConfig, hyper: dict | None
 
 @functools.lru_cache(maxsize=1)
 def _fingerprint() -> str:
-    """SHA-256 (16 hex digits) of the code the adapted weights depend on (this module, the engine,
-    the training loss and the network)."""
+    """:func:`mmpartial.cache.source_fingerprint` of the code the adapted weights depend on (this
+    module, the engine, the training loss and the network)."""
+    import sys
+
+    from .cache import source_fingerprint
     from .data import partiality
     from .models import dataset, diffusionnet, lightning, overlap
 
-    h = hashlib.sha256(Path(__file__).read_bytes())
-    for mod in (partiality, dataset, diffusionnet, lightning, overlap):
-        h.update(Path(mod.__file__).read_bytes())
-    return h.hexdigest()[:16]
+    return source_fingerprint(sys.modules[__name__], partiality, dataset, diffusionnet, lightning, overlap)
 
 
 class TemplateAdapter:
@@ -159,7 +158,8 @@ class TemplateAdapter:
     :class:`~mmpartial.cache.OperatorCache`, verified entries), else computed by :func:`adapt_net`.
     """
 
-    adapts = True  # what :func:`mmpartial.pipeline.localize_pair` recognises it by
+    adapts = True  # what :func:`mmpartial.pipeline.localize_pair` recognises it by (an initializer may be
+    # any object with ``predict``, so the pipeline asks for this flag instead of a method of all of them)
 
     def __init__(self, checkpoint, config: AdaptConfig | None = None, cache=None, threshold: float = 0.5):
         from .inference import load_checkpoint

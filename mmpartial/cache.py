@@ -33,19 +33,25 @@ from .spectra import generalized_eigs
 CACHE_VERSION = 1
 
 
+def source_fingerprint(*modules) -> str:
+    """SHA-256 (first 16 hex digits) of the source files of ``modules``, in the order given: the code
+    part of a cache key, so that entries made by other code are misses, not hits."""
+    h = hashlib.sha256()
+    for mod in modules:
+        h.update(Path(mod.__file__).read_bytes())
+    return h.hexdigest()[:16]
+
+
 @functools.lru_cache(maxsize=1)
 def implementation_fingerprint() -> str:
-    """SHA-256 (first 16 hex digits) of the source of the modules that compute cached spectra.
+    """:func:`source_fingerprint` of the modules that compute cached spectra.
 
     It is part of the bundle's spectrum keys, so editing the operators or the solver invalidates
     old entries instead of silently serving results of other code.
     """
     from . import mesh, operators, spectra
 
-    h = hashlib.sha256()
-    for mod in (mesh, operators, spectra):
-        h.update(Path(mod.__file__).read_bytes())
-    return h.hexdigest()[:16]
+    return source_fingerprint(mesh, operators, spectra)
 METRICS = ("lbo", "si")
 BOUNDARY_CONDITIONS = ("dirichlet", "neumann")
 
