@@ -8,6 +8,7 @@ MODES = ("dual", "lbo", "si")
 OPTIMIZERS = ("trust-krylov", "trust-ncg", "lbfgs", "adam")
 STARTS = ("mask", "probability")
 SEARCHES = ("proposals", "balls")
+PROPOSAL_SELECTS = ("cost", "fit", "fit-refined")
 
 
 @dataclass
@@ -44,6 +45,12 @@ class RefineConfig:
     proposal_dims, proposal_directions, proposal_balls: ``proposal_directions`` spectral half-spaces
         in each embedding of the first m in ``proposal_dims`` eigenfunctions, and ``proposal_balls``
         geodesic balls.
+    proposal_select: how the proposal search chooses: "fit-refined" (of the ``proposal_shortlist``
+        cheapest, the one the partial fits best rigidly, :mod:`mmpartial.region_fit`, then refined;
+        the default since session 15: 0.763 against 0.708 for "cost" on 64 training-side validation
+        pairs, ``experiments/proposals_fit_refine.py``), "fit" (that one, not refined: 0.760) or
+        "cost" (the ``proposal_refined`` cheapest refined, the lowest final cost; session 10).
+    proposal_shortlist: the cheapest proposals the rigid fit chooses among ("fit", "fit-refined").
     shot_radius: SHOT support radius as a fraction of sqrt(full area).
     select: "shot" (paper: SHOT projected on eigenfunctions) or "cost" for the final choice.
     area_weight: weight of the optional area term ``w (area(region) / area(partial) - 1)^2``, with
@@ -93,6 +100,8 @@ class RefineConfig:
     proposal_directions: int = 40
     proposal_balls: int = 40
     proposal_refined: int = 8
+    proposal_select: str = "fit-refined"
+    proposal_shortlist: int = 10
     shot_radius: float = 0.08
     area_weight: float = 1.0
     safeguard: bool = False
@@ -132,6 +141,10 @@ class RefineConfig:
             raise ValueError("need proposal_dims >= 1, proposal_directions and proposal_balls >= 0 and "
                              f"proposal_refined >= 1, got {self.proposal_dims}, {self.proposal_directions}, "
                              f"{self.proposal_balls}, {self.proposal_refined}")
+        if self.proposal_select not in PROPOSAL_SELECTS:
+            raise ValueError(f"proposal_select must be one of {PROPOSAL_SELECTS}, got {self.proposal_select!r}")
+        if self.proposal_shortlist < 1:
+            raise ValueError(f"proposal_shortlist must be >= 1, got {self.proposal_shortlist!r}")
         if self.search == "proposals" and self.proposal_directions * len(self.proposal_dims) + self.proposal_balls < 1:
             raise ValueError("search 'proposals' needs at least one proposal (directions or balls)")
         self.widths = tuple(self.widths)

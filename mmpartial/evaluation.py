@@ -81,9 +81,13 @@ CORRUPTIONS = ("dilate", "erode", "blob")
 
 # RefineConfig fields added after records were first written; absent from the settings key at their default
 LATER_REFINE_DEFAULTS = {"start": "mask", "prior_weight": 0.0, "curvature_smoothing": 0.0}
+# the proposal search's choice (session 15; "fit-refined" the default): "cost", the session-10 search, given
+# explicitly or not, keeps the key its records had before the settings existed
+PROPOSAL_SELECT_BEFORE = {"proposal_select": "cost", "proposal_shortlist": 10}
 # the axiomatic search's settings (session 10): they change only init "multistart", whose records before
 # them ran the paper's search ("balls"), so the key keeps them only for a multistart that is not that one
-SEARCH_FIELDS = ("search", "proposal_dims", "proposal_directions", "proposal_balls", "proposal_refined")
+SEARCH_FIELDS = ("search", "proposal_dims", "proposal_directions", "proposal_balls", "proposal_refined",
+                 "proposal_select", "proposal_shortlist")
 
 
 class EvalError(ValueError):
@@ -317,6 +321,10 @@ def settings_key(cfg: EvalSettings) -> str:
                 resolved.pop(k)
         if cfg.init != "multistart" or resolved.get("search") == "balls":
             for k in SEARCH_FIELDS:  # in both the resolved settings and the overrides as given
+                resolved.pop(k, None)
+                keep["refine_settings"].pop(k, None)
+        for k, v in PROPOSAL_SELECT_BEFORE.items():  # the session-10 choice, given or not: its records' key
+            if resolved.get(k, v) == v:
                 resolved.pop(k, None)
                 keep["refine_settings"].pop(k, None)
         keep["refine_resolved"] = resolved

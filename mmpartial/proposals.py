@@ -99,26 +99,47 @@ def refine_proposal(refiner, work_mask: np.ndarray):
     return refiner.optimise(x_from_mask(work_mask, cfg.x_in, cfg.x_out))
 
 
+def fit_choice(refiner, props: list) -> tuple[int, list]:
+    """(index, scores): the proposal of ``props`` (cheapest first) that the partial fits best rigidly
+    (:class:`mmpartial.region_fit.RegionFitter` on the refiner's working meshes; scores equal to 1e-12,
+    as when two regions contain the partial's very vertices, go to the cheaper) and every score."""
+    from .region_fit import RegionFitter
+
+    fitter = RegionFitter(refiner.partial_work, refiner.work.mesh)
+    scores = [fitter.score(p.work_mask) for p in props]
+    return min(range(len(props)), key=lambda i: (round(scores[i], 12), i)), scores
+
+
 def proposal_search(refiner, gt_mask=None):
-    """The axiomatic search by proposals: the ``cfg.proposal_refined`` cheapest of :func:`proposals`
-    refined by ``refiner`` (its config's stopping rule; in ``cfg.n_jobs`` processes when > 1), then
-    the one of lowest final cost (the rule chosen on the nested validation pairs,
-    ``experiments/proposals.py``). ``gt_mask`` (n_full,) bool, for evaluation only: its binary-mask
-    cost is reported. Returns a :class:`mmpartial.align.RefineResult` whose ``starts`` lists every
-    refined proposal (name, proposal cost, final cost, x).
+    """The axiomatic search by proposals, as ``cfg.proposal_select`` says (:class:`~mmpartial.align.RefineConfig`):
+
+    * "cost": the ``cfg.proposal_refined`` cheapest of :func:`proposals` refined by ``refiner`` (its
+      config's stopping rule; in ``cfg.n_jobs`` processes when > 1), then the one of lowest final cost
+      (session 10, chosen on the nested validation pairs, ``experiments/proposals.py``);
+    * "fit" / "fit-refined": of the ``cfg.proposal_shortlist`` cheapest, the one the partial fits best
+      rigidly (:func:`fit_choice`), as it is or refined (``experiments/proposals_fit.py`` and
+      ``proposals_fit_refine.py``).
+
+    ``gt_mask`` (n_full,) bool, for evaluation only: its binary-mask cost is reported. Returns a
+    :class:`mmpartial.align.RefineResult` whose ``starts`` lists every refined or scored proposal
+    (name, proposal cost, final cost, x, and the fit score where there is one).
     """
     t0 = time.perf_counter()
     cfg = refiner.cfg
     e0 = refiner.module.eigen_seconds()
-    props = proposals(refiner)[: cfg.proposal_refined]
-    if cfg.n_jobs > 1:
-        from joblib import Parallel, delayed
-
-        results = Parallel(n_jobs=cfg.n_jobs)(delayed(refine_proposal)(refiner, p.work_mask) for p in props)
+    if cfg.proposal_select == "cost":
+        props = proposals(refiner)[: cfg.proposal_refined]
+        results = _refine_all(refiner, [p.work_mask for p in props])
+        info = [{"start": p.name, "proposal_cost": p.cost, "cost": res.cost, "x": res.x} for p, res in zip(props, results)]
+        best = min(range(len(info)), key=lambda i: info[i]["cost"])
     else:
-        results = [refine_proposal(refiner, p.work_mask) for p in props]
-    info = [{"start": p.name, "proposal_cost": p.cost, "cost": res.cost, "x": res.x} for p, res in zip(props, results)]
-    best = min(range(len(info)), key=lambda i: info[i]["cost"])
+        props = proposals(refiner)[: cfg.proposal_shortlist]
+        best, scores = fit_choice(refiner, props)
+        results = _refine_all(refiner, [props[best].work_mask]) if cfg.proposal_select == "fit-refined" else []
+        info = [{"start": p.name, "proposal_cost": p.cost, "cost": p.cost, "fit": s,
+                 "x": x_from_mask(p.work_mask, cfg.x_in, cfg.x_out)} for p, s in zip(props, scores)]
+        if results:
+            info[best].update(cost=results[0].cost, x=results[0].x)
     for i, d in enumerate(info):
         d["chosen"] = i == best
     mask, u_full = refiner.to_mask(info[best]["x"])
@@ -130,3 +151,12 @@ def proposal_search(refiner, gt_mask=None):
     if gt_mask is not None:
         out.gt_mask_cost = refiner.mask_cost(gt_mask)
     return out
+
+
+def _refine_all(refiner, masks: list) -> list:
+    """:func:`refine_proposal` of each work mask, in ``cfg.n_jobs`` processes when > 1 and there are several."""
+    if refiner.cfg.n_jobs > 1 and len(masks) > 1:
+        from joblib import Parallel, delayed
+
+        return Parallel(n_jobs=refiner.cfg.n_jobs)(delayed(refine_proposal)(refiner, m) for m in masks)
+    return [refine_proposal(refiner, m) for m in masks]

@@ -9,7 +9,8 @@ from mmpartial.multistart import multistart
 from mmpartial.operators import lumped_mass
 from mmpartial.proposals import area_region, proposals, spectral_functions
 
-SMALL = dict(k=5, n_work=None, proposal_dims=(2, 3), proposal_directions=6, proposal_balls=4, proposal_refined=3)
+SMALL = dict(k=5, n_work=None, proposal_dims=(2, 3), proposal_directions=6, proposal_balls=4, proposal_refined=3,
+             proposal_select="cost")  # the session-10 choice; the rigid-fit choice: tests/test_region_fit.py
 
 
 def iou(a, b, m):
@@ -79,4 +80,6 @@ def test_proposal_search_in_two_processes_matches_one(pair):
     serial = multistart(partial, full, RefineConfig(**SMALL, n_jobs=1))
     parallel = multistart(partial, full, RefineConfig(**SMALL, n_jobs=2))
     assert [d["start"] for d in serial.starts] == [d["start"] for d in parallel.starts]
-    np.testing.assert_allclose([d["cost"] for d in serial.starts], [d["cost"] for d in parallel.starts], rtol=1e-4)
+    a, b = [d["cost"] for d in serial.starts], [d["cost"] for d in parallel.starts]
+    # costs near zero differ at the eigen-solver's tolerance (eig_tol 1e-6 on eigenvalues of order 10-100)
+    np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-4 * max(map(abs, a)))

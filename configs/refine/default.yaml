@@ -26,7 +26,9 @@ search: proposals     # axiomatic search: proposals (binary regions ranked by co
 proposal_dims: [2, 3, 5, 8]   # proposals: spectral half-spaces in the first m eigenfunctions' embedding
 proposal_directions: 40       # proposals: random directions per embedding
 proposal_balls: 40            # proposals: geodesic balls at farthest-point centres
-proposal_refined: 8           # proposals: the cheapest refined; the lowest final cost kept
+proposal_refined: 8           # proposals, select cost: the cheapest refined; the lowest final cost kept
+proposal_select: fit-refined  # proposals: fit-refined (best rigid fit of the shortlist, refined; session 15) | fit | cost (session 10)
+proposal_shortlist: 10        # proposals, select fit / fit-refined: the cheapest the rigid fit chooses among
 n_centres: 10         # multi-start: farthest-point centres
 widths: [0.6, 1.2]    # multi-start: bump areas as multiples of the partial's area
 screen_iter: 5        # multi-start: iterations per start before screening

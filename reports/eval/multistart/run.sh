@@ -20,6 +20,7 @@ LIMIT=${LIMIT:+--limit_per_class $LIMIT}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 runs=runs/eval/multistart
 BALLS="--refine_settings.search balls"  # the paper's multi-start (the default search before session 10)
+COST="--refine_settings.proposal_select cost"  # session 10's choice among the proposals
 declare -A args=(
   [multistart-dual]="--refine dual $BALLS"
   [multistart-lbo]="--refine lbo $BALLS"
@@ -29,11 +30,18 @@ declare -A args=(
   [multistart-lbo-full]="--refine lbo $BALLS --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
   [multistart-si-full]="--refine si $BALLS --refine_settings.screen_iter 150 --refine_settings.n_keep 41 --refine_settings.ms_max_iter 1"
   # session 10: the default search, region proposals (mmpartial/proposals.py), in the three modes
-  [proposals-dual]="--refine dual"
-  [proposals-lbo]="--refine lbo"
-  [proposals-si]="--refine si"
-  # session 13: what `mmpartial localize --init multistart` runs, the gated rigid view step first
-  [proposals-dual-gated]="--refine dual --views gated"
+  # (session 15: the session-10 choice among them, proposal_select cost, is no longer the default)
+  [proposals-dual]="--refine dual $COST"
+  [proposals-lbo]="--refine lbo $COST"
+  [proposals-si]="--refine si $COST"
+  # session 13: what `mmpartial localize --init multistart` ran, the gated rigid view step first
+  [proposals-dual-gated]="--refine dual --views gated $COST"
+  # session 15: the default choice, the proposal the partial fits best rigidly, refined
+  # (proposal_select fit-refined, experiments/proposals_fit_refine.py), alone, per metric, and as shipped
+  [proposals-fit-dual]="--refine dual"
+  [proposals-fit-lbo]="--refine lbo"
+  [proposals-fit-si]="--refine si"
+  [proposals-fit-dual-gated]="--refine dual --views gated"
 )
 order=(multistart-dual multistart-lbo multistart-si multistart-dual-full multistart-dual-wide)
 [ $# -gt 0 ] && order=("$@")
