@@ -31,7 +31,6 @@ TOSCA pose cuts, seed 2600).
 """
 from __future__ import annotations
 
-import itertools
 import json
 import sys
 import time
@@ -54,39 +53,13 @@ STEPS = 15
 BAR = 0.03
 
 
-def proper_axis_maps() -> np.ndarray:
-    """(24, 3, 3) the signed permutation matrices of determinant +1."""
-    out = []
-    for perm in itertools.permutations(range(3)):
-        for signs in itertools.product((1, -1), repeat=3):
-            S = np.zeros((3, 3))
-            S[range(3), perm] = signs
-            if np.linalg.det(S) > 0:
-                out.append(S)
-    return np.array(out)
-
-
-def principal_frame(X: np.ndarray) -> np.ndarray:
-    """(3, 3) the principal axes of points ``X`` (k, 3) as columns, a right-handed frame."""
-    E = np.linalg.eigh(np.cov((X - X.mean(axis=0)).T))[1][:, ::-1]
-    E[:, 2] *= np.sign(np.linalg.det(E))
-    return E
-
-
 def region_fit(P: np.ndarray, NP: np.ndarray, Q: np.ndarray, NQ: np.ndarray, w: float, trim: float) -> float:
     """The fit score of partial points ``P`` (k, 3) with normals ``NP`` onto region points ``Q`` (m, 3)
-    with normals ``NQ`` (module docstring); ``w`` the normal weight, ``trim`` the kept share."""
-    from scipy.spatial import cKDTree
+    with normals ``NQ`` (module docstring; since moved to :func:`mmpartial.region_fit.fit_score`, the same
+    computation); ``w`` the normal weight, ``trim`` the kept share."""
+    from mmpartial.region_fit import fit_score
 
-    from mmpartial.views import _icp, _moved, _oriented, _score
-
-    Ep, Eq = principal_frame(P), principal_frame(Q)
-    R0 = Eq[None] @ proper_axis_maps() @ Ep.T[None]
-    t0 = Q.mean(axis=0)[None] - np.einsum("bij,j->bi", R0, P.mean(axis=0))
-    tree = cKDTree(_oriented(Q, NQ, w))
-    R, t = _icp(P, NP, tree, NQ, R0, t0, STEPS, trim, w)
-    X = _oriented(_moved(P, R, t), _moved(NP, R), w)
-    return float(_score(X, tree, [tree.data] * len(R), trim).min())
+    return fit_score(P, NP, Q, NQ, w, trim, STEPS)
 
 
 def run_pair(name, partial, full, gt) -> dict:

@@ -458,14 +458,19 @@ MULTISTART_ROWS = (  # setting of reports/eval/multistart, label, paper's number
     ("multistart-dual-full", "41 starts, dual, full search (every start to convergence)", "≈ 0.75"),
     ("multistart-lbo-full", "41 starts, LBO only (40), full search", "0.71"),
     ("multistart-si-full", "41 starts, SI only (40), full search", "0.70"),
-    ("proposals-dual", "**region proposals, dual (the default search since session 10)**: 200 ranked by cost, 8 refined",
-     "≈ 0.75"),
+    ("proposals-dual", "region proposals, dual (the default search of sessions 10-14): 200 ranked by cost, 8 refined, "
+     "the lowest final cost", "≈ 0.75"),
     ("proposals-lbo", "region proposals, LBO only (40)", "0.71"),
     ("proposals-si", "region proposals, SI only (40)", "0.70"),
+    ("proposals-fit-dual", "**region proposals, dual, the default since session 15**: of the 10 cheapest, the best "
+     "rigid fit of the partial, refined", "≈ 0.75"),
+    ("proposals-fit-lbo", "region proposals by rigid fit, LBO only (40)", "0.71"),
+    ("proposals-fit-si", "region proposals by rigid fit, SI only (40)", "0.70"),
 )
 SAME_BUDGET_DUAL = {"multistart-lbo": "multistart-dual", "multistart-si": "multistart-dual",
                     "multistart-lbo-full": "multistart-dual-full", "multistart-si-full": "multistart-dual-full",
-                    "proposals-lbo": "proposals-dual", "proposals-si": "proposals-dual"}
+                    "proposals-lbo": "proposals-dual", "proposals-si": "proposals-dual",
+                    "proposals-fit-lbo": "proposals-fit-dual", "proposals-fit-si": "proposals-fit-dual"}
 
 
 def _same_shapes_mean(other: dict, mine: list, mean) -> str:
@@ -504,32 +509,90 @@ def cuts_multistart() -> str:
 
 def axiomatic_gated() -> str:
     """The shipped axiomatic path (gated view step, then region proposals) on all 120 CUTS shapes,
-    beside region proposals alone on the same shapes (reports/eval/multistart)."""
-    rows = [r for r in _records("reports/eval/multistart/per_shape.jsonl") if r["setting"] == "proposals-dual-gated"]
-    sys.path.insert(0, str(REPO))
-    from experiments.proposals import rule_iou
-
-    rule = _load("reports/eval/multistart/proposals.json")["chosen"]["rule"]
-    alone = {r["name"]: rule_iou(r, rule) for r in _records("reports/eval/multistart/proposals_per_pair.jsonl")
-             if r["set"] == "cuts"}
+    beside region proposals alone on the same shapes (reports/eval/multistart): session 13's (the
+    session-10 choice by cost) and session 15's (the choice by rigid fit, the default)."""
+    records = _records("reports/eval/multistart/per_shape.jsonl")
+    by = {}
+    for r in records:
+        by.setdefault(r["setting"], {})[r["shape"]] = r
 
     def mean(values):
         values = list(values)
         return _f(sum(values) / len(values)) if values else ""
 
+    def folds(rows, key=lambda r: r["iou"]):
+        return " | ".join(mean(key(r) for r in rows if r["fold"] == k) for k in (0, 1, 2))
+
+    sys.path.insert(0, str(REPO))
+    from experiments.proposals import rule_iou
+
+    rule = _load("reports/eval/multistart/proposals.json")["chosen"]["rule"]  # all 120 in the experiment's records
+    alone_then = {r["name"]: {"iou": rule_iou(r, rule)} for r in _records("reports/eval/multistart/proposals_per_pair.jsonl")
+                  if r["set"] == "cuts"}
+    then = list(by.get("proposals-dual-gated", {}).values())
+    now = list(by.get("proposals-fit-dual-gated", {}).values())
+    alone_now = by.get("proposals-fit-dual", {})
+    rows = now or then
+    out = [f"| CUTS, no network ({len(rows)} shapes) | mean IoU | fold 0 | fold 1 | fold 2 |", "| --- | --- | --- | --- | --- |",
+           f"| all-ones mask (baseline) | {mean(r['all_ones_iou'] for r in rows)} | | | |",
+           f"| random region (baseline) | {mean(r['random_region_iou'] for r in rows)} | | | |"]
+    for label, alone in (("region proposals alone, session 10's choice (by cost; `proposals.json`'s rule)", alone_then),
+                         ("region proposals alone, session 15's choice (by rigid fit; `proposals-fit-dual`)", alone_now)):
+        if alone and all(r["shape"] in alone for r in rows):
+            out.append(f"| {label} | {mean(alone[r['shape']]['iou'] for r in rows)} | "
+                       f"{folds(rows, lambda r: alone[r['shape']]['iou'])} |")
+    if then:
+        out.append(f"| session 13: the gated rigid view step, then the session-10 proposals "
+                   f"(`run.sh proposals-dual-gated`) | {mean(r['iou'] for r in then)} | {folds(then)} |")
+    if now:
+        out.append(f"| **what `mmpartial localize --init multistart` runs** (session 15): the gated rigid view step, then "
+                   f"the proposals chosen by rigid fit (`run.sh proposals-fit-dual-gated`) | {mean(r['iou'] for r in now)} | "
+                   f"{folds(now)} |")
     placed = [r for r in rows if r.get("views_region")]
-    folds = " | ".join(mean(r["iou"] for r in rows if r["fold"] == k) for k in (0, 1, 2))
-    folds_alone = " | ".join(mean(alone[r["shape"]] for r in rows if r["fold"] == k) for k in (0, 1, 2))
-    return "\n".join([
-        f"| CUTS, no network ({len(rows)} shapes) | mean IoU | fold 0 | fold 1 | fold 2 |", "| --- | --- | --- | --- | --- |",
-        f"| all-ones mask (baseline) | {mean(r['all_ones_iou'] for r in rows)} | | | |",
-        f"| random region (baseline) | {mean(r['random_region_iou'] for r in rows)} | | | |",
-        f"| region proposals alone (`proposals.json`'s rule, same shapes) | {mean(alone[r['shape']] for r in rows)} | "
-        f"{folds_alone} |",
-        f"| **what `mmpartial localize --init multistart` runs**: the gated rigid view step, then region proposals "
-        f"(`bash reports/eval/multistart/run.sh proposals-dual-gated`) | {mean(r['iou'] for r in rows)} | {folds} |",
-        f"| the {len(placed)} shapes the view step placed: proposals alone / now | "
-        f"{mean(alone[r['shape']] for r in placed)} / {mean(r['iou'] for r in placed)} | | | |"])
+    if placed and alone_then:
+        out.append(f"| the {len(placed)} shapes the view step placed: session-10 proposals alone / gated | "
+                   f"{mean(alone_then[r['shape']]['iou'] for r in placed)} / {mean(r['iou'] for r in placed)} | | | |")
+    return "\n".join(out)
+
+
+def proposals_fit() -> str:
+    """Second opinions for the proposal search (session 15): the unrefined studies and the library's
+    search on the 64 training-side validation pairs, and CUTS (reports) where it was run."""
+    fit, sig, bnd = (_load(f"reports/eval/multistart/{n}.json") for n in ("proposals_fit", "proposals_metric",
+                                                                        "proposals_boundary"))
+    stage2 = _load("reports/eval/multistart/proposals_fit_refine.json")
+    cuts = [r for r in _records("reports/eval/multistart/per_shape.jsonl") if r["setting"] == "proposals-fit-dual"]
+    sys.path.insert(0, str(REPO))
+    from experiments.proposals import rule_iou
+
+    old = [r for r in _records("reports/eval/multistart/proposals_per_pair.jsonl") if r["set"] == "cuts"]
+
+    def cell(rows):
+        return _f(sum(rows) / len(rows)) if rows else ""
+
+    def stage1(d, rule):
+        return [_f(d["all"][rule]), _f(d["sets"]["validation"]["rules"][rule]), _f(d["sets"]["poses"]["rules"][rule])]
+
+    def stage2_row(k):
+        return [_f(stage2["all"][k]), _f(stage2["sets"]["validation"][k]), _f(stage2["sets"]["poses"][k])]
+
+    sv, bv = sig["verdict"]["abs"]["best_rule"], bnd["verdict"]["best_rule"]
+    rows = [("all-ones mask (baseline)", [_f(stage2["all"]["all_ones"]), _f(stage2["sets"]["validation"]["all_ones"]),
+                                          _f(stage2["sets"]["poses"]["all_ones"])],
+             cell([r["all_ones"] for r in old])),
+            ("the cheapest proposal, not refined", stage1(fit, "cost"), cell([rule_iou(r, "proposal") for r in old])),
+            ("session 10's choice (`proposal_select: cost`): the 8 cheapest refined, the lowest final cost",
+             stage2_row("cost"), cell([rule_iou(r, "refined_cost@8") for r in old])),
+            (f"intrinsic distance signature, unrefined (`{sv}`; below its bar)", stage1(sig, sv), ""),
+            (f"boundary loops and length, unrefined (`{bv}`; below its bar)", stage1(bnd, bv), ""),
+            ("rigid fit of the partial, unrefined, the study's code (`fit@10`; met its bar)", stage1(fit, "fit@10"), ""),
+            ("rigid fit, unrefined, the library's search (`proposal_select: fit`)", stage2_row("fit"), ""),
+            ("**rigid fit, refined (`proposal_select: fit-refined`; chosen, the default)**", stage2_row("fit-refined"),
+             cell([r["iou"] for r in cuts]) if len(cuts) == 120 else "")]
+    out = ["| choice among the proposals | validation, 64 pairs (chooses) | nested cuts (32) | TOSCA pose cuts (32) "
+           "| CUTS, 120 shapes (reports) |", "| --- | --- | --- | --- | --- |"]
+    out += [f"| {label} | " + " | ".join(v) + f" | {c} |" for label, v, c in rows]
+    return "\n".join(out)
 
 
 def dual_after_zoomout() -> str:
@@ -1055,7 +1118,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_rewritten_s'])} | {m['ratio_rewritten_ort_only']:.2f} |"])
 
 
-TABLES = {"template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"proposals_fit": proposals_fit, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,

@@ -66,6 +66,9 @@ SETTINGS = {
     "axiomatic_proposals": ("axiomatic/{subject}/multistart-dual",
                             "the axiomatic search (region proposals, session 10's default; no network, nothing "
                             "trained, so every subject is unseen)"),
+    "axiomatic_fit": ("axiomatic-fit/{subject}/multistart-dual",
+                      "the axiomatic search since session 15 (region proposals, the best rigid fit of the 10 "
+                      "cheapest, refined; no network, nothing trained)"),
     "old_all_network": ("ood-old/{subject}/learned-off",
                         "previous shipped model (all.ckpt, CUTS only; it trained on every subject's CUTS "
                         "partials, so this is not leave-one-subject-out), network alone"),

@@ -29,7 +29,8 @@ from collect import check_summary, records, summarise  # noqa: E402  (reports/ev
 
 SETTINGS = ("multistart-dual", "multistart-lbo", "multistart-si", "multistart-dual-full", "multistart-lbo-full",
             "multistart-si-full", "multistart-dual-wide", "proposals-dual", "proposals-lbo", "proposals-si",
-            "proposals-dual-gated")
+            "proposals-dual-gated", "proposals-fit-dual", "proposals-fit-lbo", "proposals-fit-si",
+            "proposals-fit-dual-gated")
 SEARCH = {
     "multistart-dual": "RefineConfig defaults: 41 starts screened 5 iterations, the best 2 continued 80, SHOT selection",
     "multistart-lbo": "as multistart-dual, mode lbo (40 LBO eigenvalues)",
@@ -43,7 +44,13 @@ SEARCH = {
     "proposals-lbo": "as proposals-dual, mode lbo (40 LBO eigenvalues)",
     "proposals-si": "as proposals-dual, mode si (40 SI eigenvalues)",
     "proposals-dual-gated": "the gated rigid view step first (the pipeline's views: gated, as `mmpartial localize "
-                            "--init multistart` runs it), then proposals-dual for the shapes it does not place",
+                            "--init multistart` ran it in session 13), then proposals-dual for the shapes it does not place",
+    "proposals-fit-dual": "region proposals (session 15 default): of the 10 cheapest by cost, the one the partial fits "
+                          "best rigidly (mmpartial/region_fit.py), refined",
+    "proposals-fit-lbo": "as proposals-fit-dual, mode lbo (40 LBO eigenvalues)",
+    "proposals-fit-si": "as proposals-fit-dual, mode si (40 SI eigenvalues)",
+    "proposals-fit-dual-gated": "the gated rigid view step first, then proposals-fit-dual (what `mmpartial localize "
+                                "--init multistart` runs since session 15)",
 }
 
 
