@@ -1,4 +1,5 @@
-"""The default axiomatic search (region proposals, session 10) against the paper's full multi-start
+"""The default axiomatic search (region proposals, the rigid-fit choice of session 15) against session 10's
+choice among them and the paper's full multi-start
 (all 41 starts optimised to convergence, then SHOT selection) and its truncated search, in one run, on
 SHREC'16 CUTS shapes (issue 13, item 3).
 
@@ -7,7 +8,9 @@ SHREC'16 CUTS shapes (issue 13, item 3).
 Searches (same shapes, same run, same machine):
 
 * ``default``: the shipped ``RefineConfig``, ``search="proposals"`` (about 200 binary regions
-  ranked by cost, the cheapest 8 refined to the stopping rule); ``--jobs`` processes;
+  ranked by cost; of the 10 cheapest the best rigid fit of the partial, refined to the stopping rule);
+* ``cost``: session 10's choice (``proposal_select="cost"``: the cheapest 8 refined, the lowest final
+  cost); ``--jobs`` processes;
 * ``balls``: the paper's starts, truncated (``search="balls"``: every start screened for
   ``screen_iter`` = 5 iterations, the best ``n_keep`` = 2 continued for ``ms_max_iter`` = 80), one
   process (the default before session 10);
@@ -45,7 +48,9 @@ from mmpartial.scores import iou  # noqa: E402
 
 def searches(jobs: int) -> dict:
     base = RefineConfig()
-    return {"default": dataclasses.replace(base, n_jobs=jobs), "balls": dataclasses.replace(base, search="balls"),
+    return {"default": dataclasses.replace(base, n_jobs=jobs),
+            "cost": dataclasses.replace(base, proposal_select="cost", n_jobs=jobs),
+            "balls": dataclasses.replace(base, search="balls"),
             "full": dataclasses.replace(full_search(base), n_jobs=jobs)}
 
 
@@ -81,6 +86,7 @@ def main(argv=None) -> int:
                    "median_seconds": float(np.median([r[k]["seconds"] for r in rows]))} for k in searches(1)}
     summary["time_ratio_full_over_default"] = summary["full"]["median_seconds"] / summary["default"]["median_seconds"]
     summary["time_ratio_full_over_balls"] = summary["full"]["median_seconds"] / summary["balls"]["median_seconds"]
+    summary["time_ratio_cost_over_default"] = summary["cost"]["median_seconds"] / summary["default"]["median_seconds"]
     summary["mean_all_ones_iou"] = float(np.mean([r["all_ones_iou"] for r in rows]))
     result = {"command": "python bench/multistart.py " + " ".join(argv if argv is not None else sys.argv[1:]),
               "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),

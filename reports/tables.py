@@ -43,7 +43,9 @@ GEN_LABELS = {  # setting of reports/generalisation/summary.json -> README label
                              "step (scans placed by a rigid fit of camera views; session 11)",
     "loso_v5_default_gated": "fifth recipe, leave-one-subject-out, **the default pipeline** (session 11: the rigid "
                              "fit's image where the fit is tight, a single view's view, else the network)",
-    "axiomatic_proposals": "the axiomatic search, region proposals (`--init multistart`; no network, nothing trained)",
+    "axiomatic_proposals": "the axiomatic search, region proposals (session 10's choice by cost; no network, nothing trained)",
+    "axiomatic_fit": "the axiomatic search since session 15 (`--init multistart` without its view step: the proposal "
+                     "the partial fits best rigidly, refined; no network)",
     "old_all_network": "previous default (`all.ckpt`, CUTS of all subjects), network alone",
     "shipped_network": "new default (all subjects' other draws and poses: not held out), network alone",
 }
@@ -857,10 +859,14 @@ def multistart_speed() -> str:
     sm, n = d["summary"], len(d["shapes"])
     rows = [f"| axiomatic search, {n} CUTS shapes (`{d['command']}`) | median s a shape | mean IoU | "
             "ratio to the proposal search's time |", "| --- | --- | --- | --- |"]
-    labels = {"default": "region proposals (the default; refinements in 2 processes)",
+    labels = {"default": "region proposals, the default since session 15 (the best rigid fit of the 10 cheapest, refined)"
+              if "cost" in sm else "region proposals (session 10's default; refinements in 2 processes)",
+              "cost": "region proposals, session 10's choice (the 8 cheapest refined in 2 processes, the lowest final cost)",
               "balls": "the paper's 41 starts, truncated (5 screening iterations, 2 continued; one process)",
               "full": "the paper's 41 starts, each to convergence, SHOT (2 processes)"}
     for key, label in labels.items():
+        if key not in sm:  # a result written before the setting existed
+            continue
         rows.append(f"| {label} | {sm[key]['median_seconds']:.1f} | {_f(sm[key]['mean_iou'])} | "
                     f"{sm[key]['median_seconds'] / sm['default']['median_seconds']:.2f} |")
     rows.append(f"| all-ones mask (baseline) | | {_f(sm['mean_all_ones_iou'])} | |")
