@@ -88,8 +88,9 @@ def summary() -> dict:
         if rs:
             out["sets"][s] = {"n": len(rs), "placed_by_view_step": sum(r["placed"] is not None for r in rs),
                               **{k: float(np.mean([r[k] for r in rs])) for k in KEYS},
-                              "per_kind": {kind: {k: float(np.mean([r[k] for r in rs if r["kind"] == kind]))
-                                                  for k in KEYS} for kind in sorted({r["kind"] for r in rs})}}
+                              "per_kind": {kind: {"n": sum(r["kind"] == kind for r in rs),
+                                                  **{k: float(np.mean([r[k] for r in rs if r["kind"] == kind]))
+                                                     for k in KEYS}} for kind in sorted({r["kind"] for r in rs})}}
     if all(s in out["sets"] for s in SETS):
         st = out["sets"]
         verdict = {v: bool(st["procedural"][v] >= st["procedural"]["default"] + GAIN

@@ -831,17 +831,19 @@ def dual_after_default() -> str:
     return "\n".join(rows)
 
 
-def proposals_ood() -> str:
-    """The proposal search out of distribution, alone and beside the network (reports/eval/nested/proposals_ood.json)."""
-    d = _load("reports/eval/nested/proposals_ood.json")
+def proposals_ood(path: str = "reports/eval/nested/proposals_ood.json", labels: dict | None = None) -> str:
+    """The proposal search out of distribution, alone and beside the network (reports/eval/nested/proposals_ood.json;
+    session 15's with the rigid-fit choice and the view step: proposals_fit_ood.json, :func:`proposals_fit_ood`)."""
+    d = _load(path)
     sets = d["sets"]
     label = {"procedural": "procedural subjects", "noisy": "noisy pairs", "clean": "clean nested cuts"}
     kinds = ("cut", "holes", "scan", "mixed")
     head = " | ".join(f"{label[k]} ({v['n']})" for k, v in sets.items())
     rows = [f"| region | {head} | per kind, procedural + noisy: " + " / ".join(kinds) + " |",
             "| --- |" + " --- |" * (len(sets) + 1)]
-    for key, lab in (("default", "the default pipeline (expected-IoU mask ∪ ZoomOut)"),
-                     ("proposals", "the proposal search (`--init multistart`, no network)"),
+    labels = labels or {"default": "the default pipeline (expected-IoU mask ∪ ZoomOut)",
+                        "proposals": "the proposal search (`--init multistart`, no network)"}
+    for key, lab in (("default", labels["default"]), ("proposals", labels["proposals"]),
                      ("cheaper", "the one of lower binary-mask cost"), ("union", "both regions"),
                      ("all_ones", "all-ones mask (baseline)"), ("random_region", "random region (baseline)")):
         per = []
@@ -851,6 +853,13 @@ def proposals_ood() -> str:
             per.append(_f(sum(n * x for n, x in cells) / sum(n for n, _ in cells)) if cells else "")
         rows.append(f"| {lab} | " + " | ".join(_f(v[key]) for v in sets.values()) + " | " + " / ".join(per) + " |")
     return "\n".join(rows)
+
+
+def proposals_fit_ood() -> str:
+    """Session 15: the rigid-fit axiomatic search beside the network (reports/eval/nested/proposals_fit_ood.json)."""
+    return proposals_ood("reports/eval/nested/proposals_fit_ood.json", {
+        "default": "the default pipeline (view step, else expected-IoU mask ∪ ZoomOut)",
+        "proposals": "`--init multistart` (view step, else the proposals chosen by rigid fit; no network)"})
 
 
 def multistart_speed() -> str:
@@ -1124,7 +1133,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_rewritten_s'])} | {m['ratio_rewritten_ort_only']:.2f} |"])
 
 
-TABLES = {"proposals_fit": proposals_fit, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
