@@ -41,7 +41,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from experiments.proposals_metric import SETS, samples  # noqa: E402
+from experiments.proposals_metric import SETS, ranked_proposals, samples  # noqa: E402
 from experiments.records import done, pending, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "multistart"
@@ -63,19 +63,11 @@ def region_fit(P: np.ndarray, NP: np.ndarray, Q: np.ndarray, NQ: np.ndarray, w: 
 
 
 def run_pair(name, partial, full, gt) -> dict:
-    from mmpartial.align import RefineConfig, Refiner
-    from mmpartial.operators import lumped_mass, vertex_normals
-    from mmpartial.pipeline import normalize_pair
-    from mmpartial.proposals import proposals
+    from mmpartial.operators import vertex_normals
     from mmpartial.scores import iou, trivial_baselines
     from mmpartial.views import ViewConfig
 
-    mass = lumped_mass(full.V, full.F)
-    p_n, f_n, _ = normalize_pair(partial, full)
-    t0 = time.perf_counter()
-    r = Refiner(p_n, f_n, RefineConfig(mode="dual"))
-    props = proposals(r)
-    t_prop = time.perf_counter() - t0
+    r, props, mass, t_prop = ranked_proposals(partial, full)
     vc = ViewConfig()
     rng = np.random.default_rng(0)
     pw, wm = r.partial_work, r.work.mesh

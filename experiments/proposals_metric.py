@@ -115,20 +115,28 @@ def sig_distances(sp: dict, sr: dict) -> dict:
             "ecc": float(np.abs(sp["ecc"] - sr["ecc"]).mean() / sp["ecc"].mean())}
 
 
-def run_pair(name, partial, full, gt) -> dict:
+def ranked_proposals(partial, full):
+    """(refiner, proposals cheapest first, vertex areas (n_full,) of the full shape, seconds) of one pair:
+    the session-10 proposals (:func:`mmpartial.proposals.proposals`) on the pair normalised to a
+    unit-area full shape, the refiner's defaults in mode "dual"."""
     from mmpartial.align import RefineConfig, Refiner
-    from mmpartial.graph import edge_graph
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import normalize_pair
     from mmpartial.proposals import proposals
-    from mmpartial.scores import iou, trivial_baselines
 
     mass = lumped_mass(full.V, full.F)
     p_n, f_n, _ = normalize_pair(partial, full)
     t0 = time.perf_counter()
     r = Refiner(p_n, f_n, RefineConfig(mode="dual"))
     props = proposals(r)
-    t_prop = time.perf_counter() - t0
+    return r, props, mass, time.perf_counter() - t0
+
+
+def run_pair(name, partial, full, gt) -> dict:
+    from mmpartial.graph import edge_graph
+    from mmpartial.scores import iou, trivial_baselines
+
+    r, props, mass, t_prop = ranked_proposals(partial, full)
     pw = r.partial_work
     s_p = signature(edge_graph(pw.V, pw.F), np.asarray(r.partial_bundle.mass))
     wm = r.work.mesh
