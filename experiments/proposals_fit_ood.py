@@ -35,15 +35,11 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from experiments.pair_sets import distinct_samples, initializer  # noqa: E402
+from experiments.proposals_ood import GAIN, KEYS, LOSS, OUT, SETS, VARIANTS  # noqa: E402  (session 10's)
 from experiments.records import done, pending, run_summary_main  # noqa: E402
 
-OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "proposals_fit_ood_per_pair.jsonl"
 SUMMARY = OUT / "proposals_fit_ood.json"
-SETS = ("procedural", "noisy", "clean")
-GAIN, LOSS = 0.02, 0.005
-VARIANTS = ("proposals", "cheaper", "union")
-KEYS = ("default", *VARIANTS, "all_ones", "random_region")
 
 
 def run(which: str, spec: str) -> None:

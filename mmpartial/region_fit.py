@@ -69,21 +69,26 @@ class RegionFitter:
     """Fit scores of one partial against many regions of one full shape.
 
     ``partial``, ``full``: :class:`~mmpartial.mesh.Mesh` es in the same units (the refiner's working
-    meshes); ``n_points`` vertices of each are sampled (seeded), ``normal_weight`` and ``trim`` as in
-    :func:`fit_score` (the view step's defaults, :class:`mmpartial.views.ViewConfig`)."""
+    meshes); ``n_points`` vertices of each are sampled (seeded); ``config``: the
+    :class:`mmpartial.views.ViewConfig` whose ``normal_weight`` and ``trim`` :func:`fit_score` uses
+    (the view step's defaults when None)."""
 
-    def __init__(self, partial, full, n_points: int = N_POINTS, seed: int = 0, normal_weight: float = 0.1,
-                 trim: float = 0.8):
+    def __init__(self, partial, full, n_points: int = N_POINTS, seed: int = 0, config=None):
         from .operators import vertex_normals
+        from .views import ViewConfig
 
+        config = config or ViewConfig()
         self.rng = np.random.default_rng(seed)
-        self.n_points, self.normal_weight, self.trim = int(n_points), float(normal_weight), float(trim)
+        self.n_points, self.normal_weight, self.trim = int(n_points), config.normal_weight, config.trim
         ip = self._sample(np.arange(partial.n_vertices))
         self.P, self.NP = partial.V[ip], vertex_normals(partial.V, partial.F)[ip]
         self.V, self.N = full.V, vertex_normals(full.V, full.F)
 
     def _sample(self, idx: np.ndarray) -> np.ndarray:
-        return idx if idx.size <= self.n_points else np.sort(self.rng.choice(idx, self.n_points, replace=False))
+        """``n_points`` of the sorted indices ``idx`` (all when fewer), as the view step samples."""
+        from .views import _sample
+
+        return idx[_sample(idx.size, self.n_points, self.rng)]
 
     def score(self, mask: np.ndarray) -> float:
         """The fit score of the partial onto the full shape's vertices ``mask`` (n,) bool."""
