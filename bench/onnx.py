@@ -39,17 +39,17 @@ def plain_exp():
     """SpectralDiffusion as before session 8: no floor on ``exp(-lambda t)`` (subnormals possible)."""
     from mmpartial.models import diffusionnet
 
-    def forward(self, x, mass, evals, evecs):
+    def coefficients(self, x, mass, evals, evecs):
         t = torch.clamp(self.time, min=1e-8)
         spec = evecs.transpose(0, 1) @ (mass[:, None] * x)
-        return evecs @ (spec * torch.exp(-evals[:, None] * t[None, :]))
+        return spec * torch.exp(-evals[:, None] * t[None, :])
 
-    saved = diffusionnet.SpectralDiffusion.forward
-    diffusionnet.SpectralDiffusion.forward = forward
+    saved = diffusionnet.SpectralDiffusion.coefficients
+    diffusionnet.SpectralDiffusion.coefficients = coefficients
     try:
         yield
     finally:
-        diffusionnet.SpectralDiffusion.forward = saved
+        diffusionnet.SpectralDiffusion.coefficients = saved
 
 
 def median_time(fn, repeats: int) -> float:
@@ -78,6 +78,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=str(REPO / "bench" / "results" / "onnx.json"))
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
+    load_before = os.getloadavg()  # other jobs on the machine compress the ratio (session 16)
 
     ckpt = Path(args.checkpoint) if args.checkpoint else REPO / "checkpoints" / "fold0.ckpt"
     tmp = Path(tempfile.mkdtemp(prefix="bench-onnx-"))
@@ -150,7 +151,7 @@ def main(argv=None) -> int:
         "onnx_bytes": export["bytes"], "threads": args.threads, "repeats": args.repeats,
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpu_count": os.cpu_count(),
                     "torch": torch.__version__, "onnxruntime": __import__("onnxruntime").__version__,
-                    "loadavg": os.getloadavg()},
+                    "loadavg_before": load_before, "loadavg": os.getloadavg()},
         "median": summary, "pairs": rows,
         "note": "onnxruntime_s: the shipped export (scatter-add as ScatterND over rows); "
                 "onnxruntime_scatter_elements_s: torch's default ScatterElements export, for comparison. "

@@ -1,22 +1,17 @@
-"""Could a rewrite of the graph make onnxruntime 2x torch eager? The spectral gradient, measured in one run.
+"""The spectral gradient (session 16) against the per-block sparse gradient before it, in one run.
 
     python bench/onnx_reassociation.py [--pairs 4] [--repeats 7]   # -> bench/results/onnx_reassociation.json
 
-Issue 12 asks onnxruntime to be at least 2x torch eager; ``bench/onnx.py`` measures 1.38x. Most of the
-network's time is dense products shared by both engines (the eigenbasis products of the spectral
-diffusion, the linear layers), which both run through optimised GEMM kernels, so the ratio is bounded
-unless one engine is handicapped. The one rewrite of the same function found to remove work: in a
-DiffusionNet block the gradient is applied to the diffused features ``xd = Phi @ spec`` (n, C),
-which lie in the eigenbasis, so ``G xd = (G Phi) @ spec`` exactly; ``[Phi; G_x Phi; G_y Phi]``
-(3n, k) is made once per shape (two sparse products of k columns instead of two of C columns in
-every block) and each block does one dense product. Float32 rounding differs (the logits move by up to
-about 1e-2).
-
-Timed in one run on SHREC'16 pairs at the working resolution, one thread, medians after a warm-up:
-torch eager and onnxruntime with the shipped graph, and both with the rewrite (applied to
-``DiffusionNet.forward`` for the run, then exported again). Ratios: as shipped, the rewrite in both,
-and the rewrite in onnxruntime only (what a serving-only rewrite would claim against an unchanged
-torch path). Nothing in the package changes.
+In a DiffusionNet block the gradient is applied to the diffused features ``xd = Phi @ spec``, which lie
+in the eigenbasis, so ``G xd = (G Phi) @ spec`` exactly (:mod:`mmpartial.models.diffusionnet`). Since
+session 16 the model makes ``[Phi; G_x Phi; G_y Phi]`` once per shape and each block does one dense
+product; before, each block made ``xd`` and applied the sparse gradient to its C columns (two gathers
+and scatter-adds). Session 14 measured this rewrite on a loaded machine (load average 3-3.8, both
+cores busy with other jobs) and found 1.42x; this script records the load average and times both
+forms with both engines, one thread, on SHREC'16 pairs at the working resolution (medians after a
+warm-up), and the float32 logits' largest error against the same network in float64 (torch, the
+per-block form; the two forms agree to about 1e-11 there) for each form. The per-block form is
+applied to ``DiffusionNet.forward`` for the run and exported again; nothing in the package changes.
 """
 from __future__ import annotations
 
@@ -37,30 +32,36 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 sys.path.insert(0, str(REPO))
 
 
-def spectral_gradient_forward(self, x, mass, evals, evecs, rows, cols, gx, gy):
-    """``DiffusionNet.forward`` with ``G xd`` computed as ``(G Phi) @ spec`` (module docstring)."""
+def per_block_forward(self, x, mass, evals, evecs, rows, cols, gx, gy):
+    """``DiffusionNet.forward`` before session 16: each block's sparse gradient of its ``xd``."""
     from mmpartial.models import diffusionnet as dn
 
     n = x.shape[0]
-    basis = torch.cat([evecs, dn.sparse_apply(rows, cols, gx, evecs, n), dn.sparse_apply(rows, cols, gy, evecs, n)])
     x = self.lin_in(x)
     for b in self.blocks:
-        t = torch.clamp(b.diffusion.time, min=1e-8)
-        spec = evecs.transpose(0, 1) @ (mass[:, None] * x)
-        decay = torch.exp(-evals[:, None] * t[None, :])
-        spec = torch.where(decay > dn.DECAY_FLOOR, spec * decay, torch.zeros_like(spec))
-        y = (basis @ spec).reshape(3, -1, spec.shape[1])
-        x = x + b.mlp(torch.cat([x, y[0], b.gradient(y[1], y[2])], 1))
+        xd = b.diffusion(x, mass, evals, evecs)
+        g = b.gradient(dn.sparse_apply(rows, cols, gx, xd, n), dn.sparse_apply(rows, cols, gy, xd, n))
+        x = x + b.mlp(torch.cat([x, xd, g], 1))
     return self.lin_out(x)
 
 
-def rewritten():
-    """A context in which every DiffusionNet runs :func:`spectral_gradient_forward`."""
+def per_block():
+    """A context in which every DiffusionNet runs :func:`per_block_forward`."""
     from unittest import mock
 
     from mmpartial.models import diffusionnet as dn
 
-    return mock.patch.object(dn.DiffusionNet, "forward", spectral_gradient_forward)
+    return mock.patch.object(dn.DiffusionNet, "forward", per_block_forward)
+
+
+def float64_logits(ti, tensors) -> list:
+    """The float64 logits of the torch initializer's network ``ti`` (per-block form) on ``tensors``."""
+    import copy
+
+    net = copy.deepcopy(ti.net).double()
+    args = [a.double() if a.is_floating_point() else a for a in ti._args(tensors)]
+    with torch.no_grad(), per_block():
+        return [t.numpy() for t in net(*args)]
 
 
 @functools.lru_cache(maxsize=1)
@@ -93,38 +94,44 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=str(REPO / "bench" / "results" / "onnx_reassociation.json"))
     args = p.parse_args(argv)
     torch.set_num_threads(1)
+    load_before = os.getloadavg()
     tmp = Path(tempfile.mkdtemp(prefix="bench-reassoc-"))
     export_onnx(args.checkpoint, tmp / "shipped.onnx", check=True)
-    with rewritten():
-        export_onnx(args.checkpoint, tmp / "rewritten.onnx", check=True)
+    with per_block():
+        export_onnx(args.checkpoint, tmp / "per_block.onnx", check=True)
     ti = TorchInitializer(args.checkpoint)
     ort = {k: OnnxInitializer(tmp / f"{k}.onnx", providers=["CPUExecutionProvider"], threads=1)
-           for k in ("shipped", "rewritten")}
+           for k in ("shipped", "per_block")}
     names = list_cuts(args.root)
     picked = names[:: max(1, len(names) // args.pairs)][: args.pairs]
     rows = []
+    err = lambda a, b: max(float(np.abs(x - y).max()) for x, y in zip(a, b))  # noqa: E731
     for s in load_shrec16(args.root, picked):
         pair = prepare_pair(s.partial, s.full, ti.settings, cache=None)
         row = {"name": s.name, "n_partial": int(pair.tensors["mass_p"].shape[0]),
                "n_full": int(pair.tensors["mass_f"].shape[0])}
-        ref = ti.logits(pair.tensors)
+        ref, new = float64_logits(ti, pair.tensors), ti.logits(pair.tensors)
         row["torch_s"] = median_time(lambda: ti.logits(pair.tensors), args.repeats)
         row["ort_s"] = median_time(lambda: ort["shipped"].logits(pair.tensors), args.repeats)
-        with rewritten():
-            row["torch_rewritten_s"] = median_time(lambda: ti.logits(pair.tensors), args.repeats)
-            new = ti.logits(pair.tensors)
-        row["ort_rewritten_s"] = median_time(lambda: ort["rewritten"].logits(pair.tensors), args.repeats)
-        row["max_abs_logit_diff_rewritten"] = max(float(np.abs(a - b).max()) for a, b in zip(ref, new))
+        with per_block():
+            row["torch_per_block_s"] = median_time(lambda: ti.logits(pair.tensors), args.repeats)
+            old = ti.logits(pair.tensors)
+        row["ort_per_block_s"] = median_time(lambda: ort["per_block"].logits(pair.tensors), args.repeats)
+        row["max_abs_logit_diff_forms"] = err(old, new)
+        row["max_abs_logit_error_f32_shipped"] = err(new, ref)
+        row["max_abs_logit_error_f32_per_block"] = err(old, ref)
+        row["max_abs_logit_diff_ort_shipped"] = err(ort["shipped"].logits(pair.tensors), new)
         row["ratio_shipped"] = row["torch_s"] / row["ort_s"]
-        row["ratio_rewritten_both"] = row["torch_rewritten_s"] / row["ort_rewritten_s"]
-        row["ratio_rewritten_ort_only"] = row["torch_s"] / row["ort_rewritten_s"]
+        row["ratio_per_block"] = row["torch_per_block_s"] / row["ort_per_block_s"]
+        row["ratio_shipped_ort_over_per_block_torch"] = row["torch_per_block_s"] / row["ort_s"]
         rows.append(row)
         print(json.dumps(row), flush=True)
     keys = [k for k in rows[0] if k.endswith("_s") or k.startswith("ratio") or k.startswith("max_abs")]
     result = {"command": "python bench/onnx_reassociation.py " + " ".join(argv if argv is not None else sys.argv[1:]),
               "checkpoint": os.path.relpath(args.checkpoint, REPO), "threads": 1, "repeats": args.repeats,
               "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(), "torch": torch.__version__,
-                          "onnxruntime": __import__("onnxruntime").__version__, "loadavg": os.getloadavg()},
+                          "onnxruntime": __import__("onnxruntime").__version__, "loadavg_before": load_before,
+                          "loadavg": os.getloadavg()},
               "median": {k: float(np.median([r[k] for r in rows])) for k in keys}, "pairs": rows}
     Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
     print(json.dumps(result["median"], indent=1))

@@ -1119,18 +1119,19 @@ def template_adapt() -> str:
 
 
 def onnx_reassociation() -> str:
-    """The spectral-gradient rewrite timed in both engines (bench/results/onnx_reassociation.json)."""
-    m = _load("bench/results/onnx_reassociation.json")["median"]
+    """The spectral gradient (session 16) against the per-block gradient before it, both engines
+    (bench/results/onnx_reassociation.json)."""
+    d = _load("bench/results/onnx_reassociation.json")
+    m, load = d["median"], d["machine"]["loadavg_before"][0]
     ms = lambda x: f"{1000 * x:.0f} ms"  # noqa: E731
     return "\n".join([
-        "| `python bench/onnx_reassociation.py` (4 CUTS pairs, working resolution, 1 thread, medians) | torch eager | "
-        "onnxruntime | torch eager / onnxruntime |", "| --- | --- | --- | --- |",
-        f"| the model as shipped | {ms(m['torch_s'])} | {ms(m['ort_s'])} | {m['ratio_shipped']:.2f} |",
-        f"| gradient as (G Phi) @ spec in both (largest logit change, median over the pairs: "
-        f"{m['max_abs_logit_diff_rewritten']:.0e}) | "
-        f"{ms(m['torch_rewritten_s'])} | {ms(m['ort_rewritten_s'])} | {m['ratio_rewritten_both']:.2f} |",
-        f"| the rewrite in the ONNX graph only, against the unchanged torch model | {ms(m['torch_s'])} | "
-        f"{ms(m['ort_rewritten_s'])} | {m['ratio_rewritten_ort_only']:.2f} |"])
+        f"| `{d['command'].strip()}` ({len(d['pairs'])} CUTS pairs, working resolution, 1 thread, medians; load "
+        f"average {load:.2f} at the start) | torch eager | onnxruntime | torch eager / onnxruntime | float32 logits: "
+        "largest error against float64 |", "| --- | --- | --- | --- | --- |",
+        f"| **the model since session 16**: gradient as (G Phi) @ spec, G Phi once per shape | {ms(m['torch_s'])} | "
+        f"{ms(m['ort_s'])} | {m['ratio_shipped']:.2f} | {m['max_abs_logit_error_f32_shipped']:.1e} |",
+        f"| before: each block's sparse gradient of its diffused features | {ms(m['torch_per_block_s'])} | "
+        f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
 TABLES = {"proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,

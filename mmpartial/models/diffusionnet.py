@@ -6,6 +6,15 @@ tensor; the sparse gradient is a gather followed by a scatter-add. For one mesh 
 * ``x`` (n, C) features; ``mass`` (n,); ``evals`` (k,); ``evecs`` (n, k) mass-orthonormal;
 * ``grad_rows``, ``grad_cols`` (nnz,) int64 and ``grad_x``, ``grad_y`` (nnz,) float: the tangent
   gradient operator (see :mod:`mmpartial.models.geometry`).
+
+The gradient of a block's diffused features is taken in the eigenbasis (session 16): the diffused
+features are ``xd = Phi @ spec`` (``spec`` (k, C) the decayed spectral coefficients), so
+``G xd = (G Phi) @ spec`` exactly, and :func:`gradient_basis` makes ``[Phi; G_x Phi; G_y Phi]``
+(3n, k) once per forward; every block then does one dense product instead of a diffusion product
+and two gathers and scatter-adds of C columns. It is the same function (the two orders agree to
+1e-11 in float64); in float32 it rounds differently, and closer to float64: on 4 SHREC'16 pairs the
+logits' largest error against the float64 network is 0.8-2.3e-3 against 1.3-8.8e-3 for the gradient
+of the rounded ``xd`` (``bench/onnx_reassociation.py`` records both). Checkpoints are unchanged.
 """
 from __future__ import annotations
 
@@ -43,12 +52,24 @@ class SpectralDiffusion(nn.Module):
         t0 = torch.logspace(math.log10(t_min), math.log10(t_max), channels)
         self.time = nn.Parameter(t0)
 
-    def forward(self, x, mass, evals, evecs):
+    def coefficients(self, x, mass, evals, evecs):
+        """(k, C) the diffused features' coefficients in the eigenbasis: ``forward = evecs @ coefficients``."""
         t = torch.clamp(self.time, min=1e-8)
         spec = evecs.transpose(0, 1) @ (mass[:, None] * x)  # (k, C)
         decay = torch.exp(-evals[:, None] * t[None, :])
-        spec = torch.where(decay > DECAY_FLOOR, spec * decay, torch.zeros_like(spec))
-        return evecs @ spec
+        return torch.where(decay > DECAY_FLOOR, spec * decay, torch.zeros_like(spec))
+
+    def forward(self, x, mass, evals, evecs):
+        return evecs @ self.coefficients(x, mass, evals, evecs)
+
+
+def gradient_basis(evecs, grad_rows, grad_cols, grad_x, grad_y):
+    """(3, n, k): the eigenbasis ``evecs`` (n, k) and its tangent gradients ``G_x Phi``, ``G_y Phi``
+    (the COO gradient operator of the module docstring), stacked for :meth:`DiffusionBlock.forward`."""
+    n = evecs.shape[0]
+    gx = sparse_apply(grad_rows, grad_cols, grad_x, evecs, n)
+    gy = sparse_apply(grad_rows, grad_cols, grad_y, evecs, n)
+    return torch.stack([evecs, gx, gy])
 
 
 class GradientFeatures(nn.Module):
@@ -78,13 +99,10 @@ class DiffusionBlock(nn.Module):
         layers.append(nn.Linear(hidden, channels))
         self.mlp = nn.Sequential(*layers)
 
-    def forward(self, x, mass, evals, evecs, grad_rows, grad_cols, grad_x, grad_y):
-        n = x.shape[0]
-        xd = self.diffusion(x, mass, evals, evecs)
-        gx = sparse_apply(grad_rows, grad_cols, grad_x, xd, n)
-        gy = sparse_apply(grad_rows, grad_cols, grad_y, xd, n)
-        g = self.gradient(gx, gy)
-        return x + self.mlp(torch.cat([x, xd, g], dim=1))
+    def forward(self, x, mass, evals, evecs, basis):
+        """``x`` (n, C) -> (n, C); ``basis`` (3, n, k): :func:`gradient_basis` of the mesh."""
+        y = basis @ self.diffusion.coefficients(x, mass, evals, evecs)  # (3, n, C): xd, G_x xd, G_y xd
+        return x + self.mlp(torch.cat([x, y[0], self.gradient(y[1], y[2])], dim=1))
 
 
 class DiffusionNet(nn.Module):
@@ -100,7 +118,8 @@ class DiffusionNet(nn.Module):
         self.lin_out = nn.Linear(width, c_out)
 
     def forward(self, x, mass, evals, evecs, grad_rows, grad_cols, grad_x, grad_y):
+        basis = gradient_basis(evecs, grad_rows, grad_cols, grad_x, grad_y)
         x = self.lin_in(x)
         for block in self.blocks:
-            x = block(x, mass, evals, evecs, grad_rows, grad_cols, grad_x, grad_y)
+            x = block(x, mass, evals, evecs, basis)
         return self.lin_out(x)
