@@ -49,42 +49,45 @@ VARIANTS = ("default", "proposals", "better_fit")
 GAIN, LOSS = 0.02, 0.005
 
 
-def clean3():
-    """32 new engine cuts of the SHREC'16 null shapes: the nested validation's settings, seed 2200."""
+def clean_cuts(seed: int = CLEAN_SEED):
+    """32 engine cuts of the SHREC'16 null shapes: the nested validation's settings, ``seed``."""
     import dataclasses
 
     from mmpartial.models.datamodule import nested_validation
     from mmpartial.models.train_settings import load_settings
 
     cfg = load_settings(REPO / "configs" / "train" / "nested.yaml", [])
-    data = dataclasses.replace(cfg.data, nested=dataclasses.replace(cfg.data.nested, seed=CLEAN_SEED))
+    data = dataclasses.replace(cfg.data, nested=dataclasses.replace(cfg.data.nested, seed=seed))
     return nested_validation(data, progress=False)
 
 
-def items(which: str):
-    """(Sample, checkpoint) of set ``which`` in a fixed order (module docstring)."""
+def items(which: str, seed: int = SEED, procedural_seed: int = PROCEDURAL_SEED, clean_seed: int = CLEAN_SEED):
+    """(Sample, checkpoint) of set ``which`` in a fixed order (module docstring; other seeds give
+    fresh sets of the same kinds: ``clean*`` null-shape cuts, ``procedural*`` procedural subjects, else
+    real TOSCA poses)."""
     from experiments.refine_k import CHECKPOINT
 
     from mmpartial.inference import SHIPPED_DIR
 
-    if which == "clean3":
-        for s in clean3():
+    if which.startswith("clean"):
+        for s in clean_cuts(clean_seed):
             yield s, CHECKPOINT
         return
-    pairs = fresh_engine_pairs(which == "procedural6", SEED, PROCEDURAL_SEED, 6, 4)
+    pairs = fresh_engine_pairs(which.startswith("procedural"), seed, procedural_seed, 6, 4)
     for s in pairs:
         yield s, SHIPPED_DIR / "default.ckpt"
 
 
-def run(which: str, spec: str) -> None:
+def run(which: str, spec: str, lines: Path = LINES, pairs=items) -> None:
+    """Records of set ``which`` (this shard) appended to ``lines``; ``pairs(which)``: its (Sample, checkpoint)."""
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import PipelineConfig, localize_pair, normalize_pair
     from mmpartial.region_fit import RegionFitter
     from mmpartial.scores import iou, trivial_baselines
 
-    finished = done(LINES, "set", "name")
-    with LINES.open("a") as f:
-        for s, ckpt in pending(items(which), spec, finished, lambda t: (which, t[0].name)):
+    finished = done(lines, "set", "name")
+    with lines.open("a") as f:
+        for s, ckpt in pending(pairs(which), spec, finished, lambda t: (which, t[0].name)):
             partial, full, gt = s.partial, s.full, s.gt_full
             mass = lumped_mass(full.V, full.F)
             t0 = time.perf_counter()
