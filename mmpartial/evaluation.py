@@ -23,6 +23,9 @@ Settings (:class:`EvalSettings`, which holds the defaults; a YAML file such as `
   ``view``: overrides of :class:`mmpartial.views.ViewConfig`, e.g. ``{articulated_score: null}`` for
   the gate before session 12),
   ``off``: never;
+* ``second_opinion``: ``proposals`` lets the axiomatic search's region replace the network's where the
+  partial fits it tightly and better (the pipeline's step 7, :class:`mmpartial.pipeline.PipelineConfig`;
+  records say ``second_opinion_taken``); ``off`` (the evaluation's default, the historical records');
 * ``mask_rule``: how the network's probability becomes the initial mask: ``threshold`` (``>=
   threshold``) or ``expected_iou`` (:func:`mmpartial.graph.expected_iou_cut`);
 * ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode;
@@ -66,7 +69,7 @@ from .data.pairs import PairFormatError, load_pairs
 from .data.shrec16 import list_cuts, load_shrec16, parse_name
 from .data.synthetic import make_benchmark
 from .fmaps import ZoomOutConfig
-from .pipeline import MASK_RULES, SPECTRAL, VIEWS, PipelineConfig, PipelineError, localize_pair
+from .pipeline import MASK_RULES, SECOND_OPINIONS, SPECTRAL, VIEWS, PipelineConfig, PipelineError, localize_pair
 from .scores import full_mass, plot_cumulative_iou, score_sample, trivial_baselines
 from .settings import build, gather, load
 
@@ -148,6 +151,7 @@ class EvalSettings:
     union: bool = False
     views: str = "off"
     view: dict = field(default_factory=dict)
+    second_opinion: str = "off"
     adapt: bool = False
     normalize: str = "area"
     gt_corrupt: GtCorrupt = field(default_factory=GtCorrupt)
@@ -165,10 +169,11 @@ class EvalSettings:
     out: str = "runs/eval/{name}/{init}-{refine}{dec}"
 
     def __post_init__(self):
-        if self.refine is False:  # YAML 1.1 reads a bare `off` as false
-            self.refine = "off"
+        for key in ("refine", "views", "second_opinion"):
+            if getattr(self, key) is False:  # YAML 1.1 reads a bare `off` as false
+                setattr(self, key, "off")
         for key, allowed in (("dataset", DATASETS), ("init", INITS), ("refine", REFINES), ("mask_rule", MASK_RULES),
-                             ("views", VIEWS), ("normalize", ("area",))):
+                             ("views", VIEWS), ("second_opinion", SECOND_OPINIONS), ("normalize", ("area",))):
             if getattr(self, key) not in allowed:
                 raise EvalError(f"{key} must be one of {allowed}, got {getattr(self, key)!r}")
         if self.fold != "all":
@@ -307,6 +312,8 @@ def settings_key(cfg: EvalSettings) -> str:
     if cfg.views != "off":  # likewise; with the resolved view settings, so that a new default is a new key
         keep["views"] = cfg.views
         keep["view"] = view_key(view_config(cfg))
+    if cfg.second_opinion != "off":  # likewise; with the fit bound of the pipeline's default
+        keep["second_opinion"] = {"kind": cfg.second_opinion, "fit": PipelineConfig.second_opinion_fit}
     if cfg.adapt:  # likewise; with the adaptation's settings
         from .adapt import AdaptConfig
 
@@ -455,7 +462,7 @@ def pipeline_config(cfg: EvalSettings) -> PipelineConfig:
                               union=bool(cfg.union), threshold=float(cfg.threshold), views=cfg.views,
                               view=view_config(cfg),
                               refinement=refine_config(cfg) if cfg.refine in SPECTRAL else None,
-                              zoomout=cfg.zoomout)
+                              zoomout=cfg.zoomout, second_opinion=cfg.second_opinion)
     except PipelineError as exc:
         raise EvalError(str(exc)) from exc
 
@@ -516,6 +523,9 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
         if r.view_fit_score is not None:
             rec["view_fit_score"] = r.view_fit_score
         rec["views_s"] = r.seconds["views"]
+    if r.second_opinion is not None:
+        rec.update({f"second_opinion_{k}": v for k, v in r.second_opinion.items()})
+        rec["second_opinion_s"] = r.seconds["second_opinion"]
     if "adapt" in r.seconds:  # the network adapted to this full shape here (not memoised or cached)
         rec["adapt_s"] = r.seconds["adapt"]
     rec["notes"] = r.notes

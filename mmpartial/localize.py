@@ -14,7 +14,9 @@ Stages (each reported on stderr with its time):
 3. **localise** with the one pipeline (:func:`mmpartial.pipeline.localize_pair`, the call ``eval.py``
    makes too): normalisation, initial mask (network probability ``>= threshold``, or the multi-start
    search), the fallback for an empty network mask, and the refinement ``--refine`` (dual-spectra
-   alignment, LBO or SI only, ZoomOut, or off). Its notes go to ``summary.json``'s warnings;
+   alignment, LBO or SI only, ZoomOut, or off), then, with the network, the axiomatic search's
+   second opinion (``--second-opinion``, step 7 of :mod:`mmpartial.pipeline`). Its notes go to
+   ``summary.json``'s warnings;
 4. **write** ``mask.ply`` (the full shape in its original units, region red, the rest grey, and a
    ``quality`` scalar in [0, 1]: 1 - saturated potential after a spectral refinement, else the network
    probability), ``mask.npy`` ((n_full,) bool), ``summary.json`` and ``view.png``.
@@ -356,7 +358,7 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
              initializer=None, command: str = "localize", reusable=None, threads: int | None = None,
              init: str = "network", partial_scale: float = 1.0, extra_files: dict | None = None,
              extra_summary: dict | None = None, mask_rule: str = DEFAULT.mask_rule, union: bool = DEFAULT.union,
-             views: str = DEFAULT.views, adapt: bool = False) -> dict:
+             views: str = DEFAULT.views, adapt: bool = False, second_opinion: str = DEFAULT.second_opinion) -> dict:
     """Run the pipeline of the module docstring; returns the summary (also in ``out/summary.json``).
 
     Args:
@@ -382,6 +384,8 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
             partial in other units than the full shape; e.g. 0.001 for millimetres against metres).
         extra_files: {relative name: source file} copied into the output folder with the outputs.
         extra_summary: entries added to ``summary.json``.
+        second_opinion: "proposals" (the axiomatic search's region where the partial fits it tightly and
+            better than the network's, step 7 of :mod:`mmpartial.pipeline`) or "off".
         adapt: fine-tune the network on engine partials of the full shape first
             (:mod:`mmpartial.adapt`; a checkpoint, default the shipped one; about a minute
             once per full shape, kept in the cache).
@@ -401,7 +405,7 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
                                  adapt)
         caught.extend(training_set_notes(getattr(initializer, "info", None) or {}, original, full))
     config = _pipeline_config(init, refine, mask_rule, union, threshold, max_area_ratio, refine_config,
-                              refine_overrides, views)
+                              refine_overrides, views, second_opinion)
     what = f"localise: {init} initialisation, {'no refinement' if refine == 'off' else refine + ' refinement'}"
     r = stages.run(what, localize_pair, partial, full, config, initializer)
     caught.extend(r.notes)
@@ -464,14 +468,15 @@ def _ground_truth(gt, partial: Mesh, full: Mesh) -> np.ndarray:
 
 
 def _pipeline_config(init, refine, mask_rule, union, threshold, max_area_ratio, refine_config,
-                     refine_overrides, views=DEFAULT.views) -> PipelineConfig:
+                     refine_overrides, views=DEFAULT.views, second_opinion=DEFAULT.second_opinion) -> PipelineConfig:
     from .align import RefineConfig  # torch: imported only when localizing
 
     try:
         refinement = None if refine not in ("dual", "lbo", "si") else \
             load(RefineConfig, refine_config, {**(refine_overrides or {}), "mode": refine})
         return PipelineConfig(init=init, refine=refine, mask_rule=mask_rule, union=union, threshold=threshold,
-                              max_area_ratio=max_area_ratio, refinement=refinement, views=views)
+                              max_area_ratio=max_area_ratio, refinement=refinement, views=views,
+                              second_opinion=second_opinion)
     except ValueError as exc:
         raise LocalizeError(str(exc)) from exc
 
@@ -501,6 +506,8 @@ def _summary(command, partial, full, mass, r, config, initializer, partial_scale
         "init_network_seconds": None if res is None else res.network_seconds,
         "views": config.views, "single_view": r.single_view, "view_share": r.view_share,
         "views_region": r.views_region, "view_fit_score": r.view_fit_score,
+        "second_opinion": config.second_opinion if config.init == "network" else None,
+        "second_opinion_record": r.second_opinion,
         "pipeline_seconds": r.seconds, "warnings": caught,
     }
 

@@ -30,7 +30,14 @@
    :mod:`mmpartial.fmaps`; an empty ZoomOut region keeps the initial mask, with a note) or ``off``;
 6. **union** (``config.union``): the final region is the refined region together with the initial
    mask: a hedge where the two disagree (a missed part of the true region costs IoU more than an
-   extra margin; measured in ``reports/generalisation/mask_rules.json``).
+   extra margin; measured in ``reports/generalisation/mask_rules.json``);
+7. **second opinion** (``config.second_opinion``, init ``network`` only, a pair the view step did not
+   place): ``proposals`` also runs the axiomatic search (:func:`mmpartial.multistart.multistart`, the
+   dual refinement's settings) and keeps its region where the partial fits it rigidly
+   (:class:`mmpartial.region_fit.RegionFitter`) better than the network's region **and** with a score
+   of at most ``second_opinion_fit`` (a tight fit: where partial and full shape differ in pose, no
+   region fits closely and the comparison is a coin toss). Chosen on 100 fresh training-side pairs and
+   confirmed on 100 more (``reports/eval/nested/default_or_proposals{,_gated}.json``).
 
 No ground truth enters any step; scores are computed by the caller (:mod:`mmpartial.scores`).
 """
@@ -53,6 +60,7 @@ REFINES = ("dual", "lbo", "si", "zoomout", "off")
 SPECTRAL = ("dual", "lbo", "si")
 MASK_RULES = ("threshold", "expected_iou")
 VIEWS = ("off", "single", "gated", "rigid")
+SECOND_OPINIONS = ("off", "proposals")
 
 
 class PipelineError(ValueError):
@@ -84,7 +92,9 @@ class PipelineConfig:
     :class:`mmpartial.views.ViewConfig` (None: the defaults); refinement: :class:`mmpartial.align.RefineConfig` (None: its
     defaults; ``mode`` is set from ``refine``); zoomout: :class:`mmpartial.fmaps.ZoomOutConfig`
     (None: its defaults with the basis sizes capped at the network's; explicit settings are used as
-    given, and a basis larger than the network's is an error).
+    given, and a basis larger than the network's is an error); second_opinion: "proposals" (the
+    default) or "off" (step 7); second_opinion_fit: the largest rigid fit score (in units of the
+    normalised full shape, unit area) at which the search's region may replace the network's.
     """
 
     init: str = "network"
@@ -97,6 +107,8 @@ class PipelineConfig:
     view: object = None
     refinement: object = None
     zoomout: object = None
+    second_opinion: str = "proposals"
+    second_opinion_fit: float = 0.10
 
     def __post_init__(self):
         if self.init not in INITS:
@@ -113,6 +125,10 @@ class PipelineConfig:
             raise PipelineError(f"views must be one of {VIEWS}, got {self.views!r}")
         if not float(self.max_area_ratio) > 0:
             raise PipelineError(f"max_area_ratio must be positive, got {self.max_area_ratio!r}")
+        if self.second_opinion not in SECOND_OPINIONS:
+            raise PipelineError(f"second_opinion must be one of {SECOND_OPINIONS}, got {self.second_opinion!r}")
+        if not float(self.second_opinion_fit) > 0:
+            raise PipelineError(f"second_opinion_fit must be positive, got {self.second_opinion_fit!r}")
 
     @classmethod
     def from_dict(cls, d: dict) -> "PipelineConfig":
@@ -151,7 +167,8 @@ class PairResult:
     times ({"views"} when that step ran); view_share: the partial's largest single-view share (None when
     the step is off); single_view: the region is the fitted camera's view; views_region: what the
     step placed the pair by ("view", "rigid", "articulated") or None; view_fit_score: the rigid fit's
-    score when the fit ran (None when it did not).
+    score when the fit ran (None when it did not); second_opinion: step 7's record when it ran
+    ({"fit_network", "fit_proposals", "taken"}; None otherwise).
     """
 
     mask: np.ndarray
@@ -168,6 +185,7 @@ class PairResult:
     view_share: float | None = None
     views_region: str | None = None
     view_fit_score: float | None = None
+    second_opinion: dict | None = None
 
     @property
     def single_view(self) -> bool:
@@ -303,6 +321,28 @@ def _articulated(p_w: Mesh, f_w: Mesh, found, vc, tight: bool):
     return dataclasses.replace(art, score=score, rigid_score=found.score) if score <= vc.articulated_score else None
 
 
+def second_opinion(partial_n: Mesh, full_n: Mesh, mask: np.ndarray, config: PipelineConfig, seconds: dict):
+    """Step 7: ``(region, record)``. The axiomatic search's region replaces ``mask`` (n_full,) bool where the
+    partial fits it rigidly better than ``mask`` and with a score <= ``config.second_opinion_fit``;
+    ``partial_n``, ``full_n``: the normalised pair (:func:`normalize_pair`). ``seconds["second_opinion"]``:
+    its wall time. record: {"fit_network", "fit_proposals", "taken"} (fit scores in normalised units; None
+    for a region of fewer than 4 vertices, which fits nothing)."""
+    from .align import RefineConfig
+    from .multistart import multistart
+    from .region_fit import RegionFitter
+
+    t0 = time.perf_counter()
+    base = config.refinement if config.refinement is not None else RefineConfig()
+    found = multistart(partial_n, full_n, dataclasses.replace(base, mode="dual"))
+    fitter = RegionFitter(partial_n, full_n, seed=0)
+    fit_network, fit_proposals = fitter.score(mask), fitter.score(found.mask)
+    taken = bool(fit_proposals < fit_network and fit_proposals <= config.second_opinion_fit)
+    seconds["second_opinion"] = time.perf_counter() - t0
+    finite = lambda x: float(x) if np.isfinite(x) else None  # noqa: E731 (JSON has no infinity)
+    record = {"fit_network": finite(fit_network), "fit_proposals": finite(fit_proposals), "taken": taken}
+    return (np.asarray(found.mask, bool) if taken else mask), record
+
+
 def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = None, initializer=None,
                   init_mask: np.ndarray | None = None, gt_mask: np.ndarray | None = None) -> PairResult:
     """The region of ``full`` that ``partial`` is (steps in the module docstring).
@@ -369,6 +409,14 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     seconds["refine"] = time.perf_counter() - t0
     if config.union and start is not None:
         mask = np.asarray(mask, bool) | start
-    return PairResult(mask=np.asarray(mask, bool), init_mask=first, start=start, prob=prob, quality=quality,
+    mask, opinion = np.asarray(mask, bool), None
+    if config.init == "network" and config.second_opinion == "proposals":
+        mask, opinion = second_opinion(partial_n, full_n, mask, config, seconds)
+        if opinion["taken"]:
+            fn = "no fit" if opinion["fit_network"] is None else f"{opinion['fit_network']:.4f}"
+            notes.append(f"the region is the axiomatic search's: the partial fits it rigidly (score "
+                         f"{opinion['fit_proposals']:.4f}) better than the network's region ({fn})")
+            log.info(notes[-1])
+    return PairResult(mask=mask, init_mask=first, start=start, prob=prob, quality=quality,
                       area_ratio=ratio, scale=c, init=res, refined=refined, notes=notes, seconds=seconds,
-                      view_share=share, view_fit_score=fit_score)
+                      view_share=share, view_fit_score=fit_score, second_opinion=opinion)

@@ -1,6 +1,7 @@
 """`mmpartial localize` and `mmpartial demo` end to end, and bad input: clear error, exit 2, and no
 output folder left that looks complete."""
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -75,7 +76,15 @@ def test_localize_writes_all_outputs(model, pair, tmp_path, capsys):
                    "--views", "off", "--force", *FAST])
     assert rc == 0, capsys.readouterr().err
     summ = json.loads((out / "summary.json").read_text())
-    assert set(summ["pipeline_seconds"]) == {"init", "refine"} and summ["views"] == "off"
+    assert set(summ["pipeline_seconds"]) == {"init", "refine", "second_opinion"} and summ["views"] == "off"
+    assert summ["second_opinion"] == "proposals" and set(summ["second_opinion_record"]) == {
+        "fit_network", "fit_proposals", "taken"}
+    # without the second opinion, the network's steps alone
+    rc = cli_main(["localize", str(d / "partial.off"), str(d / "full.off"), "--out", str(out), "--model", str(model),
+                   "--views", "off", "--second-opinion", "off", "--force", *FAST])
+    assert rc == 0, capsys.readouterr().err
+    summ = json.loads((out / "summary.json").read_text())
+    assert set(summ["pipeline_seconds"]) == {"init", "refine"} and summ["second_opinion_record"] is None
 
 
 def test_localize_zoomout_from_checkpoint_or_onnx(model, pair, tmp_path, capsys):
@@ -167,8 +176,15 @@ def test_empty_result_writes_nothing(pair, tmp_path):
     out = tmp_path / "empty"
     with pytest.raises(LocalizeError, match="empty result"):
         localize(d / "partial.off", d / "full.off", out, refine="off", initializer=Zero(), quiet=True, cache=None,
-                 views="off")
+                 views="off", second_opinion="off")
     assert not out.exists() and leftovers(tmp_path) == []
+    # the second opinion: an empty network region fits nothing (no score), so a tight search region replaces it
+    summ = localize(d / "partial.off", d / "full.off", out, refine="off", initializer=Zero(), quiet=True, cache=None,
+                    views="off")
+    rec = summ["second_opinion_record"]
+    assert rec["fit_network"] is None and rec["taken"] and np.load(out / "mask.npy").any()
+    assert any("axiomatic search" in w for w in summ["warnings"])
+    shutil.rmtree(out)
     # with refinement, an empty network mask falls back to the top-probability region (documented)
     summ = localize(d / "partial.off", d / "full.off", out, refine="dual", initializer=Zero(), quiet=True,
                     cache=None, refine_overrides={"max_iter": 3, "n_work": 400, "k": 8}, views="off")

@@ -106,11 +106,13 @@ def test_expected_iou_rule_makes_the_mask(sample, ckpt):
 
 
 def test_default_pipeline(sample, ckpt):
-    """The default: expected-IoU network mask, ZoomOut, union; multistart defaults to dual."""
+    """The default: expected-IoU network mask, ZoomOut, union, the search's second opinion; multistart
+    defaults to dual."""
     cfg = PipelineConfig()
-    assert (cfg.refine, cfg.mask_rule, cfg.union) == ("zoomout", "expected_iou", True)
+    assert (cfg.refine, cfg.mask_rule, cfg.union, cfg.second_opinion) == ("zoomout", "expected_iou", True, "proposals")
     assert PipelineConfig.default_refine("multistart") == "dual"
     r = localize_pair(sample.partial, sample.full, cfg, initializer=TorchInitializer(ckpt))
+    assert not r.second_opinion["taken"]  # this pair: the search's region fits loosely (score above the bound)
     assert (r.mask >= r.init_mask).all() and (r.mask >= r.refined.mask).all()
 
 
@@ -140,3 +142,34 @@ def test_probability_start_and_prior(sample):
     assert np.mean(c.mask == m) >= np.mean(a.mask == m) - 1e-9  # a strong prior keeps the given region
     with pytest.raises(ValueError, match="start"):
         RefineConfig(start="blob")
+
+
+def test_second_opinion_settings_are_validated():
+    assert (PipelineConfig().second_opinion, PipelineConfig().second_opinion_fit) == ("proposals", 0.10)
+    with pytest.raises(PipelineError, match="second_opinion must be one of"):
+        PipelineConfig(second_opinion="network")
+    with pytest.raises(PipelineError, match="second_opinion_fit"):
+        PipelineConfig(second_opinion_fit=0.0)
+
+
+def test_second_opinion_takes_the_search_region_the_partial_fits(sample, ckpt):
+    """A cut of the full shape in its own pose: the axiomatic search's region fits it tightly, an
+    untrained network's region does not, so step 7 takes the search's region (better IoU); ``off``
+    and a bound no fit meets keep the network's region; the record says which."""
+    from mmpartial.data.partiality import PartialitySettings, make_partial
+    from mmpartial.operators import lumped_mass
+    from mmpartial.scores import iou
+
+    cut = make_partial(sample.full, "cut", 1, PartialitySettings(n_vertices=(300, 400), cut_keep=(0.4, 0.6),
+                                                                 n_planes=(1, 1)))
+    init, base = TorchInitializer(ckpt), dict(views="off", refinement=FAST)
+    off = localize_pair(cut.partial, cut.full, PipelineConfig(second_opinion="off", **base), initializer=init)
+    on = localize_pair(cut.partial, cut.full, PipelineConfig(**base), initializer=init)
+    rec, mass = on.second_opinion, lumped_mass(cut.full.V, cut.full.F)
+    assert off.second_opinion is None and "second_opinion" not in off.seconds and "second_opinion" in on.seconds
+    assert rec["taken"] and rec["fit_proposals"] < min(rec["fit_network"], 0.10) and "axiomatic" in on.notes[-1]
+    assert np.array_equal(on.init_mask, off.init_mask)
+    assert iou(on.mask, cut.gt_full, mass) > iou(off.mask, cut.gt_full, mass) + 0.1
+    never = localize_pair(cut.partial, cut.full, PipelineConfig(second_opinion_fit=1e-9, **base), initializer=init)
+    assert not never.second_opinion["taken"] and np.array_equal(never.mask, off.mask)
+    assert never.second_opinion["fit_proposals"] == pytest.approx(rec["fit_proposals"])

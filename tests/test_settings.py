@@ -170,3 +170,14 @@ def test_search_settings_enter_the_key_only_for_a_multistart_that_is_not_the_pap
     assert key("--init", "multistart") != balls
     assert key("--init", "multistart") != key("--init", "multistart", "--refine_settings.proposal_refined", "3")
     assert key("--refine_settings.search", "balls") == key() == key("--refine_settings.proposal_balls", "7")
+
+
+def test_second_opinion_is_an_evaluation_setting_with_its_own_key():
+    """Off by default (the historical records keep their keys); proposals gets its own key."""
+    from mmpartial.evaluation import EvalError, load_settings, pipeline_config, settings_key
+
+    base, so = load_settings(None, []), load_settings(None, ["--second_opinion", "proposals"])
+    assert base.second_opinion == "off" and pipeline_config(base).second_opinion == "off"
+    assert pipeline_config(so).second_opinion == "proposals" and settings_key(so) != settings_key(base)
+    with pytest.raises(EvalError, match="second_opinion"):
+        load_settings(None, ["--second_opinion", "always"])

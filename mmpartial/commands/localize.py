@@ -9,7 +9,7 @@ import sys
 
 from ..localize import DEFAULT, INIT_CHOICES, REFINE_CHOICES, LocalizeError, localize
 from ..mesh import MeshError
-from ..pipeline import MASK_RULES, VIEWS, PipelineError
+from ..pipeline import MASK_RULES, SECOND_OPINIONS, VIEWS, PipelineError
 from ..settings import parse_overrides
 
 FORCE_HELP = ("write into an existing non-empty output folder: an earlier run's outputs are replaced; in a folder "
@@ -48,7 +48,8 @@ def run(args) -> int:
                      cache=None if args.cache == "none" else args.cache, threshold=args.threshold,
                      force=args.force, quiet=args.quiet, up=args.up, max_area_ratio=args.max_area_ratio,
                      threads=args.threads, init=args.init, partial_scale=args.partial_scale,
-                     mask_rule=args.mask_rule, union=args.union, views=args.views, adapt=args.adapt)
+                     mask_rule=args.mask_rule, union=args.union, views=args.views, adapt=args.adapt,
+                     second_opinion=args.second_opinion)
     except errors() as exc:
         print(f"mmpartial localize: error: {message(exc)}", file=sys.stderr)
         return 2
@@ -98,6 +99,10 @@ def register(sub) -> None:
                         "of the full shape's camera views; gated: also a partial whose rigid fit is tight, by "
                         "its fitted image; rigid: every partial; off: never, the network decides "
                         f"(default {DEFAULT.views})")
+    p.add_argument("--second-opinion", choices=SECOND_OPINIONS, default=DEFAULT.second_opinion,
+                   help="proposals: also run the axiomatic search and keep its region where the partial fits it "
+                        "rigidly better than the network's, and tightly (a few seconds more); off: the network's "
+                        f"region (default {DEFAULT.second_opinion})")
     p.add_argument("--union", action=argparse.BooleanOptionalAction, default=DEFAULT.union,
                    help=f"final region = refined region together with the initial mask (default {DEFAULT.union})")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
