@@ -116,7 +116,7 @@ def synthetic() -> str:
                         ("gated", "the default pipeline of session 11 (the rigid view step first, then the above)"),
                         ("gated12", "the default pipeline of session 12 (the same, coarse meshes fitted on "
                                     "densified copies)"),
-                        ("gated13", "**the default pipeline** (session 13: the gate's own threshold where the full "
+                        ("gated13", "the default pipeline of session 13 (the gate's own threshold where the full "
                                     "shape is fitted densified)"),
                         ("articulated", "session 12's candidate, not adopted: the piecewise-rigid refinement's image "
                                         "where it scores <= 0.0914 (lost on CUTS: README session-12 table)"),
@@ -124,6 +124,11 @@ def synthetic() -> str:
                                     "fine-tuned on engine partials of each full shape first; an option)")):
         if name in s:
             rows.append(f"| {label} | {_f(s[name]['mean']['iou'])} |")
+    so = REPO / "reports/generalisation/synthetic_second_opinion/summary.json"
+    if so.is_file():
+        m = _load("reports/generalisation/synthetic_second_opinion/summary.json")["settings"]["second_opinion"]["mean"]
+        rows.append(f"| **the default pipeline since session 16** (step 7: the axiomatic search's region where it fits "
+                    f"tightly and better; `ONLY_NEW=1 bash reports/generalisation/synthetic.sh`) | {_f(m['iou'])} |")
     return "\n".join(rows)
 
 
@@ -862,6 +867,32 @@ def proposals_fit_ood() -> str:
         "proposals": "`--init multistart` (view step, else the proposals chosen by rigid fit; no network)"})
 
 
+def second_opinion() -> str:
+    """Session 16: the rigid fit chooses between the default pipeline's and the axiomatic search's region
+    (reports/eval/nested/default_or_proposals{,_gated}.json; per pair beside them)."""
+    choose, conf = _load("reports/eval/nested/default_or_proposals.json"), _load("reports/eval/nested/default_or_proposals_gated.json")
+    tau = conf["tau"]
+    cols = [("choosing pairs (100)", choose["all"]), *[(f"{k} ({v['n']})", v) for k, v in choose["sets"].items()],
+            ("confirmation pairs (100)", conf["all"]), *[(f"{k} ({v['n']})", v) for k, v in conf["sets"].items()]]
+    rows = ["| region | " + " | ".join(c for c, _ in cols) + " |", "| --- |" + " --- |" * len(cols)]
+    labels = [("default", "the default pipeline before session 16 (view step, else expected-IoU mask ∪ ZoomOut)"),
+              ("proposals", "`--init multistart` (view step, else the proposal search; no network)"),
+              ("better_fit", "the one the partial fits better rigidly (`default_or_proposals.py`; bar +0.02 and each set >= -0.005)"),
+              ("gated", f"**the search's region where it fits better and within tau = {tau:.2f}** (tau chosen on the choosing pairs; bar on the confirmation pairs +0.01 and each set >= -0.005)"),
+              ("all_ones", "all-ones mask (baseline)"), ("random_region", "random region (baseline)")]
+    for key, label in labels:
+        vals = []
+        for name, c in cols:
+            if key == "gated" and name.startswith(("choosing", "procedural6", "real (", "clean3")):
+                vals.append(_f(conf["choosing_set"]["by_tau"][str(tau)]) if name.startswith("choosing") else "")
+            else:
+                vals.append(_f(c[key]))
+        rows.append(f"| {label} | " + " | ".join(vals) + " |")
+    rows.append("| pairs the view step placed (the same region in every row) | " +
+                " | ".join(str(c["placed_by_view_step"]) for _, c in cols) + " |")
+    return "\n".join(rows)
+
+
 def multistart_speed() -> str:
     """The axiomatic searches timed in one run (bench/results/multistart.json)."""
     d = _load("bench/results/multistart.json")
@@ -948,10 +979,16 @@ def cuts_gated() -> str:
     rows = ["| CUTS, nested checkpoints (120 shapes) | mean IoU | fold 0 | fold 1 | fold 2 |", "| --- | --- | --- | --- | --- |"]
     for key, label in (("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)"),
                        ("before", "the default pipeline before session 11 (expected-IoU mask ∪ ZoomOut)"),
-                       ("iou", "**the default pipeline** (the rigid view step first; session 12: full shapes fitted "
-                               "undecimated up to 12 000 vertices, coarse meshes densified; session 13: the gate's own "
-                               "threshold on densified full shapes, which changes nothing at full resolution)")):
+                       ("iou", "the default pipeline of sessions 12-15 (the rigid view step first; session 12: full "
+                               "shapes fitted undecimated up to 12 000 vertices, coarse meshes densified; session 13: the "
+                               "gate's own threshold on densified full shapes, which changes nothing at full resolution)")):
         rows.append(f"| {label} | {_f(d['all'][key])} | " + " | ".join(_f(d["per_fold"][f][key]) for f in "012") + " |")
+    if (REPO / "reports/eval/nested/views_second_opinion.json").is_file():
+        so = _load("reports/eval/nested/views_second_opinion.json")
+        rows.append("| **the default pipeline** (session 16: then the axiomatic search's second opinion, step 7; "
+                    "`OUT=runs/eval/nested-gated/second-opinion bash reports/eval/nested/views_gated.sh --jobs 2 "
+                    f"--second_opinion proposals`; `views_second_opinion.json`) | {_f(so['all']['iou'])} | "
+                    + " | ".join(_f(so["per_fold"][f]["iou"]) for f in "012") + " |")
     s11 = _load("reports/eval/nested/views_gated_s11.json")
     rows.insert(-1, "| the default pipeline of session 11 (full shapes decimated to 8000 vertices for the fit; "
                 f"`views_gated_s11.json`) | {_f(s11['all']['iou'])} | "
@@ -1134,7 +1171,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"second_opinion": second_opinion, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,

@@ -7,6 +7,7 @@
 # piecewise-rigid refinement's image gated by its score), and the default with template adaptation (session 14,
 # `--adapt`, mmpartial.adapt). Resumable.
 #   bash reports/generalisation/synthetic.sh     # -> reports/generalisation/synthetic/ (then python reports/tables.py)
+#   ONLY_NEW=1 bash reports/generalisation/synthetic.sh   # session 16's setting alone -> reports/generalisation/synthetic_second_opinion/
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
@@ -15,6 +16,11 @@ common=(--config configs/eval/synthetic.yaml --init learned
         --synthetic "{seed: 0, n_classes: 3, poses_per_class: 2, partials_per_pose: 2, n_vertices: 2000}"
         --baselines.n_draws 10 --checkpoint mmpartial/models/shipped/default.ckpt --progress false)
 out=runs/eval/synthetic-default
+# session 16: the default pipeline since then (step 7, the axiomatic search's second opinion); collected on its own
+$PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated \
+  --second_opinion proposals --out $out/learned-second-opinion
+$PY eval.py --collect $out/learned-second-opinion --labels second_opinion --out reports/generalisation/synthetic_second_opinion
+[ "${ONLY_NEW:-0}" = 1 ] && exit 0   # ONLY_NEW=1: the session-16 setting alone (the others' records are committed)
 $PY eval.py "${common[@]}" --refine off --out $out/learned-off
 $PY eval.py "${common[@]}" --refine zoomout --out $out/learned-zoomout
 $PY eval.py "${common[@]}" --refine dual --refine_settings "{}" --out $out/learned-dual

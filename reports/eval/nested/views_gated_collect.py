@@ -46,7 +46,8 @@ def main(argv=None) -> int:
             rows.append({"shape": r["name"], "fold": r["fold"], "iou": r["iou"], "views_region": r.get("views_region"),
                          "view_fit_score": r.get("view_fit_score"), "before": before[r["name"]],
                          "all_ones_iou": r["all_ones_iou"], "random_region_iou": r["random_region_iou"],
-                         "total_s": r["total_s"], "model": r["model"]})
+                         "total_s": r["total_s"], "model": r["model"],
+                         "second_opinion_taken": r.get("second_opinion_taken")})
         LINES.write_text("".join(json.dumps(r) + "\n" for r in rows))
     files10 = sorted(Path(a.runs + "-0.1", "per_shape").glob("*.json"))
     if files10:
@@ -72,6 +73,13 @@ def main(argv=None) -> int:
            "placed_rigid": means([r for r in rows if r["views_region"] == "rigid"]) if any(
                r["views_region"] == "rigid" for r in rows) else None,
            "median_s": float(np.median([r["total_s"] for r in rows]))}
+    taken = [r for r in rows if r.get("second_opinion_taken")]
+    if a.stem != STEM and any(r.get("second_opinion_taken") is not None for r in rows):
+        # session 16: against the default of sessions 12-15 (views_gated_per_shape.jsonl), same shapes
+        prev = {r["shape"]: r["iou"] for r in map(json.loads, (HERE / f"{STEM}_per_shape.jsonl").open())}
+        out["second_opinion"] = {"taken": len(taken), "previous_default_iou": float(np.mean([prev[r["shape"]] for r in rows])),
+                                 "taken_iou": float(np.mean([r["iou"] for r in taken])) if taken else None,
+                                 "taken_previous_iou": float(np.mean([prev[r["shape"]] for r in taken])) if taken else None}
     if rows10:
         full = {r["shape"]: r["iou"] for r in rows}
         out["ten_percent"] = {**means(rows10), "placed": {k: sum(r["views_region"] == k for r in rows10)
