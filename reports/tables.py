@@ -893,6 +893,19 @@ def second_opinion() -> str:
     return "\n".join(rows)
 
 
+def second_opinion_speed() -> str:
+    """The default pipeline with and without step 7, timed in one run (bench/results/second_opinion.json)."""
+    d = _load("bench/results/second_opinion.json")
+    m, n = d["median"], len(d["shapes"])
+    return "\n".join([
+        f"| `{d['command'].strip()}` ({n} CUTS pairs the view step does not place, shipped model, 1 thread, medians) | "
+        "seconds a pair |", "| --- | --- |",
+        f"| the default pipeline (with step 7, the second opinion) | {m['default_s']:.1f} |",
+        f"| the same with `second_opinion: off` (baseline, same run) | {m['off_s']:.1f} |",
+        f"| step 7 alone (the axiomatic search and two rigid fits) | {m['step_s']:.1f} |",
+        f"| ratio, default / off | {m['ratio_default_over_off']:.2f} |"])
+
+
 def multistart_speed() -> str:
     """The axiomatic searches timed in one run (bench/results/multistart.json)."""
     d = _load("bench/results/multistart.json")
@@ -1171,7 +1184,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"second_opinion": second_opinion, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
