@@ -82,8 +82,8 @@ def main(argv=None) -> int:
     for name in list_cuts(root)[: a.shapes]:
         s = load_sample(root, name)
         p_n, f_n, _ = normalize_pair(s.partial, s.full)
-        step, _ = timed(lambda: _view_step(p_n, f_n, PipelineConfig(), {}), a.repeats)
-        network, _ = timed(lambda: localize_pair(s.partial, s.full, PipelineConfig(views="off"), initializer=net),
+        step, _ = timed(lambda: _view_step(p_n, f_n, PipelineConfig(second_opinion="off"), {}), a.repeats)
+        network, _ = timed(lambda: localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off", views="off"), initializer=net),
                            a.repeats)
         areas = face_areas(f_n.V, f_n.F)
         d = np.array([0.3, -0.5, 0.81])

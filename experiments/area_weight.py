@@ -65,7 +65,7 @@ def run(spec: str) -> None:
             for w in WEIGHTS:
                 if (set_name, name, w) in finished:
                     continue
-                cfg = PipelineConfig(refine="dual", mask_rule="threshold", union=False,
+                cfg = PipelineConfig(second_opinion="off", refine="dual", mask_rule="threshold", union=False,
                                      refinement=RefineConfig(area_weight=w))
                 t0 = time.perf_counter()
                 r = localize_pair(partial, full, cfg, initializer=init)

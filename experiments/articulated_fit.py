@@ -87,7 +87,7 @@ def record(which: str, j: int, s, net, vc) -> dict:
 
     t0 = time.perf_counter()
     mass = lumped_mass(s.full.V, s.full.F)
-    cur = localize_pair(s.partial, s.full, PipelineConfig(view=vc), initializer=net)
+    cur = localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off", view=vc), initializer=net)
     p_n, f_n, _ = normalize_pair(s.partial, s.full)
     p_w, f_w = working_copies(p_n, f_n, vc)
     fit = match_view(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=single_view(p_w.V, p_w.F, vc))

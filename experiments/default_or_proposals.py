@@ -91,7 +91,7 @@ def run(which: str, spec: str, lines: Path = LINES, pairs=items) -> None:
             partial, full, gt = s.partial, s.full, s.gt_full
             mass = lumped_mass(full.V, full.F)
             t0 = time.perf_counter()
-            d = localize_pair(partial, full, PipelineConfig(), initializer=initializer(ckpt))
+            d = localize_pair(partial, full, PipelineConfig(second_opinion="off"), initializer=initializer(ckpt))
             t1 = time.perf_counter()
             placed = d.views_region is not None
             p = d if placed else localize_pair(partial, full, PipelineConfig(init="multistart", refine="dual",
@@ -118,23 +118,29 @@ def block(rs: list) -> dict:
             **{k: float(np.mean([r[k] for r in rs])) for k in keys}}
 
 
+def tables(rows: list, sets: tuple, block_fn, rule: str, gain: float, loss: float) -> dict:
+    """Per set, over all and per kind, ``block_fn(records)``; with every set present the verdict of
+    ``rule`` (its mean at least ``gain`` above the default's over all, at most ``loss`` below on each set)."""
+    out = {"sets": {}}
+    per_kind = lambda rs: {k: block_fn([r for r in rs if r["kind"] == k]) for k in sorted({r["kind"] for r in rs})}  # noqa: E731
+    for s in sets:
+        rs = [r for r in rows if r["set"] == s]
+        if rs:
+            out["sets"][s] = {**block_fn(rs), "per_kind": per_kind(rs)}
+    if all(s in out["sets"] for s in sets):
+        out["all"], st = {**block_fn(rows), "per_kind": per_kind(rows)}, out["sets"]
+        out["verdict"] = {"over_all": out["all"][rule] >= out["all"]["default"] + gain,
+                          "each_set": all(st[s][rule] >= st[s]["default"] - loss for s in sets)}
+        out["adopted"] = all(out["verdict"].values())
+        out["median_seconds"] = {k: float(np.median([r["seconds"][k] for r in rows])) for k in rows[0]["seconds"]}
+    return out
+
+
 def summary() -> dict:
     rows = [json.loads(line) for line in LINES.open()] if LINES.is_file() else []
     out = {"command": "python experiments/default_or_proposals.py run --set procedural6|real|clean3 && ... summary",
-           "rule": {"gain_over_all": GAIN, "loss_per_set": LOSS}, "sets": {}}
-    for s in SETS:
-        rs = [r for r in rows if r["set"] == s]
-        if rs:
-            out["sets"][s] = {**block(rs), "per_kind": {k: block([r for r in rs if r["kind"] == k])
-                                                        for k in sorted({r["kind"] for r in rs})}}
-    if all(s in out["sets"] for s in SETS):
-        out["all"] = {**block(rows), "per_kind": {k: block([r for r in rows if r["kind"] == k])
-                                                  for k in sorted({r["kind"] for r in rows})}}
-        st = out["sets"]
-        out["verdict"] = {"over_all": out["all"]["better_fit"] >= out["all"]["default"] + GAIN,
-                          "each_set": all(st[s]["better_fit"] >= st[s]["default"] - LOSS for s in SETS)}
-        out["adopted"] = all(out["verdict"].values())
-        out["median_seconds"] = {k: float(np.median([r["seconds"][k] for r in rows])) for k in rows[0]["seconds"]}
+           "rule": {"gain_over_all": GAIN, "loss_per_set": LOSS},
+           **tables(rows, SETS, block, "better_fit", GAIN, LOSS)}
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 

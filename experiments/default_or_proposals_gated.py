@@ -77,21 +77,9 @@ def summary() -> dict:
     out = {"command": "python experiments/default_or_proposals_gated.py run --set procedural7|real3|clean4 && ... summary",
            "tau": tau, "choosing_set": {"n": len(choosing), "by_tau": {str(t): m for t, m in means.items()},
                                         "default": float(np.mean([r["default"] for r in choosing]))},
-           "rule": {"gain_over_all": GAIN, "loss_per_set": LOSS}, "sets": {}}
+           "rule": {"gain_over_all": GAIN, "loss_per_set": LOSS}}
     rows = [json.loads(line) for line in LINES.open()] if LINES.is_file() else []
-    for s in SETS:
-        rs = [r for r in rows if r["set"] == s]
-        if rs:
-            out["sets"][s] = {**block(rs, tau), "per_kind": {k: block([r for r in rs if r["kind"] == k], tau)
-                                                             for k in sorted({r["kind"] for r in rs})}}
-    if all(s in out["sets"] for s in SETS):
-        out["all"] = {**block(rows, tau), "per_kind": {k: block([r for r in rows if r["kind"] == k], tau)
-                                                       for k in sorted({r["kind"] for r in rows})}}
-        st = out["sets"]
-        out["verdict"] = {"over_all": out["all"]["gated"] >= out["all"]["default"] + GAIN,
-                          "each_set": all(st[s]["gated"] >= st[s]["default"] - LOSS for s in SETS)}
-        out["adopted"] = all(out["verdict"].values())
-        out["median_seconds"] = {k: float(np.median([r["seconds"][k] for r in rows])) for k in rows[0]["seconds"]}
+    out.update(dop.tables(rows, SETS, functools.partial(block, tau=tau), "gated", GAIN, LOSS))
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 

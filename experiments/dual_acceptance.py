@@ -43,7 +43,7 @@ def run(which: str, spec: str) -> None:
     from mmpartial.scores import iou
 
     finished = done(LINES, "set", "name")
-    cfg = PipelineConfig(refine="dual", mask_rule="threshold", union=False)
+    cfg = PipelineConfig(second_opinion="off", refine="dual", mask_rule="threshold", union=False)
     pairs = samples("clean" if which == "validation" else which)
     with LINES.open("a") as f:
         for name, _, ckpt, partial, full, gt in pending(pairs, spec, finished, lambda t: (which, t[0])):

@@ -46,7 +46,7 @@ def run(which: str, spec: str) -> None:
             init = initializer(ckpt)
             mass = lumped_mass(full.V, full.F)
             t0 = time.perf_counter()
-            d = localize_pair(partial, full, PipelineConfig(), initializer=init)
+            d = localize_pair(partial, full, PipelineConfig(second_opinion="off"), initializer=init)
             r = localize_pair(partial, full, PipelineConfig(init="given", refine="dual", union=False), init_mask=d.mask)
             row = {"set": which, "name": name, "kind": kind, "default": iou(d.mask, gt, mass),
                    "then_dual": iou(r.mask, gt, mass), "then_dual_union": iou(r.mask | d.mask, gt, mass),

@@ -79,10 +79,10 @@ def run(shard: str) -> None:
                 print(s.name, setting, round(row["iou"], 3), round(seconds, 1), flush=True)
 
             t0 = time.perf_counter()
-            net = localize_pair(s.partial, s.full, PipelineConfig(refine="off", **base), initializer=init)
+            net = localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off", refine="off", **base), initializer=init)
             record("network", net, time.perf_counter() - t0)
             t0 = time.perf_counter()
-            zo = localize_pair(s.partial, s.full, PipelineConfig(refine="zoomout", **base), initializer=init)
+            zo = localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off", refine="zoomout", **base), initializer=init)
             t_zo = time.perf_counter() - t0
             record("zoomout", zo, t_zo)
             for name, over in variants().items():

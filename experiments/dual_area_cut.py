@@ -47,7 +47,7 @@ def run(which: str, spec: str) -> None:
     from mmpartial.scores import iou
 
     finished = done(LINES, "set", "name")
-    cfg = PipelineConfig(refine="dual", mask_rule="threshold", union=False)
+    cfg = PipelineConfig(second_opinion="off", refine="dual", mask_rule="threshold", union=False)
     with LINES.open("a") as f:
         for name, kind, ckpt, partial, full, gt in pending(samples(which), spec, finished, lambda t: (which, t[0])):
             init = initializer(ckpt)

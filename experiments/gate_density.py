@@ -101,7 +101,7 @@ def record(which: str, s, ckpt) -> dict:
     share, camera = single_view(p_w.V, p_w.F, vc)
     fit = match_view(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=(share, camera))
     view = fit.region if f_w is f_n else view_region(f_n.V, f_n.F, fit.camera)
-    net = localize_pair(d.partial, d.full, PipelineConfig(views="off"), initializer=initializer(ckpt))
+    net = localize_pair(d.partial, d.full, PipelineConfig(second_opinion="off", views="off"), initializer=initializer(ckpt))
     return {"set": which, "name": s.name, "kind": s.meta.get("kind", s.cls),
             "n_vertices": [d.partial.n_vertices, d.full.n_vertices], "densified_full": f_w.n_vertices != f_n.n_vertices,
             "score": fit.score, "share": share,

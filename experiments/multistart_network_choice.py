@@ -49,7 +49,7 @@ def run(spec: str) -> None:
         for name, kind, ckpt, partial, full, gt in pending(samples("procedural"), spec, finished, lambda t: (t[0],)):
             init = initializer(ckpt)
             rec, masks, mass = run_pair(name, partial, full, gt)
-            d = localize_pair(partial, full, PipelineConfig(), initializer=init)
+            d = localize_pair(partial, full, PipelineConfig(second_opinion="off"), initializer=init)
             p = d.prob
             agree = [soft_iou(p, m, mass) for m in masks]
             ious = [s["iou"] for s in rec["starts"]]

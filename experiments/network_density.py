@@ -67,11 +67,11 @@ def run(which: str, spec: str) -> None:
             for res, pair in (("100", s), ("10", d)) if below else (("10", d),):
                 mass = lumped_mass(pair.full.V, pair.full.F)
                 row[f"all_ones_{res}"] = iou(np.ones_like(pair.gt_full), pair.gt_full, mass)
-                first = localize_pair(pair.partial, pair.full, PipelineConfig(), initializer=nets["off"])
+                first = localize_pair(pair.partial, pair.full, PipelineConfig(second_opinion="off"), initializer=nets["off"])
                 row[f"placed_{res}"] = first.views_region
                 for v in VARIANTS:   # the view step does not use the network: a placed pair is the same for both
                     r = first if v == "off" or first.views_region else \
-                        localize_pair(pair.partial, pair.full, PipelineConfig(views="off"), initializer=nets[v])
+                        localize_pair(pair.partial, pair.full, PipelineConfig(second_opinion="off", views="off"), initializer=nets[v])
                     row[f"{v}_{res}"] = iou(r.mask, pair.gt_full, mass)
             row["seconds"] = time.perf_counter() - t0
             print(json.dumps(row), file=f, flush=True)

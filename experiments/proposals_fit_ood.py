@@ -54,7 +54,7 @@ def run(which: str, spec: str) -> None:
                                                            lambda t: (which, t[0])):
             mass = lumped_mass(full.V, full.F)
             t0 = time.perf_counter()
-            d = localize_pair(partial, full, PipelineConfig(), initializer=initializer(ckpt))
+            d = localize_pair(partial, full, PipelineConfig(second_opinion="off"), initializer=initializer(ckpt))
             t1 = time.perf_counter()
             placed = d.views_region is not None
             p = d if placed else localize_pair(partial, full, PipelineConfig(init="multistart", refine="dual",

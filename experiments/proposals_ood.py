@@ -54,7 +54,7 @@ def run(which: str, spec: str) -> None:
         for name, kind, ckpt, partial, full, gt in pending(samples(which), spec, finished, lambda t: (which, t[0])):
             mass = lumped_mass(full.V, full.F)
             t0 = time.perf_counter()
-            d = localize_pair(partial, full, PipelineConfig(), initializer=initializer(ckpt))
+            d = localize_pair(partial, full, PipelineConfig(second_opinion="off"), initializer=initializer(ckpt))
             t1 = time.perf_counter()
             p = localize_pair(partial, full, PipelineConfig(init="multistart", refine="dual", union=False))
             t2 = time.perf_counter()

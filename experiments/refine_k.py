@@ -56,9 +56,9 @@ def run(ks, shard: str, per_class: int | None = None) -> None:
     done = {(r["name"], r["setting"]) for r in map(json.loads, LINES.open())} if LINES.is_file() else set()
     init = TorchInitializer(CHECKPOINT)
     base = dict(mask_rule="threshold", union=False)
-    settings = {"network": PipelineConfig(refine="off", **base), "zoomout": PipelineConfig(refine="zoomout", **base)}
+    settings = {"network": PipelineConfig(second_opinion="off", refine="off", **base), "zoomout": PipelineConfig(second_opinion="off", refine="zoomout", **base)}
     for k in ks:
-        settings[f"dual_k{k}"] = PipelineConfig(refine="dual", refinement=RefineConfig(k=k), **base)
+        settings[f"dual_k{k}"] = PipelineConfig(second_opinion="off", refine="dual", refinement=RefineConfig(k=k), **base)
     with LINES.open("a") as f:
         seen = {}
         for j, s in enumerate(pairs()):

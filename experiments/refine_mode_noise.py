@@ -62,7 +62,7 @@ def run(shard: str) -> None:
     i, n = shard_of(shard)
     finished = done(LINES, "name", "noise", "setting")
     base = dict(mask_rule="threshold", union=False)
-    settings = {k: PipelineConfig(refine=k, **base) for k in ("off", "zoomout", "dual", "lbo")}
+    settings = {k: PipelineConfig(second_opinion="off", refine=k, **base) for k in ("off", "zoomout", "dual", "lbo")}
     init = make_initializer(SHIPPED_DIR / "default.ckpt")
     with LINES.open("a") as f:
         for j, (noise, s) in enumerate(draws()):

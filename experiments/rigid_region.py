@@ -69,8 +69,8 @@ def run(which: str, spec: str) -> None:
         for s in pending(items, spec, finished, lambda s: (which, s.name)):
             t0 = time.perf_counter()
             mass = lumped_mass(s.full.V, s.full.F)
-            cur = localize_pair(s.partial, s.full, PipelineConfig(), initializer=net)
-            off = cur if not cur.single_view else localize_pair(s.partial, s.full, PipelineConfig(views="off"),
+            cur = localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off"), initializer=net)
+            off = cur if not cur.single_view else localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off", views="off"),
                                                                  initializer=net)
             p_n, f_n, _ = normalize_pair(s.partial, s.full)
             fit = match_view(p_n.V, p_n.F, f_n.V, f_n.F)

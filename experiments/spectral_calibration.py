@@ -219,7 +219,7 @@ def run(shard: str) -> None:
                     if start == "truth":
                         mask = refine(s.partial, s.full, s.gt_full).mask
                     else:
-                        cfg = PipelineConfig(refine="dual" if flags else "off", **base)
+                        cfg = PipelineConfig(second_opinion="off", refine="dual" if flags else "off", **base)
                         mask = localize_pair(s.partial, s.full, cfg, initializer=init).mask
                 row = {"name": s.name, "setting": name, "iou": iou(mask, s.gt_full, mass),
                        "seconds": time.perf_counter() - t0, "all_ones_iou": b["all_ones_iou"],

@@ -165,7 +165,7 @@ def run(model: str, limit: int | None) -> None:
     samples = sets["synthetic"] + [x for x in sets["engine"] if x.cls != held]
     done = {r["name"] for r in map(json.loads, PER_PAIR.open())} if PER_PAIR.is_file() else set()
     init = TorchInitializer(REPO / "runs" / "loso" / "ckpt" / f"{model}.ckpt", cache=cache)
-    zo, cfg = ZoomOutRefiner(initializer=init), PipelineConfig()
+    zo, cfg = ZoomOutRefiner(initializer=init), PipelineConfig(second_opinion="off")
     with PER_PAIR.open("a") as f:
         for x in samples[:limit]:
             if x.name not in done:

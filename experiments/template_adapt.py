@@ -106,7 +106,7 @@ def run(which: str, spec: str) -> None:
             b = trivial_baselines(as_sample(name, kind, partial, full, gt), mass=mass, n_draws=5)
             row = {"set": which, "name": name, "kind": kind, "full": full.name, "all_ones": b["all_ones_iou"],
                    "random_region": b["random_region_iou"]}
-            first = localize_pair(partial, full, PipelineConfig(), initializer=bases[ckpt])
+            first = localize_pair(partial, full, PipelineConfig(second_opinion="off"), initializer=bases[ckpt])
             row["placed"] = first.views_region
             if first.views_region is None:
                 row["base"], row["base_net"] = iou(first.mask, gt, mass), iou(first.init_mask, gt, mass)
@@ -114,7 +114,7 @@ def run(which: str, spec: str) -> None:
                 adapted = adapters[ckpt].initializer(full)
                 row["adapt_seconds"] = time.perf_counter() - ta
                 # the view step does not use the network: the adapted pipeline runs from the network on
-                r = localize_pair(partial, full, PipelineConfig(views="off"), initializer=adapted)
+                r = localize_pair(partial, full, PipelineConfig(second_opinion="off", views="off"), initializer=adapted)
                 row["adapted"], row["adapted_net"] = iou(r.mask, gt, mass), iou(r.init_mask, gt, mass)
             else:
                 row["base"] = row["adapted"] = iou(first.mask, gt, mass)

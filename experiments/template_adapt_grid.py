@@ -85,7 +85,7 @@ def main(argv) -> None:
              "all_ones": iou(np.ones_like(gt), gt, mass)}
         for lab, ini in (("base", base), ("adapt", ad)):
             r[lab + "_net"] = iou(ini.predict(partial, full).mask, gt, mass)
-            r[lab + "_pipe"] = iou(localize_pair(partial, full, PipelineConfig(views="off"), initializer=ini).mask,
+            r[lab + "_pipe"] = iou(localize_pair(partial, full, PipelineConfig(second_opinion="off", views="off"), initializer=ini).mask,
                                    gt, mass)
         print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in r.items()}), flush=True)
 

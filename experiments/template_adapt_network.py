@@ -44,7 +44,7 @@ def run(which: str, spec: str) -> None:
     finished = done(LINES, "set", "name")
     cache = OperatorCache(CACHE)
     inits = {}
-    off = PipelineConfig(views="off")
+    off = PipelineConfig(second_opinion="off", views="off")
     with LINES.open("a") as f:
         for name, kind, ckpt, partial, full, gt in by_template(items(which), spec):
             if (which, name) in finished:

@@ -73,7 +73,7 @@ def run(which: str, spec: str) -> None:
             row = {"set": which, "name": name, "kind": kind}
             for res, pair in (("100", s), ("10", decimated_sample(s, FRACTION))):
                 mass = lumped_mass(pair.full.V, pair.full.F)
-                r = localize_pair(pair.partial, pair.full, PipelineConfig(), initializer=initializer(ckpt))
+                r = localize_pair(pair.partial, pair.full, PipelineConfig(second_opinion="off"), initializer=initializer(ckpt))
                 row[res] = {"n_vertices": [pair.partial.n_vertices, pair.full.n_vertices],
                             "all_ones": iou(np.ones_like(pair.gt_full), pair.gt_full, mass), **scores(r, pair.gt_full, mass)}
             row["seconds"] = time.perf_counter() - t0

@@ -86,7 +86,7 @@ def main(argv=None) -> int:
             ds.cached_decimation = original if method == "none" else patched(method)
             try:
                 for s in pairs:
-                    r = localize_pair(s.partial, s.full, PipelineConfig(refine="off"), init)
+                    r = localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off", refine="off"), init)
                     m = lumped_mass(s.full.V, s.full.F)
                     lines.append({"pair": s.name, "cls": s.cls, "fraction": frac, "method": method,
                                   "n_full": s.full.n_vertices, "n_partial": s.partial.n_vertices,

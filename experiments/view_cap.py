@@ -53,7 +53,7 @@ def run(spec: str) -> None:
             row = {"name": s.name, "n_vertices": [s.partial.n_vertices, s.full.n_vertices],
                    "all_ones": iou(np.ones_like(s.gt_full), s.gt_full, mass)}
             for cap in CAPS:
-                r = localize_pair(s.partial, s.full, PipelineConfig(view=ViewConfig(max_full_vertices=cap)),
+                r = localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off", view=ViewConfig(max_full_vertices=cap)),
                                   initializer=nets[ckpt])
                 row[str(cap)] = {"iou": iou(r.mask, s.gt_full, mass), "placed": r.views_region,
                                  "score": r.view_fit_score, "views_s": r.seconds["views"]}

@@ -48,8 +48,8 @@ OUT = REPO / "reports" / "generalisation"
 def run_pair(s, init) -> dict:
     mass = lumped_mass(s.full.V, s.full.F)
     out = {}
-    for name, cfg in (("network", PipelineConfig(refine="off")), ("zoomout", PipelineConfig(refine="zoomout")),
-                      ("dual", PipelineConfig(refine="dual"))):
+    for name, cfg in (("network", PipelineConfig(second_opinion="off", refine="off")), ("zoomout", PipelineConfig(second_opinion="off", refine="zoomout")),
+                      ("dual", PipelineConfig(second_opinion="off", refine="dual"))):
         t0 = time.perf_counter()
         r = localize_pair(s.partial, s.full, cfg, initializer=init)
         out[name] = (r.mask, time.perf_counter() - t0)
@@ -81,7 +81,7 @@ def run_extra(s, init) -> dict:
     out = {}
     for name, rc in (("dual_soft", RefineConfig(start="probability")), ("dual_prior", RefineConfig(prior_weight=1.0))):
         t0 = time.perf_counter()
-        r = localize_pair(s.partial, s.full, PipelineConfig(refine="dual", mask_rule="threshold", union=False,
+        r = localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off", refine="dual", mask_rule="threshold", union=False,
                                                             refinement=dataclasses.replace(rc, mode="dual")),
                           initializer=init)
         out[name], out[f"{name}_s"] = iou(r.mask, s.gt_full, mass), time.perf_counter() - t0

@@ -16,7 +16,7 @@ Two validation sets, neither a test set of the protocol:
   shapes of SHREC'16 with partiality other than its plane cuts (holes, scans, mixtures).
 
 Per checkpoint: the network's mask at threshold 0.5 scored by area-weighted IoU (``iou``) and the
-default pipeline's region (``pipeline_iou``: expected-IoU mask ∪ ZoomOut, `PipelineConfig()`),
+default pipeline's region (``pipeline_iou``: expected-IoU mask ∪ ZoomOut, `PipelineConfig(second_opinion="off")`),
 beside the all-ones and random-region baselines; per kind; per-shape records in the JSON.
 """
 from __future__ import annotations
@@ -60,7 +60,7 @@ def score(model, samples, cache, pipeline: bool = False) -> list[dict]:
         mass = lumped_mass(s.full.V, s.full.F)
         b = trivial_baselines(s, mass=mass, n_draws=5)
         # with the pipeline, its own network pass gives the network's mask too (PairResult.init)
-        found = localize_pair(s.partial, s.full, PipelineConfig(), initializer=init) if pipeline else None
+        found = localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off"), initializer=init) if pipeline else None
         r = found.init if pipeline else init.predict(s.partial, s.full)
         row = {"name": s.name, "subject": s.cls, "kind": s.meta["kind"], "iou": iou(r.mask, s.gt_full, mass),
                "all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"]}
