@@ -326,14 +326,21 @@ def second_opinion(partial_n: Mesh, full_n: Mesh, mask: np.ndarray, config: Pipe
     partial fits it rigidly better than ``mask`` and with a score <= ``config.second_opinion_fit``;
     ``partial_n``, ``full_n``: the normalised pair (:func:`normalize_pair`). ``seconds["second_opinion"]``:
     its wall time. record: {"fit_network", "fit_proposals", "taken"} (fit scores in normalised units; None
-    for a region of fewer than 4 vertices, which fits nothing)."""
+    for a region of fewer than 4 vertices, which fits nothing). Where the search cannot run on the pair
+    (a partial too small for its eigenpairs, a failed solve) ``mask`` is kept and the record says why
+    (``"skipped"``): a second opinion never makes a pair fail."""
     from .align import RefineConfig
     from .multistart import multistart
     from .region_fit import RegionFitter
+    from .spectra import SpectralError
 
     t0 = time.perf_counter()
     base = config.refinement if config.refinement is not None else RefineConfig()
-    found = multistart(partial_n, full_n, dataclasses.replace(base, mode="dual"))
+    try:
+        found = multistart(partial_n, full_n, dataclasses.replace(base, mode="dual"))
+    except (SpectralError, ValueError, np.linalg.LinAlgError) as exc:
+        seconds["second_opinion"] = time.perf_counter() - t0
+        return mask, {"fit_network": None, "fit_proposals": None, "taken": False, "skipped": str(exc)}
     fitter = RegionFitter(partial_n, full_n, seed=0)
     fit_network, fit_proposals = fitter.score(mask), fitter.score(found.mask)
     taken = bool(fit_proposals < fit_network and fit_proposals <= config.second_opinion_fit)
@@ -412,7 +419,11 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     mask, opinion = np.asarray(mask, bool), None
     if config.init == "network" and config.second_opinion == "proposals":
         mask, opinion = second_opinion(partial_n, full_n, mask, config, seconds)
-        if opinion["taken"]:
+        if "skipped" in opinion:
+            notes.append(f"no second opinion (the axiomatic search cannot run on this pair: {opinion['skipped']}); "
+                         "the network's region is kept")
+            log.warning(notes[-1])
+        elif opinion["taken"]:
             fn = "no fit" if opinion["fit_network"] is None else f"{opinion['fit_network']:.4f}"
             notes.append(f"the region is the axiomatic search's: the partial fits it rigidly (score "
                          f"{opinion['fit_proposals']:.4f}) better than the network's region ({fn})")

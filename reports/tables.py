@@ -1000,8 +1000,13 @@ def cuts_gated() -> str:
         so = _load("reports/eval/nested/views_second_opinion.json")
         rows.append("| **the default pipeline** (session 16: then the axiomatic search's second opinion, step 7; "
                     "`OUT=runs/eval/nested-gated/second-opinion bash reports/eval/nested/views_gated.sh --jobs 2 "
-                    f"--second_opinion proposals`; `views_second_opinion.json`) | {_f(so['all']['iou'])} | "
-                    + " | ".join(_f(so["per_fold"][f]["iou"]) for f in "012") + " |")
+                    f"--second_opinion proposals`; `views_second_opinion.json`; {so['second_opinion']['taken']} shapes "
+                    f"taken: {_f(so['second_opinion']['taken_iou'])} against {_f(so['second_opinion']['taken_previous_iou'])}) "
+                    f"| {_f(so['all']['iou'])} | " + " | ".join(_f(so["per_fold"][f]["iou"]) for f in "012") + " |")
+        t = so.get("ten_percent")
+        if t:
+            rows.append(f"| the same with the full shapes at 10 % of their vertices (`DECIMATE=0.1`, same command) / "
+                        f"10 % minus 100 %, same shapes | {_f(t['iou'])} / {-t['drop_from_100_same_shapes']:+.3f} | | | |")
     s11 = _load("reports/eval/nested/views_gated_s11.json")
     rows.insert(-1, "| the default pipeline of session 11 (full shapes decimated to 8000 vertices for the fit; "
                 f"`views_gated_s11.json`) | {_f(s11['all']['iou'])} | "

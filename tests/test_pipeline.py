@@ -173,3 +173,20 @@ def test_second_opinion_takes_the_search_region_the_partial_fits(sample, ckpt):
     never = localize_pair(cut.partial, cut.full, PipelineConfig(second_opinion_fit=1e-9, **base), initializer=init)
     assert not never.second_opinion["taken"] and np.array_equal(never.mask, off.mask)
     assert never.second_opinion["fit_proposals"] == pytest.approx(rec["fit_proposals"])
+
+
+def test_second_opinion_that_cannot_run_keeps_the_network_region(sample, ckpt, monkeypatch):
+    """A pair the search cannot run on (here: its eigen-solve refused) keeps the network's region,
+    with a note and the reason in the record, instead of failing."""
+    from mmpartial import multistart as ms
+    from mmpartial.spectra import SpectralError
+
+    def refuse(*a, **k):
+        raise SpectralError("asked for 20 eigenpairs but only 6 free vertices")
+
+    init, base = TorchInitializer(ckpt), dict(views="off", refinement=FAST)
+    off = localize_pair(sample.partial, sample.full, PipelineConfig(second_opinion="off", **base), initializer=init)
+    monkeypatch.setattr(ms, "multistart", refuse)
+    r = localize_pair(sample.partial, sample.full, PipelineConfig(**base), initializer=init)
+    assert np.array_equal(r.mask, off.mask) and not r.second_opinion["taken"]
+    assert "6 free vertices" in r.second_opinion["skipped"] and "no second opinion" in r.notes[-1]
