@@ -893,6 +893,21 @@ def second_opinion() -> str:
     return "\n".join(rows)
 
 
+def loso_second_opinion() -> str:
+    """Step 7 on LOSO test pairs of the subjects run (reports/generalisation/loso_second_opinion.json)."""
+    d = _load("reports/generalisation/loso_second_opinion.json")
+    groups = [("all", d["all"]), *d["per_subject"].items(), *d["per_kind"].items()]
+    rows = ["| LOSO test pairs, fifth recipe retrained (`" + d["command"] + "`) | " +
+            " | ".join(f"{k} ({g['n']})" for k, g in groups) + " |", "| --- |" + " --- |" * len(groups)]
+    for key, label in (("off", "the default pipeline without step 7 (retrained model)"),
+                       ("proposals", "**with step 7** (same model)"),
+                       ("taken", "pairs where step 7 took the search's region"),
+                       ("committed_default", "the committed session-11 default, session 8's checkpoints (`loso_v5_default_gated`)"),
+                       ("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)")):
+        rows.append(f"| {label} | " + " | ".join(str(g[key]) if key == "taken" else _f(g[key]) for _, g in groups) + " |")
+    return "\n".join(rows)
+
+
 def second_opinion_speed() -> str:
     """The default pipeline with and without step 7, timed in one run (bench/results/second_opinion.json)."""
     d = _load("bench/results/second_opinion.json")
@@ -1189,7 +1204,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
