@@ -37,7 +37,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from experiments.pair_sets import fresh_engine_pairs, initializer  # noqa: E402
+from experiments.pair_sets import fresh_engine_pairs  # noqa: E402
 from experiments.records import done, pending, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
@@ -80,8 +80,10 @@ def items(which: str, seed: int = SEED, procedural_seed: int = PROCEDURAL_SEED, 
 
 def run(which: str, spec: str, lines: Path = LINES, pairs=items) -> None:
     """Records of set ``which`` (this shard) appended to ``lines``; ``pairs(which)``: its (Sample, checkpoint)."""
+    from experiments.proposals_fit_ood import default_and_search
+
     from mmpartial.operators import lumped_mass
-    from mmpartial.pipeline import PipelineConfig, localize_pair, normalize_pair
+    from mmpartial.pipeline import normalize_pair
     from mmpartial.region_fit import RegionFitter
     from mmpartial.scores import iou, trivial_baselines
 
@@ -90,12 +92,7 @@ def run(which: str, spec: str, lines: Path = LINES, pairs=items) -> None:
         for s, ckpt in pending(pairs(which), spec, finished, lambda t: (which, t[0].name)):
             partial, full, gt = s.partial, s.full, s.gt_full
             mass = lumped_mass(full.V, full.F)
-            t0 = time.perf_counter()
-            d = localize_pair(partial, full, PipelineConfig(second_opinion="off"), initializer=initializer(ckpt))
-            t1 = time.perf_counter()
-            placed = d.views_region is not None
-            p = d if placed else localize_pair(partial, full, PipelineConfig(init="multistart", refine="dual",
-                                                                              union=False))
+            d, p, seconds = default_and_search(partial, full, ckpt)
             t2 = time.perf_counter()
             fitter = RegionFitter(*normalize_pair(partial, full)[:2], seed=0)
             fit = {"default": fitter.score(d.mask), "proposals": fitter.score(p.mask)}
@@ -105,7 +102,7 @@ def run(which: str, spec: str, lines: Path = LINES, pairs=items) -> None:
                    "default": iou(d.mask, gt, mass), "proposals": iou(p.mask, gt, mass),
                    "better_fit": iou(chosen, gt, mass), "fit": fit,
                    "all_ones": base["all_ones_iou"], "random_region": base["random_region_iou"],
-                   "seconds": {"default": t1 - t0, "proposals": t2 - t1, "fit": time.perf_counter() - t2}}
+                   "seconds": {**seconds, "fit": time.perf_counter() - t2}}
             print(json.dumps(rec), file=f, flush=True)
             print(f"{which} {s.name} ({rec['kind']}, placed {d.views_region}): default {rec['default']:.3f}, "
                   f"proposals {rec['proposals']:.3f}, better fit {rec['better_fit']:.3f}", flush=True)

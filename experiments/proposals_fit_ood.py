@@ -42,10 +42,23 @@ LINES = OUT / "proposals_fit_ood_per_pair.jsonl"
 SUMMARY = OUT / "proposals_fit_ood.json"
 
 
+def default_and_search(partial, full, ckpt) -> tuple:
+    """(default, search, seconds): the pipeline before step 7 (network of ``ckpt``) and ``--init multistart``
+    (the same :class:`PairResult` where the view step placed the pair), with their wall times."""
+    from mmpartial.pipeline import PipelineConfig, localize_pair
+
+    t0 = time.perf_counter()
+    d = localize_pair(partial, full, PipelineConfig(second_opinion="off"), initializer=initializer(ckpt))
+    t1 = time.perf_counter()
+    p = d if d.views_region is not None else localize_pair(
+        partial, full, PipelineConfig(init="multistart", refine="dual", union=False))
+    return d, p, {"default": t1 - t0, "proposals": time.perf_counter() - t1}
+
+
 def run(which: str, spec: str) -> None:
     from mmpartial.align import RefineConfig, Refiner
     from mmpartial.operators import lumped_mass
-    from mmpartial.pipeline import PipelineConfig, localize_pair, normalize_pair
+    from mmpartial.pipeline import normalize_pair
     from mmpartial.scores import iou, trivial_baselines
 
     finished = done(LINES, "set", "name")
@@ -53,13 +66,7 @@ def run(which: str, spec: str) -> None:
         for name, kind, ckpt, partial, full, gt in pending(distinct_samples(which), spec, finished,
                                                            lambda t: (which, t[0])):
             mass = lumped_mass(full.V, full.F)
-            t0 = time.perf_counter()
-            d = localize_pair(partial, full, PipelineConfig(second_opinion="off"), initializer=initializer(ckpt))
-            t1 = time.perf_counter()
-            placed = d.views_region is not None
-            p = d if placed else localize_pair(partial, full, PipelineConfig(init="multistart", refine="dual",
-                                                                              union=False))
-            t2 = time.perf_counter()
+            d, p, seconds = default_and_search(partial, full, ckpt)
             p_n, f_n, _ = normalize_pair(partial, full)
             r = Refiner(p_n, f_n, RefineConfig())
             cost = {"default": r.mask_cost(d.mask), "proposals": r.mask_cost(p.mask)}
@@ -69,7 +76,7 @@ def run(which: str, spec: str) -> None:
                    "default": iou(d.mask, gt, mass), "proposals": iou(p.mask, gt, mass),
                    "cheaper": iou(cheaper, gt, mass), "union": iou(d.mask | p.mask, gt, mass),
                    "all_ones": base["all_ones_iou"], "random_region": base["random_region_iou"], "cost": cost,
-                   "seconds": {"default": t1 - t0, "proposals": t2 - t1}}
+                   "seconds": seconds}
             print(json.dumps(rec), file=f, flush=True)
             print(f"{which} {name} ({kind}, placed {d.views_region}): default {rec['default']:.3f}, proposals "
                   f"{rec['proposals']:.3f}, union {rec['union']:.3f}", flush=True)

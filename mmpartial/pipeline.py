@@ -339,15 +339,16 @@ def second_opinion(partial_n: Mesh, full_n: Mesh, mask: np.ndarray, config: Pipe
     try:
         found = multistart(partial_n, full_n, dataclasses.replace(base, mode="dual"))
     except (SpectralError, ValueError, np.linalg.LinAlgError) as exc:
-        seconds["second_opinion"] = time.perf_counter() - t0
         return mask, {"fit_network": None, "fit_proposals": None, "taken": False, "skipped": str(exc)}
-    fitter = RegionFitter(partial_n, full_n, seed=0)
-    fit_network, fit_proposals = fitter.score(mask), fitter.score(found.mask)
-    taken = bool(fit_proposals < fit_network and fit_proposals <= config.second_opinion_fit)
-    seconds["second_opinion"] = time.perf_counter() - t0
-    finite = lambda x: float(x) if np.isfinite(x) else None  # noqa: E731 (JSON has no infinity)
-    record = {"fit_network": finite(fit_network), "fit_proposals": finite(fit_proposals), "taken": taken}
-    return (np.asarray(found.mask, bool) if taken else mask), record
+    else:
+        fitter = RegionFitter(partial_n, full_n, seed=0)
+        fit_network, fit_proposals = fitter.score(mask), fitter.score(found.mask)
+        taken = bool(fit_proposals < fit_network and fit_proposals <= config.second_opinion_fit)
+        finite = lambda x: float(x) if np.isfinite(x) else None  # noqa: E731 (JSON has no infinity)
+        record = {"fit_network": finite(fit_network), "fit_proposals": finite(fit_proposals), "taken": taken}
+        return (np.asarray(found.mask, bool) if taken else mask), record
+    finally:
+        seconds["second_opinion"] = time.perf_counter() - t0
 
 
 def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = None, initializer=None,

@@ -124,9 +124,9 @@ def synthetic() -> str:
                                     "fine-tuned on engine partials of each full shape first; an option)")):
         if name in s:
             rows.append(f"| {label} | {_f(s[name]['mean']['iou'])} |")
-    so = REPO / "reports/generalisation/synthetic_second_opinion/summary.json"
-    if so.is_file():
-        m = _load("reports/generalisation/synthetic_second_opinion/summary.json")["settings"]["second_opinion"]["mean"]
+    so = "reports/generalisation/synthetic_second_opinion/summary.json"
+    if (REPO / so).is_file():
+        m = _load(so)["settings"]["second_opinion"]["mean"]
         rows.append(f"| **the default pipeline since session 16** (step 7: the axiomatic search's region where it fits "
                     f"tightly and better; `ONLY_NEW=1 bash reports/generalisation/synthetic.sh`) | {_f(m['iou'])} |")
     return "\n".join(rows)
@@ -872,7 +872,8 @@ def second_opinion() -> str:
     (reports/eval/nested/default_or_proposals{,_gated}.json; per pair beside them)."""
     choose, conf = _load("reports/eval/nested/default_or_proposals.json"), _load("reports/eval/nested/default_or_proposals_gated.json")
     tau = conf["tau"]
-    cols = [("choosing pairs (100)", choose["all"]), *[(f"{k} ({v['n']})", v) for k, v in choose["sets"].items()],
+    chosen_all = {**choose["all"], "gated": conf["choosing_set"]["by_tau"][str(tau)]}  # tau's own set: overall only
+    cols = [("choosing pairs (100)", chosen_all), *[(f"{k} ({v['n']})", v) for k, v in choose["sets"].items()],
             ("confirmation pairs (100)", conf["all"]), *[(f"{k} ({v['n']})", v) for k, v in conf["sets"].items()]]
     rows = ["| region | " + " | ".join(c for c, _ in cols) + " |", "| --- |" + " --- |" * len(cols)]
     labels = [("default", "the default pipeline before session 16 (view step, else expected-IoU mask ∪ ZoomOut)"),
@@ -881,13 +882,7 @@ def second_opinion() -> str:
               ("gated", f"**the search's region where it fits better and within tau = {tau:.2f}** (tau chosen on the choosing pairs; bar on the confirmation pairs +0.01 and each set >= -0.005)"),
               ("all_ones", "all-ones mask (baseline)"), ("random_region", "random region (baseline)")]
     for key, label in labels:
-        vals = []
-        for name, c in cols:
-            if key == "gated" and name.startswith(("choosing", "procedural6", "real (", "clean3")):
-                vals.append(_f(conf["choosing_set"]["by_tau"][str(tau)]) if name.startswith("choosing") else "")
-            else:
-                vals.append(_f(c[key]))
-        rows.append(f"| {label} | " + " | ".join(vals) + " |")
+        rows.append(f"| {label} | " + " | ".join(_f(c[key]) if key in c else "" for _, c in cols) + " |")
     rows.append("| pairs the view step placed (the same region in every row) | " +
                 " | ".join(str(c["placed_by_view_step"]) for _, c in cols) + " |")
     return "\n".join(rows)
