@@ -37,7 +37,11 @@
    (:class:`mmpartial.region_fit.RegionFitter`) better than the network's region **and** with a score
    of at most ``second_opinion_fit`` (a tight fit: where partial and full shape differ in pose, no
    region fits closely and the comparison is a coin toss). Chosen on 100 fresh training-side pairs and
-   confirmed on 100 more (``reports/eval/nested/default_or_proposals{,_gated}.json``).
+   confirmed on 100 more (``reports/eval/nested/default_or_proposals{,_gated}.json``). ``image``: the
+   same choice, but a taken region is the image of the partial moved by the fit that scored the
+   search's region (:func:`mmpartial.views.fit_region`, the view step's rule), which keeps the
+   partial's holes and its exact boundary where the search's region is one smooth blob
+   (``experiments/second_opinion_image.py``).
 
 No ground truth enters any step; scores are computed by the caller (:mod:`mmpartial.scores`).
 """
@@ -60,7 +64,7 @@ REFINES = ("dual", "lbo", "si", "zoomout", "off")
 SPECTRAL = ("dual", "lbo", "si")
 MASK_RULES = ("threshold", "expected_iou")
 VIEWS = ("off", "single", "gated", "rigid")
-SECOND_OPINIONS = ("off", "proposals")
+SECOND_OPINIONS = ("off", "proposals", "image")
 
 
 class PipelineError(ValueError):
@@ -93,7 +97,7 @@ class PipelineConfig:
     defaults; ``mode`` is set from ``refine``); zoomout: :class:`mmpartial.fmaps.ZoomOutConfig`
     (None: its defaults with the basis sizes capped at the network's; explicit settings are used as
     given, and a basis larger than the network's is an error); second_opinion: "proposals" (the
-    default) or "off" (step 7); second_opinion_fit: the largest rigid fit score (in units of the
+    default), "image" or "off" (step 7); second_opinion_fit: the largest rigid fit score (in units of the
     normalised full shape, unit area) at which the search's region may replace the network's.
     """
 
@@ -321,32 +325,54 @@ def _articulated(p_w: Mesh, f_w: Mesh, found, vc, tight: bool):
     return dataclasses.replace(art, score=score, rigid_score=found.score) if score <= vc.articulated_score else None
 
 
+def search_and_fits(partial_n: Mesh, full_n: Mesh, mask: np.ndarray, config: PipelineConfig):
+    """Step 7's measurements: ``(search region (n_full,) bool, fit score of mask, RigidFit onto the
+    search region)``: the axiomatic search (:func:`mmpartial.multistart.multistart`, the dual refinement's
+    settings of ``config``) and the rigid fits (:class:`mmpartial.region_fit.RegionFitter`, 300 points,
+    seed 0) of the partial onto ``mask`` and onto the search's region, on the normalised pair. Raises
+    :class:`mmpartial.spectra.SpectralError`, ValueError or LinAlgError where the search cannot run."""
+    from .align import RefineConfig
+    from .multistart import multistart
+    from .region_fit import RegionFitter
+
+    base = config.refinement if config.refinement is not None else RefineConfig()
+    found = multistart(partial_n, full_n, dataclasses.replace(base, mode="dual"))
+    fitter = RegionFitter(partial_n, full_n, seed=0)
+    fit_network = fitter.score(mask)
+    return np.asarray(found.mask, bool), fit_network, fitter.fit(found.mask)
+
+
+def opinion_region(partial_n: Mesh, full_n: Mesh, search: np.ndarray, fit, config: PipelineConfig) -> np.ndarray:
+    """(n_full,) bool, the region step 7 takes: the search's region ``search`` ("proposals") or the image
+    of the partial moved by ``fit`` (:func:`mmpartial.views.fit_region`; "image")."""
+    if config.second_opinion != "image":
+        return search
+    from .views import ViewConfig, fit_region
+
+    return fit_region(partial_n.V, partial_n.F, full_n, fit, config.view if config.view is not None else ViewConfig())
+
+
 def second_opinion(partial_n: Mesh, full_n: Mesh, mask: np.ndarray, config: PipelineConfig, seconds: dict):
-    """Step 7: ``(region, record)``. The axiomatic search's region replaces ``mask`` (n_full,) bool where the
-    partial fits it rigidly better than ``mask`` and with a score <= ``config.second_opinion_fit``;
+    """Step 7: ``(region, record)``. The axiomatic search's region (``config.second_opinion`` "proposals")
+    or the image of the partial fitted onto it ("image") replaces ``mask`` (n_full,) bool where the
+    partial fits that region rigidly better than ``mask`` and with a score <= ``config.second_opinion_fit``;
     ``partial_n``, ``full_n``: the normalised pair (:func:`normalize_pair`). ``seconds["second_opinion"]``:
     its wall time. record: {"fit_network", "fit_proposals", "taken"} (fit scores in normalised units; None
     for a region of fewer than 4 vertices, which fits nothing). Where the search cannot run on the pair
     (a partial too small for its eigenpairs, a failed solve) ``mask`` is kept and the record says why
     (``"skipped"``): a second opinion never makes a pair fail."""
-    from .align import RefineConfig
-    from .multistart import multistart
-    from .region_fit import RegionFitter
     from .spectra import SpectralError
 
     t0 = time.perf_counter()
-    base = config.refinement if config.refinement is not None else RefineConfig()
     try:
-        found = multistart(partial_n, full_n, dataclasses.replace(base, mode="dual"))
+        search, fit_network, fit = search_and_fits(partial_n, full_n, mask, config)
     except (SpectralError, ValueError, np.linalg.LinAlgError) as exc:
         return mask, {"fit_network": None, "fit_proposals": None, "taken": False, "skipped": str(exc)}
     else:
-        fitter = RegionFitter(partial_n, full_n, seed=0)
-        fit_network, fit_proposals = fitter.score(mask), fitter.score(found.mask)
-        taken = bool(fit_proposals < fit_network and fit_proposals <= config.second_opinion_fit)
+        taken = bool(fit.score < fit_network and fit.score <= config.second_opinion_fit)
         finite = lambda x: float(x) if np.isfinite(x) else None  # noqa: E731 (JSON has no infinity)
-        record = {"fit_network": finite(fit_network), "fit_proposals": finite(fit_proposals), "taken": taken}
-        return (np.asarray(found.mask, bool) if taken else mask), record
+        record = {"fit_network": finite(fit_network), "fit_proposals": finite(fit.score), "taken": taken}
+        return (opinion_region(partial_n, full_n, search, fit, config) if taken else mask), record
     finally:
         seconds["second_opinion"] = time.perf_counter() - t0
 
@@ -418,7 +444,7 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     if config.union and start is not None:
         mask = np.asarray(mask, bool) | start
     mask, opinion = np.asarray(mask, bool), None
-    if config.init == "network" and config.second_opinion == "proposals":
+    if config.init == "network" and config.second_opinion != "off":
         mask, opinion = second_opinion(partial_n, full_n, mask, config, seconds)
         if "skipped" in opinion:
             notes.append(f"no second opinion (the axiomatic search cannot run on this pair: {opinion['skipped']}); "
@@ -426,7 +452,9 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
             log.warning(notes[-1])
         elif opinion["taken"]:
             fn = "no fit" if opinion["fit_network"] is None else f"{opinion['fit_network']:.4f}"
-            notes.append(f"the region is the axiomatic search's: the partial fits it rigidly (score "
+            what = "the image of the partial fitted onto the axiomatic search's region" \
+                if config.second_opinion == "image" else "the axiomatic search's"
+            notes.append(f"the region is {what}: the partial fits it rigidly (score "
                          f"{opinion['fit_proposals']:.4f}) better than the network's region ({fn})")
             log.info(notes[-1])
     return PairResult(mask=mask, init_mask=first, start=start, prob=prob, quality=quality,

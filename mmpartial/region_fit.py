@@ -15,11 +15,12 @@ of a point set are nearly equal its frame is arbitrary about the third axis, the
 be far from the right rotation and the ICP may not recover it (a score too high, never too low).
 
 :class:`RegionFitter` holds the partial's sample and the full shape's normals for many regions;
-:func:`fit_score` is the one-shot function on point sets. Shapes: points (k, 3), normals (k, 3) unit.
+:func:`fit_rigid` (the motion and its score) and :func:`fit_score` are the one-shot functions on point sets. Shapes: points (k, 3), normals (k, 3) unit.
 """
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -46,23 +47,47 @@ def principal_frame(X: np.ndarray) -> np.ndarray:
     return E
 
 
-def fit_score(P: np.ndarray, NP: np.ndarray, Q: np.ndarray, NQ: np.ndarray, normal_weight: float = 0.1,
-              trim: float = 0.8, steps: int = STEPS) -> float:
-    """The rigid fit score of points ``P`` (k, 3) with normals ``NP`` onto ``Q`` (m, 3) with normals ``NQ``
-    (module docstring; mesh units, lower is better). ``normal_weight``: the normals' weight beside the
+@dataclass(frozen=True)
+class RigidFit:
+    """A rigid fit of partial points onto a region: ``rotation`` (3, 3) and ``translation`` (3,) take
+    partial coordinates to the full shape's; ``score`` as :func:`fit_score` (inf where either point
+    set has fewer than 4 points, and then the identity motion)."""
+
+    rotation: np.ndarray
+    translation: np.ndarray
+    score: float
+
+    def move(self, V: np.ndarray, N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Partial points ``V`` (k, 3) and normals ``N`` (k, 3) in the full shape's frame (what
+        :func:`mmpartial.views.fit_region` moves a partial with)."""
+        return V @ self.rotation.T + self.translation, N @ self.rotation.T
+
+
+def fit_rigid(P: np.ndarray, NP: np.ndarray, Q: np.ndarray, NQ: np.ndarray, normal_weight: float = 0.1,
+              trim: float = 0.8, steps: int = STEPS) -> RigidFit:
+    """The best-scoring rigid fit of points ``P`` (k, 3) with normals ``NP`` onto ``Q`` (m, 3) with
+    normals ``NQ`` (module docstring; mesh units). ``normal_weight``: the normals' weight beside the
     positions, in the points' units; ``trim``: the share of nearest pairs kept."""
     from scipy.spatial import cKDTree
 
     from .views import _icp, _moved, _oriented, _score
 
     if len(P) < 4 or len(Q) < 4:
-        return float("inf")
+        return RigidFit(np.eye(3), np.zeros(3), float("inf"))
     R0 = principal_frame(Q)[None] @ proper_axis_maps() @ principal_frame(P).T[None]
     t0 = Q.mean(axis=0)[None] - np.einsum("bij,j->bi", R0, P.mean(axis=0))
     tree = cKDTree(_oriented(Q, NQ, normal_weight))
     R, t = _icp(P, NP, tree, NQ, R0, t0, steps, trim, normal_weight)
     X = _oriented(_moved(P, R, t), _moved(NP, R), normal_weight)
-    return float(_score(X, tree, [tree.data] * len(R), trim).min())
+    scores = _score(X, tree, [tree.data] * len(R), trim)
+    b = int(np.argmin(scores))
+    return RigidFit(R[b], t[b], float(scores[b]))
+
+
+def fit_score(P: np.ndarray, NP: np.ndarray, Q: np.ndarray, NQ: np.ndarray, normal_weight: float = 0.1,
+              trim: float = 0.8, steps: int = STEPS) -> float:
+    """The rigid fit score of :func:`fit_rigid` (lower is better; mesh units)."""
+    return fit_rigid(P, NP, Q, NQ, normal_weight, trim, steps).score
 
 
 class RegionFitter:
@@ -90,7 +115,11 @@ class RegionFitter:
 
         return idx[_sample(idx.size, self.n_points, self.rng)]
 
+    def fit(self, mask: np.ndarray) -> RigidFit:
+        """The rigid fit of the partial onto the full shape's vertices ``mask`` (n,) bool."""
+        j = self._sample(np.flatnonzero(mask))
+        return fit_rigid(self.P, self.NP, self.V[j], self.N[j], self.normal_weight, self.trim)
+
     def score(self, mask: np.ndarray) -> float:
         """The fit score of the partial onto the full shape's vertices ``mask`` (n,) bool."""
-        j = self._sample(np.flatnonzero(mask))
-        return fit_score(self.P, self.NP, self.V[j], self.N[j], self.normal_weight, self.trim)
+        return self.fit(mask).score
