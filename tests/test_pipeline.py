@@ -173,6 +173,11 @@ def test_second_opinion_takes_the_search_region_the_partial_fits(sample, ckpt):
     never = localize_pair(cut.partial, cut.full, PipelineConfig(second_opinion_fit=1e-9, **base), initializer=init)
     assert not never.second_opinion["taken"] and np.array_equal(never.mask, off.mask)
     assert never.second_opinion["fit_proposals"] == pytest.approx(rec["fit_proposals"])
+    # "image": the same choice, the region the fitted partial covers; on a cut in the shape's own pose
+    # that is the cut's true region (the view step's image rule) and beats the search's blob
+    image = localize_pair(cut.partial, cut.full, PipelineConfig(second_opinion="image", **base), initializer=init)
+    assert image.second_opinion == rec and "image of the partial" in image.notes[-1]
+    assert iou(image.mask, cut.gt_full, mass) > max(0.9, iou(on.mask, cut.gt_full, mass))
 
 
 def test_second_opinion_that_cannot_run_keeps_the_network_region(sample, ckpt, monkeypatch):

@@ -6,7 +6,7 @@ import pytest
 from mmpartial.align import RefineConfig
 from mmpartial.multistart import multistart
 from mmpartial.operators import lumped_mass, vertex_normals
-from mmpartial.region_fit import RegionFitter, fit_score, principal_frame, proper_axis_maps
+from mmpartial.region_fit import RegionFitter, fit_rigid, fit_score, principal_frame, proper_axis_maps
 
 SMALL = dict(k=5, n_work=None, proposal_dims=(2, 3), proposal_directions=6, proposal_balls=4, proposal_refined=3)
 
@@ -45,6 +45,22 @@ def test_a_moved_copy_fits_exactly_and_its_mirror_image_does_not(blob):
     assert np.isclose(fit_score(P, NP, V @ R.T + t, N @ R.T), fit_score(P, NP, V, N), atol=1e-9)
 
 
+def test_fit_rigid_recovers_the_motion_it_scores(blob):
+    """The fit's motion takes the partial points onto their moved copy (and its normals with them); its
+    score is :func:`fit_score`'s; too few points give the identity and an infinite score."""
+    V = blob.V * [1.0, 1.3, 0.7]
+    N = vertex_normals(V, blob.F)
+    idx = np.random.default_rng(1).choice(blob.n_vertices, 300, replace=False)
+    R, t = rotation(3), np.array([-0.5, 0.2, 1.0])
+    P, NP = V[idx], N[idx]
+    fit = fit_rigid(P, NP, P @ R.T + t, NP @ R.T)
+    X, NX = fit.move(P, NP)
+    assert np.abs(X - (P @ R.T + t)).max() < 1e-6 and np.abs(NX - NP @ R.T).max() < 1e-6
+    assert fit.score == fit_score(P, NP, P @ R.T + t, NP @ R.T)
+    none = fit_rigid(P[:3], NP[:3], P, NP)
+    assert none.score == np.inf and np.array_equal(none.rotation, np.eye(3))
+
+
 def test_fitter_prefers_the_region_the_partial_was_cut_from(pair):
     full, partial, region = pair
     fitter = RegionFitter(partial, full)
@@ -52,6 +68,7 @@ def test_fitter_prefers_the_region_the_partial_was_cut_from(pair):
     other[np.argsort(-full.V[:, 0])[: region.sum()]] = True  # the same number of vertices, other side
     assert fitter.score(region) < 1e-6 < fitter.score(other)
     assert fitter.score(np.zeros_like(region)) == np.inf
+    assert RegionFitter(partial, full).fit(region).score == RegionFitter(partial, full).score(region)
 
 
 @pytest.mark.parametrize("select", ["fit", "fit-refined"])
