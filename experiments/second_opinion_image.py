@@ -27,6 +27,14 @@ the 200 earlier pairs its mean is at least ``GAIN`` above ``proposals``' and it 
 on each of the six sets, and (b) the same holds on the 100 fresh pairs (over all, and on each of their
 three sets). The earlier pairs chose step 7's bound, so (b) is the clean test. Per pair:
 ``second_opinion_image_per_pair.jsonl``.
+
+A second question, its rule also written before any fresh pair ran: with the image, a taken pair gains
+more than with the search's region, so a looser bound may pay. Every record where the search's region
+fits better than the default's, at any score up to ``max(TAUS)``, holds both regions' IoU
+(``*_if_better``); the earlier set re-runs those pairs too. ``tau_image`` is the grid value ``TAUS`` of
+highest mean ``image`` IoU over the 200 earlier pairs (ties: the smaller); it replaces 0.10 if on the
+100 fresh pairs it is at least ``GAIN`` above ``image`` at 0.10 over all and at most ``LOSS`` below on
+each of their sets.
 """
 from __future__ import annotations
 
@@ -58,6 +66,7 @@ EARLIER = {  # set -> (records, seed, procedural seed, clean seed) of session 16
 FRESH = ("procedural8", "real4", "clean5")
 SEED, PROCEDURAL_SEED, CLEAN_SEED = 2900, 8, 2400
 TAU = 0.10  # step 7's bound (PipelineConfig.second_opinion_fit), unchanged
+TAUS = (0.06, 0.07, 0.08, 0.09, 0.10, 0.11, 0.12, 0.14, 0.16, 0.20)
 VARIANTS = ("default", "proposals", "image")
 GAIN, LOSS = 0.01, 0.005
 
@@ -67,16 +76,17 @@ def earlier_records(which: str) -> list:
     return [r for r in map(json.loads, lines.open()) if r["set"] == which]
 
 
-def taken(row: dict) -> bool:
-    """Whether step 7 took the search's region in a session-16 record."""
+def taken(row: dict, tau: float = TAU) -> bool:
+    """Whether step 7 with bound ``tau`` takes the search's region in a record (session 16's or this script's)."""
     f = row["fit"]
-    return row["placed"] is None and f["proposals"] < f["default"] and f["proposals"] <= TAU
+    return row["placed"] is None and f is not None and f["proposals"] < f["default"] and f["proposals"] <= tau
 
 
 def earlier_items():
-    """(set, Sample, checkpoint, recorded row) of the earlier pairs where step 7 takes, in a fixed order."""
+    """(set, Sample, checkpoint, recorded row) of the earlier pairs where step 7 takes at the largest
+    bound ``TAUS`` (so at every one), in a fixed order."""
     for which, (_, seed, pseed, cseed) in EARLIER.items():
-        rows = {r["name"]: r for r in earlier_records(which) if taken(r)}
+        rows = {r["name"]: r for r in earlier_records(which) if taken(r, max(TAUS))}
         if not rows:
             continue
         for s, ckpt in dop.items(which, seed=seed, procedural_seed=pseed, clean_seed=cseed):
@@ -110,10 +120,13 @@ def measure(which: str, s, ckpt) -> dict:
         p_n, f_n, _ = normalize_pair(partial, full)
         search, fit_default, fit = search_and_fits(p_n, f_n, d.mask, PipelineConfig())
         rec["fit"] = {"default": float(fit_default), "proposals": float(fit.score)}
-        rec["taken"] = bool(fit.score < fit_default and fit.score <= TAU)
+        rec["taken"] = taken(rec)
+        if taken(rec, max(TAUS)):
+            rec["proposals_if_better"] = iou(search, gt, mass)
+            rec["image_if_better"] = iou(opinion_region(p_n, f_n, search, fit, PipelineConfig(second_opinion="image")),
+                                         gt, mass)
         if rec["taken"]:
-            rec["proposals"] = iou(search, gt, mass)
-            rec["image"] = iou(opinion_region(p_n, f_n, search, fit, PipelineConfig(second_opinion="image")), gt, mass)
+            rec["proposals"], rec["image"] = rec["proposals_if_better"], rec["image_if_better"]
     base = trivial_baselines(gt, mass=mass, F=full.F, V=full.V)
     rec.update(all_ones=base["all_ones_iou"], random_region=base["random_region_iou"],
                seconds={"default": t1 - t0, "step7": time.perf_counter() - t1})
@@ -139,14 +152,14 @@ def earlier_rows(measured: list) -> list:
     out = []
     for which in EARLIER:
         for r in earlier_records(which):
-            if taken(r):
+            if taken(r, max(TAUS)):
                 if (which, r["name"]) in by_key:
                     out.append(by_key[(which, r["name"])])
                 continue
             v = r["default"]
             out.append({"set": which, "name": r["name"], "kind": r["kind"], "placed": r["placed"], "taken": False,
                         "default": v, "proposals": v, "image": v, "all_ones": r["all_ones"],
-                        "random_region": r["random_region"]})
+                        "random_region": r["random_region"], "fit": r["fit"]})
     return out
 
 
@@ -175,8 +188,43 @@ def part(rows: list, sets) -> dict:
             "verdict": verdict(rows, sets)}
 
 
+def image_at(row: dict, tau: float) -> float:
+    """The IoU of step 7 with the image and bound ``tau`` on a record of this script."""
+    return row["image_if_better"] if taken(row, tau) else row["default"]
+
+
+def choose_tau(rows: list) -> tuple[float, dict]:
+    """(tau of highest mean image IoU over ``rows``, ties to the smaller; the mean at each grid value)."""
+    means = {t: float(np.mean([image_at(r, t) for r in rows])) for t in TAUS}
+    return max(TAUS, key=lambda t: (round(means[t], 12), -t)), means
+
+
+def tau_part(earlier: list, fresh: list) -> dict:
+    tau, means = choose_tau(earlier)
+    out = {"tau_image": tau, "earlier_by_tau": {str(t): m for t, m in means.items()}}
+    per = {s: [r for r in fresh if r["set"] == s] for s in FRESH}
+    if all(per.values()):
+        at = lambda rs, t: float(np.mean([image_at(r, t) for r in rs]))  # noqa: E731
+        out["fresh"] = {"image_at_tau": at(fresh, tau), "image_at_0.10": at(fresh, TAU),
+                        "sets": {s: {"image_at_tau": at(rs, tau), "image_at_0.10": at(rs, TAU)} for s, rs in per.items()}}
+        out["verdict"] = {"over_all": at(fresh, tau) >= at(fresh, TAU) + GAIN,
+                          "each_set": all(at(rs, tau) >= at(rs, TAU) - LOSS for rs in per.values())}
+        out["adopted"] = tau != TAU and all(out["verdict"].values())
+    return out
+
+
+def measured_rows() -> list:
+    """This script's records; the first 38 (run before ``*_if_better`` existed, all taken at 0.10) get
+    theirs from ``proposals`` / ``image``, which are the same regions' IoU."""
+    rows = [json.loads(line) for line in LINES.open()] if LINES.is_file() else []
+    for r in rows:
+        if r["taken"] and "image_if_better" not in r:
+            r["proposals_if_better"], r["image_if_better"] = r["proposals"], r["image"]
+    return rows
+
+
 def summary() -> dict:
-    measured = [json.loads(line) for line in LINES.open()] if LINES.is_file() else []
+    measured = measured_rows()
     again = [r for r in measured if "recorded" in r]
     earlier, fresh = earlier_rows(measured), [r for r in measured if r["set"] in FRESH]
     out = {"command": "python experiments/second_opinion_image.py run --set earlier|procedural8|real4|clean5 "
@@ -185,7 +233,7 @@ def summary() -> dict:
            "reproduced": {"n": len(again),
                           "largest_proposals_change": max((abs(r["proposals"] - r["recorded"]["proposals"])
                                                            for r in again), default=None)},
-           "earlier": part(earlier, tuple(EARLIER)), "fresh": part(fresh, FRESH)}
+           "earlier": part(earlier, tuple(EARLIER)), "fresh": part(fresh, FRESH), "tau": tau_part(earlier, fresh)}
     v = [out["earlier"]["verdict"], out["fresh"]["verdict"]]
     out["adopted"] = None if None in v else all(all(x.values()) for x in v)
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
