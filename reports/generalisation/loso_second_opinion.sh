@@ -4,9 +4,11 @@
 # overrides; its checkpoints from session 8 are not on this machine), then s's test set (runs/ood/s,
 # make_sets.py) through the default pipeline with and without step 7 (both with the retrained model, so
 # the difference is the step's alone). Subjects for session 16's budget: cat and centaur (the first two
-# alphabetically; fixed before any number), then david and dog (the next two) with the time left.
+# alphabetically; fixed before any number), then david and dog (the next two) with the time left;
+# session 17: the remaining four, horse, michael, victoria and wolf (two chains of two, one thread each).
 # A test reading: nothing is chosen from it.
-#   bash reports/generalisation/loso_second_opinion.sh cat centaur david dog    # resumable; then
+#   bash reports/generalisation/loso_second_opinion.sh cat centaur david dog    # resumable
+#   bash reports/generalisation/loso_second_opinion.sh horse michael & bash reports/generalisation/loso_second_opinion.sh victoria wolf; then
 #   python reports/generalisation/loso_second_opinion.py               # -> loso_second_opinion.json
 set -euo pipefail
 cd "$(dirname "$0")/../.."
