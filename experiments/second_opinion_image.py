@@ -231,8 +231,10 @@ def summary() -> dict:
                       "&& ... summary",
            "rule": {"gain_over_all": GAIN, "loss_per_set": LOSS, "tau": TAU},
            "reproduced": {"n": len(again),
-                          "largest_proposals_change": max((abs(r["proposals"] - r["recorded"]["proposals"])
-                                                           for r in again), default=None)},
+                          "largest_proposals_change": max((abs(r["proposals_if_better"] - r["recorded"]["proposals"])
+                                                           for r in again if "proposals_if_better" in r), default=None),
+                          "taken_differently": sum(r["taken"] != taken(r["recorded"] | {"placed": r["placed"]})
+                                                   for r in again)},
            "earlier": part(earlier, tuple(EARLIER)), "fresh": part(fresh, FRESH), "tau": tau_part(earlier, fresh)}
     v = [out["earlier"]["verdict"], out["fresh"]["verdict"]]
     out["adopted"] = None if None in v else all(all(x.values()) for x in v)

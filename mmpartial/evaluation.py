@@ -25,7 +25,8 @@ Settings (:class:`EvalSettings`, which holds the defaults; a YAML file such as `
   ``off``: never;
 * ``second_opinion``: ``proposals`` lets the axiomatic search's region replace the network's where the
   partial fits it tightly and better (the pipeline's step 7, :class:`mmpartial.pipeline.PipelineConfig`;
-  records say ``second_opinion_taken``); ``off`` (the evaluation's default, the historical records');
+  records say ``second_opinion_taken``); ``image`` the same choice with the fitted partial's image as the
+  region; ``off`` (the evaluation's default, the historical records');
 * ``mask_rule``: how the network's probability becomes the initial mask: ``threshold`` (``>=
   threshold``) or ``expected_iou`` (:func:`mmpartial.graph.expected_iou_cut`);
 * ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode;

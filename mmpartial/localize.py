@@ -385,7 +385,8 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
         extra_files: {relative name: source file} copied into the output folder with the outputs.
         extra_summary: entries added to ``summary.json``.
         second_opinion: "proposals" (the axiomatic search's region where the partial fits it tightly and
-            better than the network's, step 7 of :mod:`mmpartial.pipeline`) or "off".
+            better than the network's, step 7 of :mod:`mmpartial.pipeline`), "image" (the same choice, the
+            fitted partial's image as the region) or "off".
         adapt: fine-tune the network on engine partials of the full shape first
             (:mod:`mmpartial.adapt`; a checkpoint, default the shipped one; about a minute
             once per full shape, kept in the cache).

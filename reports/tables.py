@@ -888,6 +888,30 @@ def second_opinion() -> str:
     return "\n".join(rows)
 
 
+def second_opinion_image() -> str:
+    """Session 17: step 7 with the fitted partial's image (reports/eval/nested/second_opinion_image.json)."""
+    d = _load("reports/eval/nested/second_opinion_image.json")
+    e, f, t = d["earlier"], d["fresh"], d["tau"]
+    cols = [(f"session 16's pairs ({e['all']['n']})", e["all"]), *[(f"{k} ({v['n']})", v) for k, v in e["per_kind"].items()],
+            (f"fresh pairs ({f['all']['n']})", f["all"]), *[(f"{k} ({v['n']})", v) for k, v in f["sets"].items()]]
+    rows = ["| step 7's region | " + " | ".join(c for c, _ in cols) + " |", "| --- |" + " --- |" * len(cols)]
+    for key, label in (("default", "the pipeline without step 7 (view step, else expected-IoU mask ∪ ZoomOut)"),
+                       ("proposals", "the axiomatic search's region (session 16's step 7)"),
+                       ("image", "the image of the partial fitted onto the search's region (the same pairs taken; `--second-opinion image`)"),
+                       ("all_ones", "all-ones mask (baseline)"), ("random_region", "random region (baseline)")):
+        rows.append(f"| {label} | " + " | ".join(_f(c[key]) for _, c in cols) + " |")
+    rows.append("| pairs step 7 takes (fit better and <= 0.10) | " + " | ".join(str(c["taken"]) for _, c in cols) + " |")
+    rows.append("| on those pairs: without step 7 / search's region / image | " + " | ".join(
+        "" if not c["taken_only"] else "{} / {} / {}".format(*(_f(c["taken_only"][k]) for k in ("default", "proposals", "image")))
+        for _, c in cols) + " |")
+    if "fresh" in t:
+        rows.append(f"| the image with the bound chosen on session 16's pairs, {t['tau_image']:.2f} (adopted: "
+                    f"{'yes' if t['adopted'] else 'no'}) | {_f(t['earlier_by_tau'][str(t['tau_image'])])} |"
+                    + " |" * (len(e["per_kind"])) + f" {_f(t['fresh']['image_at_tau'])} | "
+                    + " | ".join(_f(t["fresh"]["sets"][k]["image_at_tau"]) for k in f["sets"]) + " |")
+    return "\n".join(rows)
+
+
 def loso_second_opinion() -> str:
     """Step 7 on LOSO test pairs of the subjects run (reports/generalisation/loso_second_opinion.json)."""
     d = _load("reports/generalisation/loso_second_opinion.json")
@@ -1199,7 +1223,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,

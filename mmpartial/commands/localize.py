@@ -101,8 +101,9 @@ def register(sub) -> None:
                         f"(default {DEFAULT.views})")
     p.add_argument("--second-opinion", choices=SECOND_OPINIONS, default=DEFAULT.second_opinion,
                    help="proposals: also run the axiomatic search and keep its region where the partial fits it "
-                        "rigidly better than the network's, and tightly (a few seconds more); off: the network's "
-                        f"region (default {DEFAULT.second_opinion})")
+                        "rigidly better than the network's, and tightly (a few seconds more); image: the same choice, "
+                        "the region the fitted partial covers (keeps its holes; measured, not the default); off: the "
+                        f"network's region (default {DEFAULT.second_opinion})")
     p.add_argument("--union", action=argparse.BooleanOptionalAction, default=DEFAULT.union,
                    help=f"final region = refined region together with the initial mask (default {DEFAULT.union})")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
