@@ -33,7 +33,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from experiments import default_or_proposals as dop  # noqa: E402
-from experiments.records import run_summary_main  # noqa: E402
+from experiments.records import choose_on_grid, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "default_or_proposals_gated_per_pair.jsonl"
@@ -57,8 +57,7 @@ def gated(row: dict, tau: float) -> float:
 
 def choose_tau(rows: list) -> tuple[float, dict]:
     """(tau of highest mean gated IoU over ``rows``, ties to the smaller; the mean for each grid value)."""
-    means = {t: float(np.mean([gated(r, t) for r in rows])) for t in TAUS}
-    return max(TAUS, key=lambda t: (round(means[t], 12), -t)), means
+    return choose_on_grid(TAUS, rows, gated)
 
 
 def run(which: str, spec: str) -> None:

@@ -34,6 +34,15 @@ def pending(items, spec: str, finished: set, key):
             yield item
 
 
+def choose_on_grid(grid, rows: list, value) -> tuple[float, dict]:
+    """(the grid value ``t`` of highest mean ``value(row, t)`` over ``rows``, ties to the smaller; the
+    mean at each grid value) -- how the experiments choose a bound on their choosing pairs."""
+    import numpy as np
+
+    means = {t: float(np.mean([value(r, t) for r in rows])) for t in grid}
+    return max(grid, key=lambda t: (round(means[t], 12), -t)), means
+
+
 def write_summary(out: dict, rule: dict, rows: list, path: Path) -> dict:
     """``out`` with its ``rule`` (name -> met), ``adopted`` (all met) and the median seconds of the
     records ``rows``, written to ``path`` as JSON; returns ``out``."""

@@ -50,7 +50,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from experiments import default_or_proposals as dop  # noqa: E402
-from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.records import choose_on_grid, done, pending, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "second_opinion_image_per_pair.jsonl"
@@ -193,14 +193,8 @@ def image_at(row: dict, tau: float) -> float:
     return row["image_if_better"] if taken(row, tau) else row["default"]
 
 
-def choose_tau(rows: list) -> tuple[float, dict]:
-    """(tau of highest mean image IoU over ``rows``, ties to the smaller; the mean at each grid value)."""
-    means = {t: float(np.mean([image_at(r, t) for r in rows])) for t in TAUS}
-    return max(TAUS, key=lambda t: (round(means[t], 12), -t)), means
-
-
 def tau_part(earlier: list, fresh: list) -> dict:
-    tau, means = choose_tau(earlier)
+    tau, means = choose_on_grid(TAUS, earlier, image_at)
     out = {"tau_image": tau, "earlier_by_tau": {str(t): m for t, m in means.items()}}
     per = {s: [r for r in fresh if r["set"] == s] for s in FRESH}
     if all(per.values()):
