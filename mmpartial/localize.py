@@ -562,7 +562,8 @@ def _write_outputs(out: Path, partial, full, r, gt_mask, summary, stages, up, ex
 
 def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000, refine: str | None = None,
          refine_overrides: dict | None = None, quiet: bool = False, cache="default", initializer=None,
-         init: str = "network", force: bool = False, adapt: bool = False) -> dict:
+         init: str = "network", force: bool = False, adapt: bool = False,
+         second_opinion: str = DEFAULT.second_opinion) -> dict:
     """Make a synthetic pair (:mod:`mmpartial.data.synthetic`), localize it, and score it beside the
     all-ones and random-region baselines. Returns the summary (with ``baselines``). Without a model
     (none given and none shipped) it says so and runs the multi-start refinement instead.
@@ -600,7 +601,8 @@ def demo(out="mmpartial-demo", model=None, seed: int = 0, n_vertices: int = 2000
                                "random_region_draws": b["n_draws"]}}
         summary = localize(pp, fp, out, model=model, refine=refine, refine_overrides=refine_overrides, gt=gp,
                            cache=cache, quiet=quiet, command="demo", reusable=_is_demo_dir, initializer=initializer,
-                           init=init, force=force, adapt=adapt, extra_files={f"inputs/{p.name}": p for p in (pp, fp, gp)},
+                           init=init, force=force, adapt=adapt, second_opinion=second_opinion,
+                           extra_files={f"inputs/{p.name}": p for p in (pp, fp, gp)},
                            extra_summary=extra)
     return summary
 

@@ -149,7 +149,7 @@ def demo() -> str:
     rows = ["| `mmpartial demo` | IoU | network alone | all-ones | random region | wall time |",
             "| --- | --- | --- | --- | --- | --- |"]
     for mode, label in (("network", "--init network"), ("multistart", "--init multistart"),
-                        ("adapted", "--init network --adapt")):
+                        ("adapted", "--init network --adapt"), ("image", "--second-opinion image")):
         path = REPO / "reports" / "demo" / f"{mode}.json"
         if not path.is_file():
             continue

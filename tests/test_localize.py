@@ -124,7 +124,10 @@ def test_demo_runs_end_to_end(model, tmp_path, capsys):
     s = json.loads((out / "summary.json").read_text())
     assert 0 <= s["iou"] <= 1 and 0 <= s["baselines"]["all_ones_iou"] <= 1
     assert (out / "view.png").is_file() and (out / "inputs" / "full.off").is_file()
+    assert s["second_opinion"] == "proposals"
     assert cli_main(argv) == 0  # a demo folder may be re-used by the demo
+    assert cli_main(argv + ["--second-opinion", "off"]) == 0  # the option is shared with localize
+    assert json.loads((out / "summary.json").read_text())["second_opinion"] == "off"
 
 
 def _bad(tmp_path, capsys, partial, full, model, what):

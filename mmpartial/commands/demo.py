@@ -13,7 +13,7 @@ def run(args) -> int:
         s = demo(args.out, model=args.model, seed=args.seed, n_vertices=args.n_vertices, refine=args.refine,
                  refine_overrides=parse_settings(args.set), quiet=args.quiet,
                  cache=None if args.cache == "none" else args.cache, init=args.init, force=args.force,
-                 adapt=args.adapt)
+                 adapt=args.adapt, second_opinion=args.second_opinion)
     except errors() as exc:
         print(f"mmpartial demo: error: {message(exc)}", file=sys.stderr)
         return 2

@@ -78,6 +78,11 @@ def add_common(p) -> None:
     p.add_argument("--adapt", action="store_true",
                    help="fine-tune the network on engine partials of FULL first (template adaptation; a "
                         "checkpoint, default the shipped one; about a minute once per full shape, cached)")
+    p.add_argument("--second-opinion", choices=SECOND_OPINIONS, default=DEFAULT.second_opinion,
+                   help="proposals: also run the axiomatic search and keep its region where the partial fits it "
+                        "rigidly better than the network's, and tightly (a few seconds more); image: the same choice, "
+                        "the region the fitted partial covers (keeps its holes; measured, not the default); off: the "
+                        f"network's region (default {DEFAULT.second_opinion})")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -99,11 +104,6 @@ def register(sub) -> None:
                         "of the full shape's camera views; gated: also a partial whose rigid fit is tight, by "
                         "its fitted image; rigid: every partial; off: never, the network decides "
                         f"(default {DEFAULT.views})")
-    p.add_argument("--second-opinion", choices=SECOND_OPINIONS, default=DEFAULT.second_opinion,
-                   help="proposals: also run the axiomatic search and keep its region where the partial fits it "
-                        "rigidly better than the network's, and tightly (a few seconds more); image: the same choice, "
-                        "the region the fitted partial covers (keeps its holes; measured, not the default); off: the "
-                        f"network's region (default {DEFAULT.second_opinion})")
     p.add_argument("--union", action=argparse.BooleanOptionalAction, default=DEFAULT.union,
                    help=f"final region = refined region together with the initial mask (default {DEFAULT.union})")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
