@@ -1045,6 +1045,21 @@ def cuts_gated() -> str:
     rows.insert(-1, "| the default pipeline of session 11 (full shapes decimated to 8000 vertices for the fit; "
                 f"`views_gated_s11.json`) | {_f(s11['all']['iou'])} | "
                 + " | ".join(_f(s11["per_fold"][f]["iou"]) for f in "012") + " |")
+    if (REPO / "reports/eval/nested/views_second_opinion_image.json").is_file():
+        im = _load("reports/eval/nested/views_second_opinion_image.json")
+        lines = lambda stem: {r["shape"]: r for r in map(json.loads, (REPO / f"reports/eval/nested/{stem}_per_shape.jsonl").open())}  # noqa: E731
+        a, b = lines("views_second_opinion_image"), lines("views_second_opinion")
+        taken = [k for k in a if a[k]["second_opinion_taken"]]
+        rows.append("| session 17's option, not the default: step 7's taken region as the fitted partial's image "
+                    "(`OUT=runs/eval/nested-gated/second-opinion-image bash reports/eval/nested/views_gated.sh --jobs 2 "
+                    f"--second_opinion image`; `views_second_opinion_image.json`; {len(taken)} shapes taken: "
+                    f"{_f(sum(a[k]['iou'] for k in taken) / len(taken))} against "
+                    f"{_f(sum(b[k]['iou'] for k in taken) / len(taken))} with the search's region) "
+                    f"| {_f(im['all']['iou'])} | " + " | ".join(_f(im["per_fold"][f]["iou"]) for f in "012") + " |")
+        t = im.get("ten_percent")
+        if t:
+            rows.append(f"| the same option at 10 % of the full shapes' vertices / 10 % minus 100 %, same shapes | "
+                        f"{_f(t['iou'])} / {-t['drop_from_100_same_shapes']:+.3f} | | | |")
     art = _load("reports/eval/nested/views_articulated.json")
     rows.append("| session 12's candidate, not adopted: the piecewise-rigid refinement's image where it scores <= 0.0914 "
                 f"(`views_articulated.json`; {art['placed']['articulated']} shapes placed by it) | {_f(art['all']['iou'])} | "
