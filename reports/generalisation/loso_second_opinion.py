@@ -53,7 +53,9 @@ def main(argv=None) -> int:
         rows = records(Path(a.runs))
         LINES.write_text("".join(json.dumps(r) + "\n" for r in rows))
     rows = [json.loads(line) for line in LINES.open()]
-    out = {"command": "bash reports/generalisation/loso_second_opinion.sh cat centaur david dog && "
+    out = {"command": "bash reports/generalisation/loso_second_opinion.sh cat centaur david dog && bash "
+                      "reports/generalisation/loso_second_opinion.sh horse michael && bash "
+                      "reports/generalisation/loso_second_opinion.sh victoria wolf && "
                       "python reports/generalisation/loso_second_opinion.py",
            "all": means(rows),
            "per_subject": {s: means([r for r in rows if r["subject"] == s]) for s in sorted({r["subject"] for r in rows})},
