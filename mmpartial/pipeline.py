@@ -344,12 +344,17 @@ def search_and_fits(partial_n: Mesh, full_n: Mesh, mask: np.ndarray, config: Pip
 
 def opinion_region(partial_n: Mesh, full_n: Mesh, search: np.ndarray, fit, config: PipelineConfig) -> np.ndarray:
     """(n_full,) bool, the region step 7 takes: the search's region ``search`` ("proposals") or the image
-    of the partial moved by ``fit`` (:func:`mmpartial.views.fit_region`; "image")."""
+    of the partial moved by ``fit`` (:func:`mmpartial.views.fit_region`; "image"; an empty image, which
+    a tight fit should never give, keeps ``search``)."""
     if config.second_opinion != "image":
         return search
     from .views import ViewConfig, fit_region
 
-    return fit_region(partial_n.V, partial_n.F, full_n, fit, config.view if config.view is not None else ViewConfig())
+    image = fit_region(partial_n.V, partial_n.F, full_n, fit, config.view if config.view is not None else ViewConfig())
+    if not image.any():
+        log.warning("step 7: the fitted partial's image is empty; the search's region is kept")
+        return search
+    return image
 
 
 def second_opinion(partial_n: Mesh, full_n: Mesh, mask: np.ndarray, config: PipelineConfig, seconds: dict):

@@ -180,6 +180,21 @@ def test_second_opinion_takes_the_search_region_the_partial_fits(sample, ckpt):
     assert iou(image.mask, cut.gt_full, mass) > max(0.9, iou(on.mask, cut.gt_full, mass))
 
 
+def test_an_empty_image_keeps_the_search_region(sample, monkeypatch):
+    """Step 7's image option never returns an empty region: an empty image keeps the search's."""
+    import mmpartial.views as views
+    from mmpartial.pipeline import normalize_pair, opinion_region
+    from mmpartial.region_fit import RigidFit
+
+    p_n, f_n, _ = normalize_pair(sample.partial, sample.full)
+    search = np.zeros(f_n.n_vertices, bool)
+    search[:10] = True
+    fit = RigidFit(np.eye(3), np.zeros(3), 0.05)
+    monkeypatch.setattr(views, "fit_region", lambda *a, **k: np.zeros(f_n.n_vertices, bool))
+    assert np.array_equal(opinion_region(p_n, f_n, search, fit, PipelineConfig(second_opinion="image")), search)
+    assert opinion_region(p_n, f_n, search, fit, PipelineConfig()) is search
+
+
 def test_second_opinion_that_cannot_run_keeps_the_network_region(sample, ckpt, monkeypatch):
     """A pair the search cannot run on (here: its eigen-solve refused) keeps the network's region,
     with a note and the reason in the record, instead of failing."""
