@@ -6,7 +6,8 @@ On SHREC'16 CUTS pairs the view step does not place (``../shared/data/shrec16``,
 first ``--shapes`` of them that are not placed; shipped model, one thread): ``localize_pair`` with the
 defaults (``second_opinion: proposals``) and with ``second_opinion: off`` (the baseline), alternately on
 each pair, and the step's own time (``seconds["second_opinion"]``: the axiomatic search and two rigid
-fits). One run each after a warm-up pair; medians and the ratio.
+fits); since session 17 also ``second_opinion: image`` (the option: the same search and fits, and the
+fitted partial's image where the step takes). One run each after a warm-up pair; medians and the ratios.
 """
 from __future__ import annotations
 
@@ -55,11 +56,14 @@ def main(argv=None) -> int:
             continue  # placed by the view step: step 7 does not run
         localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off"), initializer=init)
         t2 = time.perf_counter()
+        localize_pair(s.partial, s.full, PipelineConfig(second_opinion="image"), initializer=init)
+        t3 = time.perf_counter()
         rows.append({"name": name, "n_full": s.full.n_vertices, "default_s": t1 - t0, "off_s": t2 - t1,
-                     "step_s": on.seconds["second_opinion"], "taken": on.second_opinion["taken"]})
+                     "image_s": t3 - t2, "step_s": on.seconds["second_opinion"], "taken": on.second_opinion["taken"]})
         print(json.dumps(rows[-1]), flush=True)
-    med = {k: float(np.median([r[k] for r in rows])) for k in ("default_s", "off_s", "step_s")}
+    med = {k: float(np.median([r[k] for r in rows])) for k in ("default_s", "off_s", "image_s", "step_s")}
     med["ratio_default_over_off"] = float(np.median([r["default_s"] / r["off_s"] for r in rows]))
+    med["ratio_image_over_default"] = float(np.median([r["image_s"] / r["default_s"] for r in rows]))
     out = {"command": "python bench/second_opinion.py " + " ".join(argv if argv is not None else sys.argv[1:]),
            "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(), "torch": torch.__version__,
                        "loadavg_before": load_before, "loadavg": os.getloadavg()},

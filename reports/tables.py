@@ -937,7 +937,10 @@ def second_opinion_speed() -> str:
         f"| the default pipeline (with step 7, the second opinion) | {m['default_s']:.1f} |",
         f"| the same with `second_opinion: off` (baseline, same run) | {m['off_s']:.1f} |",
         f"| step 7 alone (the axiomatic search and two rigid fits) | {m['step_s']:.1f} |",
-        f"| ratio, default / off | {m['ratio_default_over_off']:.2f} |"])
+        f"| ratio, default / off | {m['ratio_default_over_off']:.2f} |"]
+        + ([f"| the same with `second_opinion: image` (session 17's option; {sum(r['taken'] for r in d['shapes'])} of "
+            f"{n} pairs taken) / ratio to the default | {m['image_s']:.1f} / {m['ratio_image_over_default']:.2f} |"]
+           if "image_s" in m else []))
 
 
 def multistart_speed() -> str:
