@@ -1023,6 +1023,15 @@ def rigid_gate() -> str:
     return "\n".join(rows)
 
 
+def _run_rows(d: dict, label: str, ten_label: str) -> list:
+    """A CUTS run's row (mean IoU and per fold) and, where it has one, its 10 % row (mean and drop)."""
+    rows = [f"| {label} | {_f(d['all']['iou'])} | " + " | ".join(_f(d["per_fold"][f]["iou"]) for f in "012") + " |"]
+    t = d.get("ten_percent")
+    if t:
+        rows.append(f"| {ten_label} | {_f(t['iou'])} / {-t['drop_from_100_same_shapes']:+.3f} | | | |")
+    return rows
+
+
 def cuts_gated() -> str:
     """CUTS with the default pipeline since session 11 (reports/eval/nested/views_gated.json)."""
     d = _load("reports/eval/nested/views_gated.json")
@@ -1035,15 +1044,13 @@ def cuts_gated() -> str:
         rows.append(f"| {label} | {_f(d['all'][key])} | " + " | ".join(_f(d["per_fold"][f][key]) for f in "012") + " |")
     if (REPO / "reports/eval/nested/views_second_opinion.json").is_file():
         so = _load("reports/eval/nested/views_second_opinion.json")
-        rows.append("| **the default pipeline** (session 16: then the axiomatic search's second opinion, step 7; "
-                    "`OUT=runs/eval/nested-gated/second-opinion bash reports/eval/nested/views_gated.sh --jobs 2 "
-                    f"--second_opinion proposals`; `views_second_opinion.json`; {so['second_opinion']['taken']} shapes "
-                    f"taken: {_f(so['second_opinion']['taken_iou'])} against {_f(so['second_opinion']['taken_previous_iou'])}) "
-                    f"| {_f(so['all']['iou'])} | " + " | ".join(_f(so["per_fold"][f]["iou"]) for f in "012") + " |")
-        t = so.get("ten_percent")
-        if t:
-            rows.append(f"| the same with the full shapes at 10 % of their vertices (`DECIMATE=0.1`, same command) / "
-                        f"10 % minus 100 %, same shapes | {_f(t['iou'])} / {-t['drop_from_100_same_shapes']:+.3f} | | | |")
+        rows += _run_rows(so, "**the default pipeline** (session 16: then the axiomatic search's second opinion, step 7; "
+                          "`OUT=runs/eval/nested-gated/second-opinion bash reports/eval/nested/views_gated.sh --jobs 2 "
+                          f"--second_opinion proposals`; `views_second_opinion.json`; {so['second_opinion']['taken']} "
+                          f"shapes taken: {_f(so['second_opinion']['taken_iou'])} against "
+                          f"{_f(so['second_opinion']['taken_previous_iou'])})",
+                          "the same with the full shapes at 10 % of their vertices (`DECIMATE=0.1`, same command) / "
+                          "10 % minus 100 %, same shapes")
     s11 = _load("reports/eval/nested/views_gated_s11.json")
     rows.insert(-1, "| the default pipeline of session 11 (full shapes decimated to 8000 vertices for the fit; "
                 f"`views_gated_s11.json`) | {_f(s11['all']['iou'])} | "
@@ -1053,16 +1060,12 @@ def cuts_gated() -> str:
         lines = lambda stem: {r["shape"]: r for r in map(json.loads, (REPO / f"reports/eval/nested/{stem}_per_shape.jsonl").open())}  # noqa: E731
         a, b = lines("views_second_opinion_image"), lines("views_second_opinion")
         taken = [k for k in a if a[k]["second_opinion_taken"]]
-        rows.append("| session 17's option, not the default: step 7's taken region as the fitted partial's image "
-                    "(`OUT=runs/eval/nested-gated/second-opinion-image bash reports/eval/nested/views_gated.sh --jobs 2 "
-                    f"--second_opinion image`; `views_second_opinion_image.json`; {len(taken)} shapes taken: "
-                    f"{_f(sum(a[k]['iou'] for k in taken) / len(taken))} against "
-                    f"{_f(sum(b[k]['iou'] for k in taken) / len(taken))} with the search's region) "
-                    f"| {_f(im['all']['iou'])} | " + " | ".join(_f(im["per_fold"][f]["iou"]) for f in "012") + " |")
-        t = im.get("ten_percent")
-        if t:
-            rows.append(f"| the same option at 10 % of the full shapes' vertices / 10 % minus 100 %, same shapes | "
-                        f"{_f(t['iou'])} / {-t['drop_from_100_same_shapes']:+.3f} | | | |")
+        rows += _run_rows(im, "session 17's option, not the default: step 7's taken region as the fitted partial's "
+                          "image (`OUT=runs/eval/nested-gated/second-opinion-image bash reports/eval/nested/views_gated.sh "
+                          f"--jobs 2 --second_opinion image`; `views_second_opinion_image.json`; {len(taken)} shapes taken: "
+                          f"{_f(sum(a[k]['iou'] for k in taken) / len(taken))} against "
+                          f"{_f(sum(b[k]['iou'] for k in taken) / len(taken))} with the search's region)",
+                          "the same option at 10 % of the full shapes' vertices / 10 % minus 100 %, same shapes")
     art = _load("reports/eval/nested/views_articulated.json")
     rows.append("| session 12's candidate, not adopted: the piecewise-rigid refinement's image where it scores <= 0.0914 "
                 f"(`views_articulated.json`; {art['placed']['articulated']} shapes placed by it) | {_f(art['all']['iou'])} | "
