@@ -15,7 +15,8 @@ of a point set are nearly equal its frame is arbitrary about the third axis, the
 be far from the right rotation and the ICP may not recover it (a score too high, never too low).
 
 :class:`RegionFitter` holds the partial's sample and the full shape's normals for many regions;
-:func:`fit_rigid` (the motion and its score) and :func:`fit_score` are the one-shot functions on point sets. Shapes: points (k, 3), normals (k, 3) unit.
+:func:`fit_rigid` (the motion and its score) and :func:`fit_score` are the one-shot functions on
+point sets. Shapes: points (k, 3), normals (k, 3) unit.
 """
 from __future__ import annotations
 

@@ -58,7 +58,7 @@ def main(argv=None) -> int:
             rows10.append({"shape": shape, "fold": r["fold"], "iou": r["iou"], "views_region": r.get("views_region"),
                            "before": before10[shape], "all_ones_iou": r["all_ones_iou"],
                            "random_region_iou": r["random_region_iou"], "total_s": r["total_s"], "model": r["model"],
-                           **({"second_opinion_taken": r["second_opinion_taken"]} if "second_opinion_taken" in r else {})})
+                           "second_opinion_taken": r.get("second_opinion_taken")})
         LINES10.write_text("".join(json.dumps(r) + "\n" for r in rows10))
     rows = [json.loads(line) for line in LINES.open()]
     rows10 = [json.loads(line) for line in LINES10.open()] if LINES10.is_file() else []
