@@ -308,18 +308,3 @@ def test_region_is_insensitive_to_its_parameters(shrec_root):
         base = G.region_from_image(full, X, partial.F)
         for kw in ({"tau": 0.3}, {"tau": 0.8}, {"tol_t": 0.05}, {"tol_t": 0.2}):
             assert iou(G.region_from_image(full, X, partial.F, **kw), base, mf) > 0.97, (name, kw)
-
-
-def test_closest_points_around_is_the_nearest_point_of_the_one_ring():
-    V, F = icosphere(3)
-    rng = np.random.default_rng(1)
-    j = rng.choice(V.shape[0], 50, replace=False)
-    P = V[j] * 1.03 + 0.02 * rng.normal(size=(50, 3))
-    Q = G.closest_points_around(P, j, V, F)
-    for i in range(50):   # brute force over the faces of vertex j[i]
-        ring = F[(F == j[i]).any(axis=1)]
-        q, _ = G.closest_points_on_triangles(np.repeat(P[i:i + 1], len(ring), 0), *(V[ring[:, c]] for c in range(3)))
-        assert np.linalg.norm(P[i] - Q[i]) == pytest.approx(np.linalg.norm(P[i] - q, axis=1).min(), abs=1e-12)
-        assert np.linalg.norm(P[i] - Q[i]) <= np.linalg.norm(P[i] - V[j[i]]) + 1e-12
-    lone = np.vstack([V, [[5.0, 5, 5]]])             # a vertex in no face keeps its own position
-    np.testing.assert_allclose(G.closest_points_around([[5.1, 5, 5]], [V.shape[0]], lone, F), [[5.0, 5, 5]])

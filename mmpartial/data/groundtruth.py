@@ -129,30 +129,6 @@ def closest_points_on_mesh(points, V, F, n_candidates: int = 12) -> SurfacePoint
     return SurfacePoints(face=cand[rows, best], weights=W[flat], distance=d[rows, best], point=Q[flat])
 
 
-def closest_points_around(points, vertices, V, F) -> np.ndarray:
-    """(k, 3): the closest point of each ``points[i]`` (k, 3) on the faces of the mesh (V, F) around
-    its vertex ``vertices[i]`` (k,) int, the one-ring (``V[vertices[i]]`` itself for a vertex in no face).
-
-    How a moved partial is laid on the full surface (:func:`mmpartial.views.fit_region`): the vertex,
-    chosen by position and normal, picks the sheet of the surface; its faces place the point there to
-    sub-vertex accuracy, where the vertex alone would be up to half an edge off."""
-    import scipy.sparse as sp
-
-    points, vertices = np.asarray(points, np.float64), np.asarray(vertices, np.int64)
-    F = np.asarray(F, np.int64)
-    inc = sp.csr_matrix((np.ones(F.size), (F.ravel(), np.repeat(np.arange(F.shape[0]), 3))),
-                        shape=(V.shape[0], F.shape[0]))[vertices]
-    owner = np.repeat(np.arange(points.shape[0]), np.diff(inc.indptr))
-    tri = V[F[inc.indices]]
-    Q, _ = closest_points_on_triangles(points[owner], tri[:, 0], tri[:, 1], tri[:, 2])
-    d = np.linalg.norm(points[owner] - Q, axis=1)
-    out = np.array(V[vertices], np.float64)
-    order = np.lexsort((d, owner))                  # each point's nearest face first
-    first = order[np.r_[True, owner[order][1:] != owner[order][:-1]]] if order.size else order
-    out[owner[first]] = Q[first]
-    return out
-
-
 def points_from_barycentric(V, F, tri, weights) -> np.ndarray:
     """(k, 3) points ``sum_j weights[:, j] * V[F[tri, j]]``."""
     return np.einsum("kj,kjd->kd", weights, V[F[tri]])
