@@ -154,6 +154,12 @@ def summary() -> dict:
               for g, sets in (("choosing", CHOOSING), ("confirming", CONFIRMING))}
     out = {"command": "python experiments/image_projection.py run --set SET (each of the six) && "
                       "python experiments/image_projection.py summary", "per_set": per, **groups}
+    if all(s in per for s in CHOOSING) and not all(s in per for s in SETS):
+        pick = max(VARIANTS[1:], key=lambda v: groups["choosing"]["10"][v])
+        gain = groups["choosing"]["10"][pick] - groups["choosing"]["10"]["snap"]
+        if gain < GAIN:   # the choosing sets alone already fail the rule; the confirming ones need not run
+            out["pick"], out["adopted"] = pick, False
+            out["rule"] = {f"choosing: 10 % gain >= {GAIN}": False}
     if all(s in per for s in SETS):
         pick = max(VARIANTS[1:], key=lambda v: groups["choosing"]["10"][v])
         rule = {}
