@@ -1,6 +1,7 @@
 """How much of the 10 % density drop is the metric's, not the pipeline's? (issue 13, density; a diagnosis)
 
     python experiments/density_floor.py run --set clean|cuts [--shard i/n]
+    python experiments/density_floor.py baselines # the clean pairs' trivial baselines
     python experiments/density_floor.py summary   # -> reports/eval/nested/density_floor.json
 
 Issue 13 asks the default pipeline at 10 % of the vertices to stay within 0.03 of its IoU at full
@@ -46,6 +47,7 @@ SETS = ("clean", "cuts")
 FRACTION = 0.1
 COARSE_RECORDS = OUT / "views_second_opinion_10_per_shape.jsonl"
 FULL_RECORDS = OUT / "views_second_opinion_per_shape.jsonl"
+BASELINES = OUT / "density_floor_baselines.jsonl"   # ``clean``: the trivial baselines at both resolutions
 
 
 def items(which: str):
@@ -107,6 +109,37 @@ def run(which: str, spec: str) -> None:
             print(which, s.name, {k: round(line[k], 3) for k in ("full", "transferred", "coarse")}, flush=True)
 
 
+def baselines() -> None:
+    """``python experiments/density_floor.py baselines``: the all-ones mask and a random connected region
+    of the true area (:func:`mmpartial.scores.trivial_baselines`, 5 draws) of the recorded ``clean``
+    pairs at both resolutions, into ``BASELINES`` (CUTS takes them from the committed records)."""
+    from mmpartial.data.decimated import decimated_sample
+    from mmpartial.operators import lumped_mass
+    from mmpartial.scores import trivial_baselines
+
+    finished = done(BASELINES, "set", "name")
+    with BASELINES.open("a") as f:
+        for s, _ in items("clean"):
+            if ("clean", s.name) in finished:
+                continue
+            line = {"set": "clean", "name": s.name}
+            for key, c in (("full", s), ("coarse", decimated_sample(s, FRACTION))):
+                b = trivial_baselines(c, mass=lumped_mass(c.full.V, c.full.F), n_draws=5)
+                line[key] = {"all_ones": b["all_ones_iou"], "random_region": b["random_region_iou"]}
+            print(json.dumps(line), file=f, flush=True)
+
+
+def _baselines(which: str) -> dict:
+    """{name: {"full"|"coarse": {"all_ones", "random_region"}}} of set ``which``."""
+    if which == "clean":
+        return {r["name"]: r for r in map(json.loads, BASELINES.open())} if BASELINES.is_file() else {}
+    out = {}
+    for key, path in (("full", FULL_RECORDS), ("coarse", COARSE_RECORDS)):
+        for r in map(json.loads, path.open()):
+            out.setdefault(r["shape"], {})[key] = {"all_ones": r["all_ones_iou"], "random_region": r["random_region_iou"]}
+    return out
+
+
 def summary() -> dict:
     rows = [json.loads(line) for line in LINES.open()]
     out = {"command": "python experiments/density_floor.py run --set clean && python experiments/density_floor.py "
@@ -120,10 +153,16 @@ def summary() -> dict:
               "pipeline_share": b["transferred"] - b["coarse"],
               "one_ring_full": [float(np.mean([r["ring_full"][i] for r in rs])) for i in (0, 1)],
               "one_ring_coarse": [float(np.mean([r["ring_coarse"][i] for r in rs])) for i in (0, 1)]}
+        base = _baselines(s)
+        if all(r["name"] in base for r in rs):
+            b |= {f"{k}_{res}": float(np.mean([base[r["name"]][res][k] for r in rs]))
+                  for k in ("all_ones", "random_region") for res in ("full", "coarse")}
         out[s] = b
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 
 
 if __name__ == "__main__":
+    if sys.argv[1:] == ["baselines"]:
+        raise SystemExit(baselines())
     raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS))

@@ -1,6 +1,7 @@
 """The fitted partial's image: snapped to full-shape vertices, or placed on the surface? (issues 12 and 13)
 
     python experiments/image_projection.py run --set clean|procedural|noisy|procedural15|real7|clean8 [--shard i/n]
+    python experiments/image_projection.py baselines # the trivial baselines of the recorded pairs
     python experiments/image_projection.py summary   # -> reports/eval/nested/image_projection.json
 
 Where the view step's rigid fit is tight the region is the fitted partial's image
@@ -50,6 +51,7 @@ from experiments.records import done, pending, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "image_projection_per_pair.jsonl"
+BASELINES = OUT / "image_projection_baselines.jsonl"   # the trivial baselines of the same pairs, both resolutions
 SUMMARY = OUT / "image_projection.json"
 CHOOSING, CONFIRMING = ("clean", "procedural", "noisy"), ("procedural15", "real7", "clean8")
 SETS = (*CHOOSING, *CONFIRMING)
@@ -140,10 +142,39 @@ def run(which: str, spec: str) -> None:
                   flush=True)
 
 
+def baselines() -> None:
+    """``python experiments/image_projection.py baselines``: the all-ones mask and a random connected
+    region of the true area (:func:`mmpartial.scores.trivial_baselines`, 5 draws) of every recorded
+    pair, at both resolutions, into ``BASELINES`` (resumable)."""
+    from mmpartial.data.decimated import decimated_sample
+    from mmpartial.operators import lumped_mass
+    from mmpartial.scores import trivial_baselines
+
+    recorded = {(r["set"], r["name"]) for r in map(json.loads, LINES.open())}
+    finished = done(BASELINES, "set", "name")
+    with BASELINES.open("a") as f:
+        for which in SETS:
+            if not any(k[0] == which for k in recorded - finished):
+                continue
+            for s in items(which):
+                if (which, s.name) not in recorded or (which, s.name) in finished:
+                    continue
+                line = {"set": which, "name": s.name}
+                for fr in FRACTIONS:
+                    c = decimated_sample(s, fr) if fr < 1 else s
+                    b = trivial_baselines(c, mass=lumped_mass(c.full.V, c.full.F), n_draws=5)
+                    line[f"{int(100 * fr)}"] = {"all_ones": b["all_ones_iou"], "random_region": b["random_region_iou"]}
+                print(json.dumps(line), file=f, flush=True)
+
+
 def block(rows: list, res: str) -> dict:
-    placed = [r[res] for r in rows if r[res]["placed"]]
-    return {"n": len(rows), "placed": len(placed), **{v: float(np.mean([p[v] for p in placed])) if placed else None
-                                                       for v in VARIANTS}}
+    base = {(r["set"], r["name"]): r for r in map(json.loads, BASELINES.open())} if BASELINES.is_file() else {}
+    placed = [r for r in rows if r[res]["placed"]]
+    out = {"n": len(rows), "placed": len(placed), **{v: float(np.mean([p[res][v] for p in placed])) if placed else None
+                                                      for v in VARIANTS}}
+    if placed and all((p["set"], p["name"]) in base for p in placed):
+        out |= {k: float(np.mean([base[(p["set"], p["name"])][res][k] for p in placed])) for k in ("all_ones", "random_region")}
+    return out
 
 
 def summary() -> dict:
@@ -177,4 +208,6 @@ def summary() -> dict:
 
 
 if __name__ == "__main__":
+    if sys.argv[1:] == ["baselines"]:
+        raise SystemExit(baselines())
     raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS))

@@ -1181,6 +1181,58 @@ def session13() -> str:
         f"{_f(rc['all']['shipped'])} (rule +0.02) | {'yes' if rc['adopted'] else 'no'} | not run | no (not built) |"])
 
 
+def session18() -> str:
+    """Session 18's candidates and diagnoses (views_agreement, views_scores, mask_pieces, image_projection,
+    density_floor in reports/eval/nested/), each beside its trivial baselines and rule."""
+    va = _load("reports/eval/nested/views_agreement.json")["sets"]
+    vs = _load("reports/eval/nested/views_scores.json")["per_set"]
+    mp = _load("reports/eval/nested/mask_pieces.json")
+    ip = _load("reports/eval/nested/image_projection.json")
+    df = _load("reports/eval/nested/density_floor.json")
+    yes = lambda d: "yes" if d.get("adopted") else "no"  # noqa: E731
+    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
+    p11, hu, lo = va["procedural11"], va["humans"], va["loso"]
+    c10, c100 = ip["choosing"]["10"], ip["choosing"]["100"]
+    cl10, cl100 = ip["per_set"]["clean"]["10"], ip["per_set"]["clean"]["100"]
+    rows = ["| candidate or diagnosis (script; rule in its docstring, written before its run) | pairs | candidate | "
+            "today's | all-ones / random region | adopted |", "| --- | --- | --- | --- | --- | --- |",
+            f"| a loose single-view fit's camera chosen by agreement with the network's region (`views_agreement.py`; "
+            f"rule: +0.03 on procedural11) | procedural11, placed by the view ({p11['view_placed']}) | best: fit + agreement "
+            f"rank sum {_f(p11['fit+agree'])}; agreement {_f(p11['agree_region'])}; the network's region {_f(p11['net'])} | "
+            f"fit {_f(p11['fit'])} (best of 20: {_f(p11['best'])}) | {base(p11)} | {yes(_load('reports/eval/nested/views_agreement.json').get('confirm', {}))} |",
+            f"| the same, TOSCA humans (a veto set: the network trained on them) | {hu['view_placed']} | soft agreement "
+            f"{_f(hu['agree_prob'])}; the network's region {_f(hu['net'])} | fit {_f(hu['fit'])} (best {_f(hu['best'])}) | "
+            f"{base(hu)} | |",
+            f"| the same, leave-one-subject-out test scans and mixtures (a test reading, after the verdict) | "
+            f"{lo['view_placed']} | rank sum {_f(lo['fit+agree'])}; soft agreement {_f(lo['agree_prob'])} | fit "
+            f"{_f(lo['fit'])} (best {_f(lo['best'])}) | {base(lo)} | |",
+            f"| the same hypotheses scored after a piecewise-rigid fit (`views_scores.py`, a diagnosis; 0.05 would have "
+            f"earned a rule) | humans {vs['humans']['n']}; procedural {vs['procedural11']['n'] + vs.get('procedural12', {'n': 0})['n']} | "
+            f"humans: 2-32 patches {_f(vs['humans']['art'])}, 2-4 patches {_f(vs['humans']['art4'])}, untrimmed "
+            f"{_f(vs['humans']['untrimmed'])}; procedural11: {_f(vs['procedural11']['art'])} | fit "
+            f"{_f(vs['humans']['fit'])}; {_f(vs['procedural11']['fit'])} | {base(hu)}; {base(p11)} | — |",
+            f"| the final region's stray pieces dropped (`mask_pieces.py`; rule: +0.01 on both groups) | choosing "
+            f"{mp['choosing']['n']}; confirming {mp['confirming']['n']} | largest piece {_f(mp['choosing']['largest'])}; "
+            f"{_f(mp['confirming']['largest'])} | {_f(mp['choosing']['default'])}; {_f(mp['confirming']['default'])} | "
+            f"{base(mp['choosing'])}; {base(mp['confirming'])} | {yes(mp)} |",
+            f"| the fitted partial's image laid on the surface, not snapped to vertices (`image_projection.py`; rule: "
+            f"+0.005 at 10 %) | placed choosing pairs at 10 % ({c10['placed']}) / full resolution ({c100['placed']}) | "
+            f"one-ring projection {_f(c10['ring'])} / {_f(c100['ring'])}; unsnapped {_f(c10['moved'])} / {_f(c100['moved'])} | "
+            f"{_f(c10['snap'])} / {_f(c100['snap'])} | {base(c10)}; {base(c100)} | {yes(ip)} |",
+            f"| the same, clean same-pose cuts only | {cl10['placed']} / {cl100['placed']} | {_f(cl10['ring'])} / "
+            f"{_f(cl100['ring'])} | {_f(cl10['snap'])} / {_f(cl100['snap'])} | {base(cl10)}; {base(cl100)} | |"]
+    for key, label in (("clean", "clean validation cuts"), ("cuts", "CUTS (a test reading)")):
+        d = df.get(key)
+        if d:
+            rows.append(f"| where the 10 % drop is (`density_floor.py`, a diagnosis): full resolution / its region carried "
+                        f"to 10 % by the ground truth's rule / the pipeline at 10 % | {label} ({d['n']}) | "
+                        f"{_f(d['full'])} / {_f(d['transferred'])} / {_f(d['coarse'])} (metric's share "
+                        f"{d['metric_share']:+.3f}, pipeline's {d['pipeline_share']:+.3f}) | | "
+                        f"{_f(d.get('all_ones_full'))} / {_f(d.get('random_region_full'))} (full); "
+                        f"{_f(d.get('all_ones_coarse'))} / {_f(d.get('random_region_coarse'))} (10 %) | — |")
+    return "\n".join(rows)
+
+
 def template_adapt() -> str:
     """Template adaptation (session 14): validation (reports/eval/nested/template_adapt*.json) and the
     held-out subjects' reading (reports/generalisation/loso_v7_adapt.json)."""
@@ -1244,7 +1296,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
