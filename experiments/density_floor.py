@@ -163,6 +163,4 @@ def summary() -> dict:
 
 
 if __name__ == "__main__":
-    if sys.argv[1:] == ["baselines"]:
-        raise SystemExit(baselines())
-    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS))
+    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, extra={"baselines": baselines}))

@@ -54,17 +54,22 @@ def write_summary(out: dict, rule: dict, rows: list, path: Path) -> dict:
     return out
 
 
-def run_summary_main(doc: str, run, summary, argv=None, sets=None, allowed=None) -> int:
+def run_summary_main(doc: str, run, summary, argv=None, sets=None, allowed=None, extra=None) -> int:
     """``SCRIPT run [--shard i/n]`` calls ``run(shard)``; ``SCRIPT summary`` prints ``summary()``.
 
     With ``sets`` (names), ``run --set NAME`` calls ``run(NAME, shard)``; ``allowed(NAME)``, when
-    given, returns None or the reason a set may not run yet (a test set before validation chose)."""
+    given, returns None or the reason a set may not run yet (a test set before validation chose).
+    ``extra``: {command: function of no arguments} for a script's other commands (e.g. ``baselines``)."""
+    extra = extra or {}
     p = argparse.ArgumentParser(description=doc.split("\n\n")[0])
-    p.add_argument("command", choices=["run", "summary"])
+    p.add_argument("command", choices=["run", "summary", *extra])
     p.add_argument("--shard", default="0/1")
     if sets:
         p.add_argument("--set", choices=list(sets), default=sets[0])
     a = p.parse_args(argv)
+    if a.command in extra:
+        extra[a.command]()
+        return 0
     if a.command == "summary":
         print(json.dumps(summary(), indent=1))
         return 0
