@@ -1183,7 +1183,7 @@ def session13() -> str:
 
 def session18() -> str:
     """Session 18's candidates and diagnoses (views_agreement, views_scores, mask_pieces, image_projection,
-    density_floor in reports/eval/nested/), each beside its trivial baselines and rule."""
+    soft_union, density_floor in reports/eval/nested/), each beside its trivial baselines and rule."""
     va = _load("reports/eval/nested/views_agreement.json")["sets"]
     vs = _load("reports/eval/nested/views_scores.json")["per_set"]
     mp = _load("reports/eval/nested/mask_pieces.json")
@@ -1221,6 +1221,13 @@ def session18() -> str:
             f"{_f(c10['snap'])} / {_f(c100['snap'])} | {base(c10)}; {base(c100)} | {yes(ip)} |",
             f"| the same, clean same-pose cuts only | {cl10['placed']} / {cl100['placed']} | {_f(cl10['ring'])} / "
             f"{_f(cl100['ring'])} | {_f(cl10['snap'])} / {_f(cl100['snap'])} | {base(cl10)}; {base(cl100)} | |"]
+    su = _load("reports/eval/nested/soft_union.json")
+    sc, sn = su["choosing"], su["choosing"]["on_network_path"]
+    rows.append(f"| the network path's region as one expected-IoU cut of the averaged opinions, (p + z) / 2, instead "
+                f"of the union (`soft_union.py`; rule: +0.01 on both groups) | choosing {sc['n']} (network path "
+                f"{sc['network_path']}) | {_f(sc['soft'])} (network path {_f(sn['soft'])}, area {_f(sn['area_soft'])}); "
+                f"threshold mask ∪ ZoomOut {_f(sc['threshold_union'])} | {_f(sc['union'])} (network path {_f(sn['union'])}, "
+                f"area {_f(sn['area_union'])}; truth {_f(sn['gt_area'])}) | {base(sc)} | {yes(su)} |")
     for key, label in (("clean", "clean validation cuts"), ("cuts", "CUTS (a test reading)")):
         d = df.get(key)
         if d:
