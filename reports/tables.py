@@ -1182,10 +1182,11 @@ def session13() -> str:
 
 
 def session18() -> str:
-    """Session 18's candidates and diagnoses (views_agreement, views_scores, mask_pieces, image_projection,
+    """Session 18's candidates and diagnoses (views_agreement, views_scores, views_consensus, mask_pieces, image_projection,
     soft_union, density_floor in reports/eval/nested/), each beside its trivial baselines and rule."""
     va = _load("reports/eval/nested/views_agreement.json")["sets"]
     vs = _load("reports/eval/nested/views_scores.json")["per_set"]
+    vc = _load("reports/eval/nested/views_consensus.json")["choosing"]
     mp = _load("reports/eval/nested/mask_pieces.json")
     ip = _load("reports/eval/nested/image_projection.json")
     df = _load("reports/eval/nested/density_floor.json")
@@ -1211,6 +1212,10 @@ def session18() -> str:
             f"humans: 2-32 patches {_f(vs['humans']['art'])}, 2-4 patches {_f(vs['humans']['art4'])}, untrimmed "
             f"{_f(vs['humans']['untrimmed'])}; procedural11: {_f(vs['procedural11']['art'])} | fit "
             f"{_f(vs['humans']['fit'])}; {_f(vs['procedural11']['fit'])} | {base(hu)}; {base(p11)} | — |",
+            "| the same hypotheses voting: the medoid of their regions (`views_consensus.py`; rule: +0.03 on the "
+            f"choosing pairs) | humans, procedural11, procedural12 ({vc['n']}) | medoid of 5 {_f(vc['consensus5'])}, "
+            f"of 20 {_f(vc['consensus20'])} | fit {_f(vc['fit'])} (best {_f(vc['best'])}) | {base(vc)} | "
+            f"{yes(_load('reports/eval/nested/views_consensus.json'))} |",
             f"| the final region's stray pieces dropped (`mask_pieces.py`; rule: +0.01 on both groups) | choosing "
             f"{mp['choosing']['n']}; confirming {mp['confirming']['n']} | largest piece {_f(mp['choosing']['largest'])}; "
             f"{_f(mp['confirming']['largest'])} | {_f(mp['choosing']['default'])}; {_f(mp['confirming']['default'])} | "
