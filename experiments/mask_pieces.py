@@ -36,7 +36,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from experiments import default_or_proposals as dop  # noqa: E402
-from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.records import done, group_rule, pending, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "mask_pieces_per_pair.jsonl"
@@ -116,9 +116,7 @@ def summary() -> dict:
            "per_set": per_set, **{g: block(rs) for g, rs in groups.items() if rs},
            "per_kind": {k: block([r for r in rows if r["kind"] == k]) for k in sorted({r["kind"] for r in rows})}}
     if all(s in per_set for s in SETS):
-        pick = max(VARIANTS[1:], key=lambda v: out["choosing"][v])
-        rule = {f"{g} gain >= {GAIN}": out[g][pick] - out[g]["default"] >= GAIN for g in groups}
-        rule |= {f"{s} loss <= {LOSS}": per_set[s][pick] - per_set[s]["default"] >= -LOSS for s in SETS}
+        pick, rule = group_rule({g: out[g] for g in groups}, per_set, VARIANTS[1:], "default", GAIN, LOSS)
         out["pick"], out["rule"], out["adopted"] = pick, rule, all(rule.values())
     out["median_seconds"] = float(np.median([r["seconds"] for r in rows]))
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")

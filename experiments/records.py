@@ -43,6 +43,16 @@ def choose_on_grid(grid, rows: list, value) -> tuple[float, dict]:
     return max(grid, key=lambda t: (round(means[t], 12), -t)), means
 
 
+def group_rule(groups: dict, per_set: dict, candidates, base: str, gain: float, loss: float) -> tuple[str, dict]:
+    """(the candidate of highest mean in ``groups["choosing"]``, the rule: {"<group> gain >= <gain>": its
+    mean at least ``gain`` above ``base``'s in each group, "<set> loss <= <loss>": at most ``loss`` below
+    it in each set}); ``groups`` / ``per_set``: name -> {candidate or ``base``: mean IoU}."""
+    pick = max(candidates, key=lambda v: groups["choosing"][v])
+    rule = {f"{g} gain >= {gain}": b[pick] - b[base] >= gain for g, b in groups.items()}
+    rule |= {f"{s} loss <= {loss}": b[pick] - b[base] >= -loss for s, b in per_set.items()}
+    return pick, rule
+
+
 def write_summary(out: dict, rule: dict, rows: list, path: Path) -> dict:
     """``out`` with its ``rule`` (name -> met), ``adopted`` (all met) and the median seconds of the
     records ``rows``, written to ``path`` as JSON; returns ``out``."""
@@ -95,5 +105,17 @@ def validation_gate(summary: Path, *keys: str, test: str = "cuts"):
             value = value.get(k, {}) if isinstance(value, dict) else {}
         return None if value is True else f"{test} runs only after the validation passed ({summary.name}: " \
                                            f"{'.'.join(keys)} is not true; run summary first)"
+
+    return allowed
+
+
+def verdict_gate(summary: Path, key: str, test: str):
+    """An ``allowed`` for :func:`run_summary_main`: set ``test`` runs only once the JSON ``summary`` holds
+    the validation's verdict under ``key`` (whatever it is: a test reading after the decision)."""
+
+    def allowed(which: str):
+        if which != test or (summary.is_file() and key in json.loads(summary.read_text())):
+            return None
+        return f"{test} runs only after the validation's verdict (run the validation sets, then summary)"
 
     return allowed

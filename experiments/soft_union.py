@@ -38,7 +38,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from experiments import default_or_proposals as dop  # noqa: E402
-from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.records import done, group_rule, pending, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "soft_union_per_pair.jsonl"
@@ -106,9 +106,7 @@ def summary() -> dict:
            "per_set": per, **groups,
            "per_kind": {k: block([r for r in rows if r["kind"] == k]) for k in sorted({r["kind"] for r in rows})}}
     if all(s in per for s in CHOOSING):
-        pick = max(VARIANTS[1:], key=lambda v: groups["choosing"][v])
-        rule = {f"{g} gain >= {GAIN}": groups[g][pick] - groups[g]["union"] >= GAIN for g in groups}
-        rule |= {f"{s} loss <= {LOSS}": per[s][pick] - per[s]["union"] >= -LOSS for s in per}
+        pick, rule = group_rule(groups, per, VARIANTS[1:], "union", GAIN, LOSS)
         out["pick"], out["rule"] = pick, rule
         out["adopted"] = all(rule.values()) and all(s in per for s in SETS)
     out["median_seconds"] = float(np.median([r["seconds"] for r in rows]))

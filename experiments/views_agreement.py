@@ -50,7 +50,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
-from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.records import run_summary_main, verdict_gate  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "views_agreement_per_pair.jsonl"
@@ -121,46 +121,34 @@ def choose(fits: list, key: str) -> int:
 def measure(name, kind, checkpoint, partial, full, gt) -> dict:
     """One record: where the view step places the pair and, for a loose single view, every fit's IoU
     and scores, the network path's IoU and the trivial baselines."""
-    from experiments.pair_sets import initializer
-    from experiments.pair_sets import as_sample
+    from experiments.loose_views import loose_fits
+    from experiments.pair_sets import as_sample, initializer
     from mmpartial.operators import lumped_mass
-    from mmpartial.pipeline import PipelineConfig, localize_pair, normalize_pair
+    from mmpartial.pipeline import PipelineConfig, localize_pair
     from mmpartial.scores import iou, trivial_baselines
-    from mmpartial.views import ViewConfig, fit_views, single_view, view_region, working_copies
 
     t0 = time.perf_counter()
-    vc = ViewConfig()
-    p_n, f_n, _ = normalize_pair(partial, full)
-    p_w, f_w = working_copies(p_n, f_n, vc)
-    share, camera = single_view(p_w.V, p_w.F, vc)
-    row = {"name": name, "kind": kind, "model": str(Path(checkpoint).relative_to(REPO)), "share": float(share)}
-    if share < vc.detect_fraction:
-        return {**row, "placed": "not single", "seconds": time.perf_counter() - t0}
-    fits = fit_views(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=(share, camera))
-    if fits[0].score <= vc.gate(f_n.n_vertices):
-        return {**row, "placed": "tight", "fit_score": fits[0].score, "seconds": time.perf_counter() - t0}
+    lf = loose_fits(partial, full)
+    row = {"name": name, "kind": kind, "model": str(Path(checkpoint).relative_to(REPO)), "share": lf.share}
+    if lf.placed != "view":
+        extra = {} if lf.fit_score is None else {"fit_score": lf.fit_score}
+        return {**row, "placed": lf.placed, **extra, "seconds": time.perf_counter() - t0}
     mass = lumped_mass(full.V, full.F)
     net = localize_pair(partial, full, PipelineConfig(views="off", second_opinion="off"),
                         initializer=initializer(checkpoint))
-    rows = []
-    for m in fits:
-        r = m.region if f_w is f_n else view_region(f_n.V, f_n.F, m.camera)
-        rows.append({"iou": iou(r, gt, mass), "fit": m.score, "agree_region": iou(r, net.mask, mass),
-                     "agree_prob": soft_iou(r, net.prob, mass)})
+    rows = [{"iou": iou(r, gt, mass), "fit": m.score, "agree_region": iou(r, net.mask, mass),
+             "agree_prob": soft_iou(r, net.prob, mass)} for m, r in zip(lf.fits, lf.regions)]
     base = trivial_baselines(as_sample(name, kind, partial, full, gt), mass=mass, n_draws=5)
-    return {**row, "placed": "view", "fit_score": fits[0].score, "fits": rows,
+    return {**row, "placed": "view", "fit_score": lf.fit_score, "fits": rows,
             **{k: rows[choose(rows, k)]["iou"] for k in SCORES}, "net": iou(net.mask, gt, mass),
             "best": max(f["iou"] for f in rows), "all_ones": base["all_ones_iou"],
             "random_region": base["random_region_iou"], "seconds": time.perf_counter() - t0}
 
 
 def run(which: str, spec: str) -> None:
-    finished = done(LINES, "set", "name")
-    with LINES.open("a") as f:
-        for name, kind, ck, partial, full, gt in pending(pairs(which), spec, finished, lambda it: (which, it[0])):
-            line = {"set": which, **measure(name, kind, ck, partial, full, gt)}
-            print(json.dumps(line), file=f, flush=True)
-            print(which, name, line["placed"], {k: round(line[k], 3) for k in (*CHOICES, "best") if k in line}, flush=True)
+    from experiments.loose_views import run_set
+
+    run_set(which, spec, LINES, pairs(which), lambda it: measure(*it), (*CHOICES, "best"))
 
 
 def means(rows: list) -> dict:
@@ -197,12 +185,5 @@ def summary() -> dict:
     return out
 
 
-def allowed(which: str):
-    """The test set runs only once the summary holds the validation's verdict."""
-    if which != "loso" or (SUMMARY.is_file() and "confirm" in json.loads(SUMMARY.read_text())):
-        return None
-    return "loso runs only after the validation's verdict (run the three validation sets, then summary)"
-
-
 if __name__ == "__main__":
-    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, allowed=allowed))
+    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, allowed=verdict_gate(SUMMARY, "confirm", "loso")))

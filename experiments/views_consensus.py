@@ -35,7 +35,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from experiments import views_agreement as va  # noqa: E402
-from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.records import run_summary_main, verdict_gate  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "views_consensus_per_pair.jsonl"
@@ -72,41 +72,29 @@ def medoid(regions: list, mass: np.ndarray) -> int:
 
 
 def measure(name, kind, partial, full, gt) -> dict:
-    from mmpartial.operators import lumped_mass
-    from mmpartial.pipeline import normalize_pair
-    from mmpartial.scores import iou, trivial_baselines
-    from mmpartial.views import ViewConfig, fit_views, single_view, view_region, working_copies
-
+    from experiments.loose_views import loose_fits
     from experiments.pair_sets import as_sample
+    from mmpartial.operators import lumped_mass
+    from mmpartial.scores import iou, trivial_baselines
 
     t0 = time.perf_counter()
-    vc = ViewConfig()
-    p_n, f_n, _ = normalize_pair(partial, full)
-    p_w, f_w = working_copies(p_n, f_n, vc)
-    share, camera = single_view(p_w.V, p_w.F, vc)
-    row = {"name": name, "kind": kind, "share": float(share)}
-    if share < vc.detect_fraction:
-        return {**row, "placed": "not single", "seconds": time.perf_counter() - t0}
-    fits = fit_views(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=(share, camera))   # lowest score first
-    if fits[0].score <= vc.gate(f_n.n_vertices):
-        return {**row, "placed": "tight", "seconds": time.perf_counter() - t0}
-    mass = lumped_mass(full.V, full.F)
-    regions = [m.region if f_w is f_n else view_region(f_n.V, f_n.F, m.camera) for m in fits]
+    lf = loose_fits(partial, full)
+    row = {"name": name, "kind": kind, "share": lf.share}
+    if lf.placed != "view":
+        return {**row, "placed": lf.placed, "seconds": time.perf_counter() - t0}
+    mass, regions = lumped_mass(full.V, full.F), lf.regions
     ious = [iou(r, gt, mass) for r in regions]
     base = trivial_baselines(as_sample(name, kind, partial, full, gt), mass=mass, n_draws=5)
-    return {**row, "placed": "view", "ious": ious, "scores": [m.score for m in fits], "fit": ious[0],
+    return {**row, "placed": "view", "ious": ious, "scores": [m.score for m in lf.fits], "fit": ious[0],
             "consensus20": ious[medoid(regions, mass)], "consensus5": ious[medoid(regions[:5], mass)],
             "best": max(ious), "all_ones": base["all_ones_iou"], "random_region": base["random_region_iou"],
             "seconds": time.perf_counter() - t0}
 
 
 def run(which: str, spec: str) -> None:
-    finished = done(LINES, "set", "name")
-    with LINES.open("a") as f:
-        for name, kind, _, partial, full, gt in pending(pairs(which), spec, finished, lambda it: (which, it[0])):
-            line = {"set": which, **measure(name, kind, partial, full, gt)}
-            print(json.dumps(line), file=f, flush=True)
-            print(which, name, line["placed"], {k: round(line[k], 3) for k in (*CHOICES, "best") if k in line}, flush=True)
+    from experiments.loose_views import run_set
+
+    run_set(which, spec, LINES, pairs(which), lambda it: measure(it[0], it[1], *it[3:]), (*CHOICES, "best"))
 
 
 def block(rows: list) -> dict:
@@ -132,12 +120,5 @@ def summary() -> dict:
     return out
 
 
-def allowed(which: str):
-    """The test set runs only once the summary holds the validation's verdict."""
-    if which != "loso" or (SUMMARY.is_file() and "adopted" in json.loads(SUMMARY.read_text())):
-        return None
-    return "loso runs only after the validation's verdict (run the validation sets, then summary)"
-
-
 if __name__ == "__main__":
-    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, allowed=allowed))
+    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, allowed=verdict_gate(SUMMARY, "adopted", "loso")))

@@ -35,7 +35,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.records import run_summary_main  # noqa: E402
 from experiments.views_agreement import pairs  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
@@ -55,27 +55,21 @@ def choose(fits: list, key: str) -> int:
 
 
 def measure(name, kind, partial, full, gt) -> dict:
+    from experiments.loose_views import loose_fits
     from mmpartial.articulate import articulate, moved_score
     from mmpartial.operators import lumped_mass
-    from mmpartial.pipeline import normalize_pair
     from mmpartial.scores import iou
-    from mmpartial.views import ViewConfig, fit_views, single_view, view_region, working_copies
+    from mmpartial.views import ViewConfig
 
     t0 = time.perf_counter()
-    vc, untrimmed = ViewConfig(), ViewConfig(trim=1.0)
-    p_n, f_n, _ = normalize_pair(partial, full)
-    p_w, f_w = working_copies(p_n, f_n, vc)
-    share, camera = single_view(p_w.V, p_w.F, vc)
-    row = {"name": name, "kind": kind, "share": float(share)}
-    if share < vc.detect_fraction:
-        return {**row, "placed": "not single", "seconds": time.perf_counter() - t0}
-    fits = fit_views(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=(share, camera))
-    if fits[0].score <= vc.gate(f_n.n_vertices):
-        return {**row, "placed": "tight", "seconds": time.perf_counter() - t0}
+    lf = loose_fits(partial, full)
+    row = {"name": name, "kind": kind, "share": lf.share}
+    if lf.placed != "view":
+        return {**row, "placed": lf.placed, "seconds": time.perf_counter() - t0}
+    vc, untrimmed, p_w, f_w = lf.config, ViewConfig(trim=1.0), lf.p_w, lf.f_w
     mass = lumped_mass(full.V, full.F)
     rows = []
-    for m in fits:
-        r = m.region if f_w is f_n else view_region(f_n.V, f_n.F, m.camera)
+    for m, r in zip(lf.fits, lf.regions):
         art = articulate(p_w.V, p_w.F, f_w.V, f_w.F, m, levels=vc.articulate_levels, config=vc)
         art4 = articulate(p_w.V, p_w.F, f_w.V, f_w.F, m, levels=(2, 4), config=vc)
         rows.append({"iou": iou(r, gt, mass), "fit": m.score,
@@ -87,12 +81,9 @@ def measure(name, kind, partial, full, gt) -> dict:
 
 
 def run(which: str, spec: str) -> None:
-    finished = done(LINES, "set", "name")
-    with LINES.open("a") as f:
-        for name, kind, _, partial, full, gt in pending(pairs(which), spec, finished, lambda it: (which, it[0])):
-            line = {"set": which, **measure(name, kind, partial, full, gt)}
-            print(json.dumps(line), file=f, flush=True)
-            print(which, name, line["placed"], {k: round(line[k], 3) for k in (*SCORES, "best") if k in line}, flush=True)
+    from experiments.loose_views import run_set
+
+    run_set(which, spec, LINES, pairs(which), lambda it: measure(it[0], it[1], *it[3:]), (*SCORES, "best"))
 
 
 def summary() -> dict:

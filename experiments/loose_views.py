@@ -1,0 +1,56 @@
+"""What the session-18 view-choice studies share (``views_agreement.py``, ``views_scores.py``,
+``views_consensus.py``): the view step's continued hypotheses of a pair it places by a loose single-view
+fit, and their resumable run over a set of pairs."""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+from experiments.records import done, pending
+
+
+@dataclass
+class LooseFits:
+    """Where the view step places a pair: ``share`` (single-view share), ``placed`` ("not single",
+    "tight" or "view"), ``fit_score`` (the best fit's, None when not single); for "view" also the
+    working copies ``p_w``, ``f_w`` the fits ran on, the ``fits`` (ViewMatch, lowest score first), their
+    ``regions`` on the normalised full shape, and the ``config``."""
+
+    share: float
+    placed: str
+    fit_score: float | None = None
+    p_w: object = None
+    f_w: object = None
+    fits: list = field(default_factory=list)
+    regions: list = field(default_factory=list)
+    config: object = None
+
+
+def loose_fits(partial, full) -> LooseFits:
+    """The view step's decision on the pair (as :func:`mmpartial.pipeline.localize_pair` makes it) and,
+    where it places the pair by a loose single-view fit, the fit's continued hypotheses."""
+    from mmpartial.pipeline import normalize_pair
+    from mmpartial.views import ViewConfig, fit_views, single_view, view_region, working_copies
+
+    vc = ViewConfig()
+    p_n, f_n, _ = normalize_pair(partial, full)
+    p_w, f_w = working_copies(p_n, f_n, vc)
+    share, camera = single_view(p_w.V, p_w.F, vc)
+    if share < vc.detect_fraction:
+        return LooseFits(float(share), "not single")
+    fits = fit_views(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=(share, camera))   # lowest score first
+    if fits[0].score <= vc.gate(f_n.n_vertices):
+        return LooseFits(float(share), "tight", fits[0].score)
+    regions = [m.region if f_w is f_n else view_region(f_n.V, f_n.F, m.camera) for m in fits]
+    return LooseFits(float(share), "view", fits[0].score, p_w, f_w, fits, regions, vc)
+
+
+def run_set(which: str, spec: str, lines, items, measure, shown) -> None:
+    """Append ``{"set": which, **measure(item)}`` to ``lines`` for each pending item of this shard
+    (items: (name, ...) tuples), printing the ``shown`` fields of each."""
+    finished = done(lines, "set", "name")
+    with lines.open("a") as f:
+        for it in pending(items, spec, finished, lambda it: (which, it[0])):
+            line = {"set": which, **measure(it)}
+            print(json.dumps(line), file=f, flush=True)
+            print(which, it[0], line["placed"], {k: round(line[k], 3) for k in shown if k in line}, flush=True)
