@@ -21,8 +21,10 @@
    score <= ``view.gate(n_full)``: ``rigid_score``, or ``rigid_score_densified`` where a coarse full
    shape is fitted on a densified copy) the region is the fitted partial's image
    (:func:`mmpartial.views.fit_region`); else a partial that one camera sees (almost) whole
-   (:func:`mmpartial.views.single_view`) gets the full shape's view from the fitted camera; the steps
-   below are skipped for a pair placed here;
+   (:func:`mmpartial.views.single_view`) gets the full shape's view from the fitted camera (with init
+   ``network``, the camera of the fit's continued hypotheses that the fit score and the network's
+   feature agreement rank best together, :mod:`mmpartial.view_choice`, ``view.loose_choice``); the
+   steps below are skipped for a pair placed here;
 4. **fallback**: an empty network mask before a spectral refinement becomes the highest-probability
    ``area_ratio`` of the full shape (:func:`mmpartial.graph.area_cut`), with a note;
 5. **refinement** (``config.refine``): ``dual`` / ``lbo`` / ``si`` (:func:`mmpartial.align.refine`,
@@ -276,15 +278,18 @@ def _zoomout(partial, full, config, initializer, prepared=None):
         raise PipelineError(str(exc)) from exc
 
 
-def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: dict):
+def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: dict, features=None):
     """Step 2b: (the partial's single-view share, its :class:`mmpartial.views.ViewMatch` or None, the
     region or None, what placed it: "view", "rigid", "articulated" or None, the fit that made the
     region: the ViewMatch or an :class:`mmpartial.articulate.Articulation`); the fit runs on
     :func:`mmpartial.views.working_copies`, the region is made on ``full_n``. ``single``: a single view gets the fitted
     camera's view; ``gated``: a partial whose fit scores at most ``rigid_score`` gets the fitted
     partial's image, else a single view its view; ``rigid``: every partial is placed, single views by
-    their view, the others by their image. None: the network's steps decide."""
-    from .views import ViewConfig, ViewError, fit_region, match_view, single_view, view_region, working_copies
+    their view, the others by their image. None: the network's steps decide. ``features``: None or a
+    function of no arguments giving the network's vertex features of the pair
+    (:func:`mmpartial.view_choice.vertex_features`); with ``view.loose_choice`` "features" a loose single
+    view's camera is the hypothesis :func:`mmpartial.view_choice.choose` picks, else the best fit's."""
+    from .views import ViewConfig, ViewError, fit_region, fit_views, single_view, view_region, working_copies
 
     t0 = time.perf_counter()
     vc = config.view if config.view is not None else ViewConfig()
@@ -294,9 +299,10 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
     found = region = placed = art = None
     if single or config.views in ("gated", "rigid"):
         try:
-            found = match_view(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=(share, camera))
+            fits = fit_views(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=(share, camera))   # lowest score first
         except ViewError as exc:
             raise PipelineError(f"{full_n.path or full_n.name}: {exc}") from exc
+        found = fits[0]
         tight = config.views == "gated" and found.score <= vc.gate(full_n.n_vertices)
         art = _articulated(p_w, f_w, found, vc, tight) if config.views == "gated" else None
         if art is not None:
@@ -304,10 +310,36 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
         elif tight or (config.views == "rigid" and not single):
             region, placed = fit_region(partial_n.V, partial_n.F, full_n, found, vc), "rigid"
         elif single:
+            if vc.loose_choice == "features" and features is not None and len(fits) > 1:
+                found = _loose_choice(fits, partial_n, full_n, features, vc)
             region = found.region if f_w is full_n else view_region(full_n.V, full_n.F, found.camera)
             placed = "view"
     seconds["views"] = time.perf_counter() - t0
     return share, found, region, placed, art if art is not None else found
+
+
+def _loose_choice(fits: list, partial_n: Mesh, full_n: Mesh, features, vc):
+    """The hypothesis of ``fits`` (lowest score first) that the fit score and the network's feature
+    agreement choose together (:mod:`mmpartial.view_choice`)."""
+    from .view_choice import choose, feature_agreement
+
+    feat_p, feat_f = features()
+    agreement = feature_agreement(fits, partial_n, full_n, feat_p, feat_f, vc.normal_weight)
+    i = choose([m.score for m in fits], agreement)
+    log.info("loose single view: hypothesis %d of %d by fit and feature agreement (fit score %.4f, best %.4f)",
+             i, len(fits), fits[i].score, fits[0].score)
+    return fits[i]
+
+
+def _view_features(config: PipelineConfig, initializer, partial: Mesh, full: Mesh):
+    """None, or the function of no arguments giving the network's vertex features of the pair for the view
+    step's loose choice: init "network", a plain initializer with features (not a template adapter)."""
+    if config.init != "network" or initializer is None or getattr(initializer, "adapts", False) \
+            or not getattr(initializer, "has_features", True) or not hasattr(initializer, "features"):
+        return None
+    from .view_choice import vertex_features
+
+    return lambda: vertex_features(initializer, partial, full)
 
 
 def _articulated(p_w: Mesh, f_w: Mesh, found, vc, tight: bool):
@@ -401,7 +433,8 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     mass = lumped_mass(full.V, full.F)  # vertex areas; every use is a fraction, so any unit
     notes, seconds, share, fit_score = [], {}, None, None
     if config.views != "off":
-        share, found, region, placed, fitted = _view_step(partial_n, full_n, config, seconds)
+        share, found, region, placed, fitted = _view_step(partial_n, full_n, config, seconds,
+                                                          _view_features(config, initializer, partial, full))
         fit_score = None if found is None else found.score
         if region is not None:
             notes.append(f"single-view partial ({share:.3f} of its area seen from one direction): the region is "

@@ -31,6 +31,9 @@ from .mesh import face_areas
 log = logging.getLogger(__name__)
 
 
+LOOSE_CHOICES = ("features", "fit")
+
+
 class ViewError(ValueError):
     """Settings or meshes the single-view search cannot run on."""
 
@@ -88,6 +91,13 @@ class ViewConfig:
         A patchwork fits almost anywhere locally, so only the rigid score can tell a wrong global fit
         (``experiments/articulated_tied.py``: +0.014 on 84 fresh validation pairs where +0.02 was
         asked; not a default);
+    loose_choice: which continued hypothesis places a single view whose fit is loose (above the gate):
+        "features" (the default since session 19): the lowest rank sum of the fit score and the network's
+        feature agreement along the hypothesis' map (:mod:`mmpartial.view_choice`; the pipeline falls
+        back to "fit" where it has no network features: init "multistart", a template adapter, an ONNX
+        model exported without features), chosen on 29 fresh procedural validation pairs and confirmed on
+        29 more (0.592 against 0.537; ``experiments/views_features.py``, ``views_features.json``); "fit":
+        the lowest fit score;
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
@@ -108,6 +118,7 @@ class ViewConfig:
     articulated_score: float | None = None
     articulated_rigid_score: float | None = None
     articulate_levels: tuple = (2, 4, 8, 16, 32)
+    loose_choice: str = "features"
     detect_directions: int = 200
     n_views: int = 40
     n_angles: int = 12
@@ -143,6 +154,8 @@ class ViewConfig:
         object.__setattr__(self, "articulate_levels", tuple(int(k) for k in self.articulate_levels))
         if self.screen_iterations < 0 or self.iterations < 0:
             raise ViewError("screen_iterations and iterations must be >= 0")
+        if self.loose_choice not in LOOSE_CHOICES:
+            raise ViewError(f"loose_choice must be one of {LOOSE_CHOICES}, got {self.loose_choice!r}")
 
     def gate(self, n_full: int) -> float:
         """The rigid gate's threshold for a full shape of ``n_full`` vertices (``rigid_score_densified``

@@ -1,0 +1,74 @@
+"""Which camera for a loosely fitted single view: the rigid fit's score and the network's features together.
+
+The view step (:mod:`mmpartial.views`) places a single-view partial whose rigid fit is loose by the full
+shape's view from the fitted camera. Its ``keep`` continued hypotheses (:func:`mmpartial.views.fit_views`)
+often hold a far better camera than the one of lowest fit score: a rigid residual cannot tell a body's
+front from its back in another pose, nor one arm of a star from the next. The overlap network's
+extractor features (trained with an InfoNCE correspondence loss; intrinsic, so blind to a mirror image
+but not to a front against a back) can: along a right hypothesis, the partial's vertices land on full
+vertices of similar features.
+
+* :func:`vertex_features` ``(initializer, partial, full) -> (feat_p (n_p, W), feat_f (n_f, W))``: the
+  network's features on the original vertices, unit-normalised;
+* :func:`feature_agreement` ``(fits, partial, full, feat_p, feat_f, normal_weight) -> (h,)``: per
+  hypothesis, the area-weighted mean cosine between each partial vertex's feature and that of the
+  full vertex its fitted position lands on (nearest by position and weighted normal, as
+  :func:`mmpartial.views.fit_region`);
+* :func:`choose` ``(scores, agreement) -> int``: the hypothesis of lowest rank sum (fit score rank plus
+  agreement rank, ties to the better fit).
+
+Chosen on fresh training-side validation pairs (``experiments/views_features.py``: the rank sum against
+the fit's own choice, procedural subjects the shipped model never saw; the rule and its numbers are
+in that script and ``reports/eval/nested/views_features.json``). Meshes are the pipeline's normalised
+pair (a unit-area full shape); ``fits`` are :class:`mmpartial.views.ViewMatch` es in any order.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def vertex_features(initializer, partial, full) -> tuple[np.ndarray, np.ndarray]:
+    """(partial (n_p, W), full (n_f, W)): the network's extractor features at its working resolution,
+    carried to the original vertices of ``partial`` and ``full`` by the decimation maps, unit rows."""
+    pair = initializer.prepare(partial, full)
+    fp, ff, _, _ = initializer.features(pair.tensors)
+    out = []
+    for f, idx, w in ((fp, pair.fine_idx_p, pair.fine_w_p), (ff, pair.fine_idx_f, pair.fine_w_f)):
+        x = (np.asarray(f, float)[idx] * w[..., None]).sum(axis=1)
+        out.append(x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12))
+    return out[0], out[1]
+
+
+def feature_agreement(fits, partial, full, feat_p: np.ndarray, feat_f: np.ndarray,
+                      normal_weight: float) -> np.ndarray:
+    """(len(fits),) the area-weighted mean feature cosine along each fit's map (module docstring);
+    ``normal_weight`` in units of sqrt(full area), as :class:`mmpartial.views.ViewConfig`'s."""
+    from scipy.spatial import cKDTree
+
+    from .mesh import face_areas
+    from .operators import lumped_mass, vertex_normals
+    from .views import _oriented
+
+    if feat_p.shape[0] != partial.n_vertices or feat_f.shape[0] != full.n_vertices:
+        raise ValueError(f"features of {feat_p.shape[0]} / {feat_f.shape[0]} vertices for meshes of "
+                         f"{partial.n_vertices} / {full.n_vertices}")
+    a = lumped_mass(partial.V, partial.F)
+    w = normal_weight * float(np.sqrt(face_areas(full.V, full.F).sum()))
+    tree = cKDTree(_oriented(full.V, vertex_normals(full.V, full.F), w))
+    Np = vertex_normals(partial.V, partial.F)
+    out = []
+    for m in fits:
+        j = tree.query(_oriented(*m.move(partial.V, Np), w))[1]
+        out.append(float((a * (feat_p * feat_f[j]).sum(axis=1)).sum() / a.sum()))
+    return np.asarray(out)
+
+
+def _ranks(values) -> np.ndarray:
+    return np.argsort(np.argsort(np.asarray(values), kind="stable"), kind="stable")
+
+
+def choose(scores, agreement) -> int:
+    """Index of the hypothesis of lowest rank sum: fit ``scores`` (h,) ascending plus ``agreement`` (h,)
+    descending; ties to the lower fit score."""
+    fit = _ranks(scores)
+    return int(np.argmin(fit + _ranks(-np.asarray(agreement)) + 1e-3 * fit))
