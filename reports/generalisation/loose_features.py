@@ -14,6 +14,7 @@ set, before and after, with the trivial baselines of the same pairs. Test readin
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -41,7 +42,10 @@ def names(which: str, key: str) -> list:
 
 
 def _new(folder: Path) -> dict:
-    return {r["name"]: r for r in (json.loads(f.read_text()) for f in sorted((folder / "per_shape").glob("*.json")))}
+    """{name: eval.py record} of a run folder; a decimated sample's ``_dec<percent>`` suffix dropped, as the
+    committed per-shape files name it."""
+    recs = (json.loads(f.read_text()) for f in sorted((folder / "per_shape").glob("*.json")))
+    return {re.sub(r"_dec\d+$", "", r["name"]): r for r in recs}
 
 
 def _mean(values) -> float:
