@@ -919,11 +919,18 @@ def loso_second_opinion() -> str:
     rows = ["| LOSO test pairs, fifth recipe retrained (`" + d["command"] + "`) | " +
             " | ".join(f"{k} ({g['n']})" for k, g in groups) + " |", "| --- |" + " --- |" * len(groups)]
     for key, label in (("off", "the default pipeline without step 7 (retrained model)"),
-                       ("proposals", "**with step 7** (same model)"),
+                       ("proposals", "with step 7 (same model; the default of sessions 16-18)"),
                        ("taken", "pairs where step 7 took the search's region"),
                        ("committed_default", "the committed session-11 default, session 8's checkpoints (`loso_v5_default_gated`)"),
                        ("all_ones_iou", "all-ones mask (baseline)"), ("random_region_iou", "random region (baseline)")):
         rows.append(f"| {label} | " + " | ".join(str(g[key]) if key == "taken" else _f(g[key]) for _, g in groups) + " |")
+    lf = REPO / "reports/generalisation/loose_features.json"
+    if lf.is_file():
+        lo = json.loads(lf.read_text())["loso"]
+        new = [lo["all"], *(lo["per_subject"][s] for s in d["per_subject"]), *(lo["per_kind"][k] for k in d["per_kind"])]
+        rows.insert(4, f"| **the default pipeline since session 19** (step 7, and a loosely fitted single view's camera by its fit "
+                       f"and the network's features; `loose_features.json`, {lo['rerun_pairs']['n']} pairs re-run) | "
+                       + " | ".join(_f(g["after"]) for g in new) + " |")
     return "\n".join(rows)
 
 
@@ -1044,15 +1051,25 @@ def cuts_gated() -> str:
         rows.append(f"| {label} | {_f(d['all'][key])} | " + " | ".join(_f(d["per_fold"][f][key]) for f in "012") + " |")
     if (REPO / "reports/eval/nested/views_second_opinion.json").is_file():
         so = _load("reports/eval/nested/views_second_opinion.json")
-        rows += _run_rows(so, "**the default pipeline** (session 16: then the axiomatic search's second opinion, step 7; "
+        rows += _run_rows(so, "the default pipeline of sessions 16-18 (then the axiomatic search's second opinion, step 7; "
                           "`OUT=runs/eval/nested-gated/second-opinion bash reports/eval/nested/views_gated.sh --jobs 2 "
                           f"--second_opinion proposals`; `views_second_opinion.json`; {so['second_opinion']['taken']} "
                           f"shapes taken: {_f(so['second_opinion']['taken_iou'])} against "
                           f"{_f(so['second_opinion']['taken_previous_iou'])})",
                           "the same with the full shapes at 10 % of their vertices (`DECIMATE=0.1`, same command) / "
                           "10 % minus 100 %, same shapes")
+    lf = REPO / "reports/generalisation/loose_features.json"
+    if lf.is_file():
+        lf = json.loads(lf.read_text())
+        c1, c10, re1 = lf["cuts-1"], lf["cuts-0.1"], lf["cuts-1"]["rerun_pairs"]
+        rows.append(f"| **the default pipeline** (session 19: a loosely fitted single view's camera by its fit and the network's "
+                    f"feature agreement; `bash reports/generalisation/loose_features.sh`, `loose_features.json`; the "
+                    f"{re1['n']} shapes it can change re-run: {_f(re1['after'])} against {_f(re1['before'])}) | "
+                    f"{_f(c1['all']['after'])} | " + " | ".join(_f(c1["per_fold"][f]["after"]) for f in "012") + " |")
+        rows.append(f"| the same at 10 % of the full shapes' vertices / 10 % minus 100 %, same shapes | "
+                    f"{_f(c10['all']['after'])} / {lf['cuts_density']['after']:+.3f} | | | |")
     s11 = _load("reports/eval/nested/views_gated_s11.json")
-    rows.insert(-1, "| the default pipeline of session 11 (full shapes decimated to 8000 vertices for the fit; "
+    rows.insert(-1 if not isinstance(lf, dict) else -3, "| the default pipeline of session 11 (full shapes decimated to 8000 vertices for the fit; "
                 f"`views_gated_s11.json`) | {_f(s11['all']['iou'])} | "
                 + " | ".join(_f(s11["per_fold"][f]["iou"]) for f in "012") + " |")
     if (REPO / "reports/eval/nested/views_second_opinion_image.json").is_file():
@@ -1245,6 +1262,51 @@ def session18() -> str:
     return "\n".join(rows)
 
 
+def session19() -> str:
+    """Session 19's candidates (views_features, zoomout_variants, nicp_look in reports/eval/nested/) and the test
+    readings of the adopted one (reports/generalisation/loose_features.json), each beside its trivial baselines."""
+    vf = _load("reports/eval/nested/views_features.json")
+    lf = _load("reports/generalisation/loose_features.json")
+    nl = _load("reports/eval/nested/nicp_look.json")
+    yes = lambda d: "yes" if d.get("adopted") else "no"  # noqa: E731
+    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
+    c, f, h, lo = vf["choosing"], vf["confirming"], vf["per_set"]["humans2"], vf["per_set"]["loso"]
+    rows = ["| candidate, look or test reading (script; rule in its docstring, written before its run) | pairs | candidate | "
+            "today's | all-ones / random region | adopted |", "| --- | --- | --- | --- | --- | --- |",
+            f"| a loosely fitted single view's camera by the rank sum of its fit score and the network's feature agreement "
+            f"along its map (`views_features.py`; rule: +0.03 choosing, +0.02 confirming, humans2 >= -0.01) | choosing: "
+            f"procedural21-23, placed by a loose view ({c['n']}) | {_f(c['fit+cos'])} (features alone {_f(c['cos'])}; "
+            f"median-distance rank sum {_f(c['fit+dmed'])}) | fit {_f(c['fit'])} (best of 20: {_f(c['best'])}) | {base(c)} | "
+            f"{yes(vf)} |",
+            f"| the same, confirming: procedural24-26 | {f['n']} | {_f(f['fit+cos'])} | fit {_f(f['fit'])} (best "
+            f"{_f(f['best'])}) | {base(f)} | |",
+            f"| the same, TOSCA human scans (a veto set: the shipped network trained on these subjects) | {h['n']} | "
+            f"{_f(h['fit+cos'])} | fit {_f(h['fit'])} (best {_f(h['best'])}) | {base(h)} | |",
+            f"| the same, leave-one-subject-out test scans and mixtures (a test reading, after the verdict) | {lo['n']} | "
+            f"{_f(lo['fit+cos'])} | fit {_f(lo['fit'])} (best {_f(lo['best'])}) | {base(lo)} | |",
+            f"| the default pipeline with it, all {lf['loso']['all']['n']} leave-one-subject-out pairs (`loose_features.sh`; "
+            f"a test reading) | {lf['loso']['all']['n']} | {_f(lf['loso']['all']['after'])} | {_f(lf['loso']['all']['before'])} | "
+            f"{base(lf['loso']['all'])} | |",
+            f"| the same, SHREC'16 CUTS (nested checkpoints; {lf['cuts-1']['rerun_pairs']['n']} shapes placed by a loose "
+            f"view) / at 10 % of the vertices | {lf['cuts-1']['all']['n']} | {_f(lf['cuts-1']['all']['after'])} / "
+            f"{_f(lf['cuts-0.1']['all']['after'])} | {_f(lf['cuts-1']['all']['before'])} / {_f(lf['cuts-0.1']['all']['before'])} | "
+            f"{base(lf['cuts-1']['all'])} | |"]
+    zp = REPO / "reports/eval/nested/zoomout_variants.json"
+    if zp.is_file():
+        z = json.loads(zp.read_text())
+        if "pick" in z:
+            zc, zf, pick = z["groups"]["choosing"], z["groups"]["confirming"], z["pick"]
+            rows.append(f"| ZoomOut's settings or basis in the network path's union (`zoomout_variants.py`; rule: +0.01 on "
+                        f"both groups, each set >= -0.005) | network-path pairs, choosing {zc['n']} / confirming {zf['n']} | "
+                        f"best on choosing, `{pick}`: {_f(zc[pick])} / {_f(zf[pick])}; SI basis {_f(zc['si'])} / "
+                        f"{_f(zf['si'])}; dual basis {_f(zc['dual'])} / {_f(zf['dual'])} | {_f(zc['lbo'])} / {_f(zf['lbo'])} | "
+                        f"{base(zc)}; {base(zf)} | {yes(z)} |")
+    rows.append(f"| non-rigid ICP after the rigid fit (`nicp_look.py`, a look on {nl['n']} dev pairs in other poses, no rule) "
+                f"| {nl['n']} | stiff {_f(nl['stiff'])}, stiff and longer {_f(nl['stiff_long'])}, soft {_f(nl['soft'])}, "
+                f"softest {_f(nl['softest'])} | rigid image {_f(nl['rigid'])} | {base(nl)} | — |")
+    return "\n".join(rows)
+
+
 def template_adapt() -> str:
     """Template adaptation (session 14): validation (reports/eval/nested/template_adapt*.json) and the
     held-out subjects' reading (reports/generalisation/loso_v7_adapt.json)."""
@@ -1308,7 +1370,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,

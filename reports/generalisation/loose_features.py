@@ -89,7 +89,8 @@ def collect() -> dict:
                         "rerun_pairs": _block([r for r in loso if r["rerun"]])}}
     for key in CUTS:
         rows = [r for r in out_rows if r["set"] == f"cuts-{key}"]
-        summary[f"cuts-{key}"] = {"all": _block(rows), "rerun_pairs": _block([r for r in rows if r["rerun"]])}
+        summary[f"cuts-{key}"] = {"all": _block(rows), "rerun_pairs": _block([r for r in rows if r["rerun"]]),
+                                  "per_fold": {str(f): _block([r for r in rows if r["fold"] == f]) for f in (0, 1, 2)}}
     a, b = summary["cuts-0.1"]["all"], summary["cuts-1"]["all"]
     summary["cuts_density"] = {"before": a["before"] - b["before"], "after": a["after"] - b["after"]}
     SUMMARY.write_text(json.dumps(summary, indent=1) + "\n")
