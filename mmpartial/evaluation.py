@@ -284,12 +284,15 @@ def _file_sha(path) -> str:
     return sha256(path)
 
 
-def view_key(vc) -> dict:
+def view_key(vc, features: bool = True) -> dict:
     """The resolved view settings ``vc`` as the settings key holds them: fields added later are left
     out where they act as before them, so that earlier records keep their key
     (``articulated_rigid_score`` None; ``rigid_score_densified`` equal to ``rigid_score``, or never used
-    because nothing is densified, ``min_full_vertices`` 0)."""
+    because nothing is densified, ``min_full_vertices`` 0; ``loose_choice`` "fit", or any value where the
+    run has no network features to choose by, ``features`` False: the pipeline then chooses by the fit)."""
     d = dataclasses.asdict(vc)
+    if d.get("loose_choice") == "fit" or not features:
+        d.pop("loose_choice", None)
     if d.get("articulated_rigid_score") is None:
         d.pop("articulated_rigid_score", None)
     if d["rigid_score_densified"] == d["rigid_score"] or d["min_full_vertices"] == 0:
@@ -312,7 +315,7 @@ def settings_key(cfg: EvalSettings) -> str:
         keep["union"] = True
     if cfg.views != "off":  # likewise; with the resolved view settings, so that a new default is a new key
         keep["views"] = cfg.views
-        keep["view"] = view_key(view_config(cfg))
+        keep["view"] = view_key(view_config(cfg), features=cfg.init in ("learned", "onnx") and not cfg.adapt)
     if cfg.second_opinion != "off":  # likewise; with the fit bound of the pipeline's default
         keep["second_opinion"] = {"kind": cfg.second_opinion, "fit": PipelineConfig.second_opinion_fit}
     if cfg.adapt:  # likewise; with the adaptation's settings

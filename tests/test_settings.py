@@ -129,8 +129,13 @@ def test_view_fields_added_later_keep_earlier_keys():
     def key(view):
         return settings_key(load_settings(REPO / "configs/eval/default.yaml", base + ["--view", view]))
 
-    assert key("{rigid_score_densified: 0.0665}") == "205897d6792fd786"   # runs/eval/nested-gated/default-s12
+    # session 19's loose-view choice acts as before at "fit"; its default ("features") is a new key
+    assert key("{rigid_score_densified: 0.0665, loose_choice: fit}") == "205897d6792fd786"   # runs/eval/nested-gated/default-s12
+    assert key("{rigid_score_densified: 0.0665}") != "205897d6792fd786"
     assert key("{}") != "205897d6792fd786"
+    assert "loose_choice" not in view_key(ViewConfig(loose_choice="fit"))
+    assert "loose_choice" not in view_key(ViewConfig(), features=False)
+    assert view_key(ViewConfig())["loose_choice"] == "features"
     assert "rigid_score_densified" not in view_key(ViewConfig(min_full_vertices=0))
     assert "articulated_rigid_score" not in view_key(ViewConfig())
     assert view_key(ViewConfig(articulated_score=0.1, articulated_rigid_score=0.1))["articulated_rigid_score"] == 0.1
