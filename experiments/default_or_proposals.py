@@ -78,6 +78,13 @@ def items(which: str, seed: int = SEED, procedural_seed: int = PROCEDURAL_SEED, 
         yield s, SHIPPED_DIR / "default.ckpt"
 
 
+def items_at(which: str, seeds: dict):
+    """:func:`items` of set ``which`` at the (seed, procedural seed) ``seeds[which]`` gives it (the null-shape
+    cuts drawn at the same seed): how the later studies name fresh sets of these kinds."""
+    seed, procedural_seed = seeds[which]
+    return items(which, seed=seed, procedural_seed=procedural_seed, clean_seed=seed)
+
+
 def run(which: str, spec: str, lines: Path = LINES, pairs=items) -> None:
     """Records of set ``which`` (this shard) appended to ``lines``; ``pairs(which)``: its (Sample, checkpoint)."""
     from experiments.proposals_fit_ood import default_and_search

@@ -70,9 +70,7 @@ def variant(mask: np.ndarray, F: np.ndarray, mass: np.ndarray, n_partial_pieces:
 
 
 def items(which: str):
-    seed, procedural_seed = (CHOOSING | CONFIRMING)[which]
-    clean_seed = seed
-    return dop.items(which, seed, procedural_seed, clean_seed)
+    return dop.items_at(which, CHOOSING | CONFIRMING)
 
 
 def run(which: str, spec: str) -> None:

@@ -54,11 +54,10 @@ GAIN, LOSS = 0.01, 0.005
 
 
 def items(which: str):
-    seed, procedural_seed = {**CHOOSING, **CONFIRMING}[which]
-    return dop.items(which, seed=seed, procedural_seed=procedural_seed, clean_seed=seed)
+    return dop.items_at(which, CHOOSING | CONFIRMING)
 
 
-def record(which: str, s, ckpt, nets: dict) -> dict:
+def record(which: str, s, ckpt) -> dict:
     from experiments.pair_sets import initializer
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import PipelineConfig, localize_pair, normalize_pair
@@ -67,9 +66,7 @@ def record(which: str, s, ckpt, nets: dict) -> dict:
     from mmpartial.views import ViewConfig, fit_region, fit_views, single_view, working_copies
 
     t0 = time.perf_counter()
-    if str(ckpt) not in nets:
-        nets[str(ckpt)] = initializer(ckpt)
-    net = nets[str(ckpt)]
+    net = initializer(ckpt)   # loaded once per process
     mass = lumped_mass(s.full.V, s.full.F)
     res = localize_pair(s.partial, s.full, PipelineConfig(), initializer=net)
     base = trivial_baselines(s.gt_full, mass=mass, F=s.full.F, V=s.full.V)
@@ -88,10 +85,10 @@ def record(which: str, s, ckpt, nets: dict) -> dict:
 
 
 def run(which: str, spec: str) -> None:
-    finished, nets = done(LINES, "set", "name"), {}
+    finished = done(LINES, "set", "name")
     with LINES.open("a") as f:
         for s, ckpt in pending(items(which), spec, finished, lambda t: (which, t[0].name)):
-            row = record(which, s, ckpt, nets)
+            row = record(which, s, ckpt)
             print(json.dumps(row), file=f, flush=True)
             print(which, s.name, row["kind"], row["placed"], round(row["default"], 3),
                   {k: round(row[k], 3) for k in ("cos", "rigid", "fit_score") if k in row}, flush=True)

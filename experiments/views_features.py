@@ -142,7 +142,7 @@ def choose(hyps: list, key: str) -> int:
     return int(np.argmin(fit + own[key.split("+")[1]] + 1e-3 * fit))
 
 
-def measure(name, kind, checkpoint, partial, full, gt, nets: dict) -> dict:
+def measure(name, kind, checkpoint, partial, full, gt) -> dict:
     """One record: where the view step places the pair and, for a loose single view, every hypothesis'
     IoU and scores, each choice's IoU and the trivial baselines."""
     from experiments.loose_views import loose_fits
@@ -156,9 +156,7 @@ def measure(name, kind, checkpoint, partial, full, gt, nets: dict) -> dict:
     if lf.placed != "view":
         extra = {} if lf.fit_score is None else {"fit_score": lf.fit_score}
         return {**row, "placed": lf.placed, **extra, "seconds": time.perf_counter() - t0}
-    if str(checkpoint) not in nets:
-        nets[str(checkpoint)] = initializer(checkpoint)
-    net = nets[str(checkpoint)]
+    net = initializer(checkpoint)   # loaded once per process
     feat_p, feat_f = vertex_features(net, partial, full)
     mass = lumped_mass(full.V, full.F)
     hyps = [{"iou": iou(r, gt, mass), "fit": m.score, **s}
@@ -173,8 +171,7 @@ def measure(name, kind, checkpoint, partial, full, gt, nets: dict) -> dict:
 def run(which: str, spec: str) -> None:
     from experiments.loose_views import run_set
 
-    nets: dict = {}
-    run_set(which, spec, LINES, pairs(which), lambda it: measure(*it, nets=nets), (*CHOICES, "best"))
+    run_set(which, spec, LINES, pairs(which), lambda it: measure(*it), (*CHOICES, "best"))
 
 
 def block(rows: list) -> dict:

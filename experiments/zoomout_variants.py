@@ -63,8 +63,7 @@ GAIN, LOSS = 0.01, 0.005
 
 
 def items(which: str):
-    seed, procedural_seed = {**CHOOSING, **CONFIRMING}[which]
-    return dop.items(which, seed=seed, procedural_seed=procedural_seed, clean_seed=seed)
+    return dop.items_at(which, CHOOSING | CONFIRMING)
 
 
 def spectral_zoomout(corr: np.ndarray, bases: list, k_full: int, k_full_max: int, step: int) -> np.ndarray:
@@ -139,16 +138,14 @@ def variant_regions(partial, full, net, start: np.ndarray) -> dict:
     return out
 
 
-def record(which: str, s, ckpt, nets: dict) -> dict:
+def record(which: str, s, ckpt) -> dict:
     from experiments.pair_sets import initializer
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import PipelineConfig, localize_pair
     from mmpartial.scores import iou, trivial_baselines
 
     t0 = time.perf_counter()
-    if str(ckpt) not in nets:
-        nets[str(ckpt)] = initializer(ckpt)
-    net = nets[str(ckpt)]
+    net = initializer(ckpt)   # loaded once per process
     mass = lumped_mass(s.full.V, s.full.F)
     res = localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off"), initializer=net)
     row = {"set": which, "name": s.name, "kind": s.meta.get("kind", "cut"), "placed": res.views_region}
@@ -164,10 +161,10 @@ def record(which: str, s, ckpt, nets: dict) -> dict:
 
 
 def run(which: str, spec: str) -> None:
-    finished, nets = done(LINES, "set", "name"), {}
+    finished = done(LINES, "set", "name")
     with LINES.open("a") as f:
         for s, ckpt in pending(items(which), spec, finished, lambda t: (which, t[0].name)):
-            row = record(which, s, ckpt, nets)
+            row = record(which, s, ckpt)
             print(json.dumps(row), file=f, flush=True)
             shown = {k: round(v, 3) for k, v in row.get("union", {}).items()}
             print(which, s.name, row["kind"], row["placed"], round(row["pipeline"], 3), shown, flush=True)
