@@ -1301,6 +1301,18 @@ def session19() -> str:
                         f"best on choosing, `{pick}`: {_f(zc[pick])} / {_f(zf[pick])}; SI basis {_f(zc['si'])} / "
                         f"{_f(zf['si'])}; dual basis {_f(zc['dual'])} / {_f(zf['dual'])} | {_f(zc['lbo'])} / {_f(zf['lbo'])} | "
                         f"{base(zc)}; {base(zf)} | {yes(z)} |")
+    gp = REPO / "reports/eval/nested/rigid_features_gate.json"
+    if gp.is_file():
+        g = json.loads(gp.read_text())
+        if "confirming" in g:
+            gc, gf, ps = g["choosing"], g["confirming"], g["per_set"]
+            worst = min((s for s in ps if s in ("procedural30", "real12", "clean13")), key=lambda s: ps[s]["gate"] - ps[s]["default"])
+            rows.append(f"| the rigid fit's image where the network's features agree along its map (cosine >= "
+                        f"{g['tau']:.3f}, chosen on the choosing pairs), not only where the fit is tight "
+                        f"(`rigid_features_gate.py`; rule: +0.01 confirming, each set >= -0.005) | network-path pairs, "
+                        f"choosing {gc['n']} ({gc['taken']} taken) / confirming {gf['n']} ({gf['taken']} taken) | "
+                        f"{_f(gc['gate'])} / {_f(gf['gate'])} (worst set, {worst}: {ps[worst]['gate'] - ps[worst]['default']:+.4f}) | "
+                        f"{_f(gc['default'])} / {_f(gf['default'])} | {base(gc)}; {base(gf)} | {yes(g)} |")
     rows.append(f"| non-rigid ICP after the rigid fit (`nicp_look.py`, a look on {nl['n']} dev pairs in other poses, no rule) "
                 f"| {nl['n']} | stiff {_f(nl['stiff'])}, stiff and longer {_f(nl['stiff_long'])}, soft {_f(nl['soft'])}, "
                 f"softest {_f(nl['softest'])} | rigid image {_f(nl['rigid'])} | {base(nl)} | — |")
