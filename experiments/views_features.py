@@ -37,6 +37,10 @@ least ``GAIN`` above ``fit``, over those of ``procedural24``-``26`` (confirming)
 ``GAIN_CONFIRM`` above it, and over ``humans2``'s at most ``LOSS`` below it. ``loso`` (the protocol's
 test scans and mixtures, each subject with its leave-one-subject-out model) is a test reading: it runs
 only after the summary wrote the verdict, and chooses nothing.
+
+Verdict (``views_features.json``): ``fit+cos`` adopted (choosing 0.664 against 0.593, confirming 0.592
+against 0.537, humans2 0.307 against 0.311); it is the library's ``ViewConfig.loose_choice`` "features"
+(:mod:`mmpartial.view_choice`, the same computation). The LOSO reading afterwards: 0.455 against 0.419.
 """
 from __future__ import annotations
 
