@@ -438,7 +438,8 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
         fit_score = None if found is None else found.score
         if region is not None:
             notes.append(f"single-view partial ({share:.3f} of its area seen from one direction): the region is "
-                         "the full shape's view from the rigidly fitted camera" if placed == "view" else
+                         f"the full shape's view from the rigidly fitted camera (fit score {fitted.score:.4f})"
+                         if placed == "view" else
                          f"the region is the image of the {'piecewise-' * (placed == 'articulated')}rigidly "
                          f"fitted partial (fit score {fitted.score:.4f}, single-view share {share:.3f})")
             log.info(notes[-1])
