@@ -1313,6 +1313,13 @@ def session19() -> str:
                         f"choosing {gc['n']} ({gc['taken']} taken) / confirming {gf['n']} ({gf['taken']} taken) | "
                         f"{_f(gc['gate'])} / {_f(gf['gate'])} (worst set, {worst}: {ps[worst]['gate'] - ps[worst]['default']:+.4f}) | "
                         f"{_f(gc['default'])} / {_f(gf['default'])} | {base(gc)}; {base(gf)} | {yes(g)} |")
+    bp = REPO / "bench/results/loose_views.json"
+    if bp.is_file():
+        b = json.loads(bp.read_text())
+        rows.append(f"| seconds a pair placed by a loose view, features choice against the fit's (`{b['command']}`, the "
+                    f"{len(b['shapes'])} such CUTS pairs, one thread, same run; medians) | {len(b['rows'])} runs | "
+                    f"{b['median']['features_s']:.2f} s | {b['median']['fit_s']:.2f} s (ratio "
+                    f"{b['ratio_features_over_fit']:.2f}) | | — |")
     rows.append(f"| non-rigid ICP after the rigid fit (`nicp_look.py`, a look on {nl['n']} dev pairs in other poses, no rule) "
                 f"| {nl['n']} | stiff {_f(nl['stiff'])}, stiff and longer {_f(nl['stiff_long'])}, soft {_f(nl['soft'])}, "
                 f"softest {_f(nl['softest'])} | rigid image {_f(nl['rigid'])} | {base(nl)} | — |")
