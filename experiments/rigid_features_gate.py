@@ -26,7 +26,10 @@ the choosing pairs' cosines on the network path, and +inf: never) of highest mea
 pairs the view step does not place (ties to the larger); it is adopted as a gate of the view step if
 over the confirming pairs the view step does not place its mean is at least ``GAIN`` above
 ``default``'s and on each confirming set at most ``LOSS`` below it. Test readings come only after the
-verdict and choose nothing.
+verdict and choose nothing: ``loso`` (after the verdict) scores the gate at the chosen tau on the
+leave-one-subject-out pairs the default pipeline leaves to the network path, each subject with its own
+model, against the committed default records of the same pairs (``reports/generalisation/
+loose_features_per_pair.jsonl``).
 """
 from __future__ import annotations
 
@@ -42,31 +45,66 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
 from experiments import default_or_proposals as dop  # noqa: E402
-from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.records import done, pending, run_summary_main, verdict_gate  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "rigid_features_gate_per_pair.jsonl"
 SUMMARY = OUT / "rigid_features_gate.json"
 CHOOSING = {"procedural29": (5900, 29), "real11": (5900, 29), "clean12": (5900, 29)}
 CONFIRMING = {"procedural30": (6000, 30), "real12": (6000, 30), "clean13": (6000, 30)}
-SETS = (*CHOOSING, *CONFIRMING)
+SETS = (*CHOOSING, *CONFIRMING, "loso")
 GAIN, LOSS = 0.01, 0.005
+COMMITTED = REPO / "reports" / "generalisation" / "loose_features_per_pair.jsonl"
 
 
 def items(which: str):
+    if which == "loso":
+        return loso_items()
     return dop.items_at(which, CHOOSING | CONFIRMING)
+
+
+def loso_items():
+    """(Sample, checkpoint) of the protocol's pairs that the committed default records leave to the network path."""
+    from mmpartial.data.pairs import load_pairs
+
+    left = {r["name"] for r in map(json.loads, COMMITTED.open()) if r["set"] == "loso" and r["views_region"] is None}
+    for sub in sorted(p.name for p in (REPO / "runs" / "ood").iterdir() if p.is_dir()):
+        ck = REPO / "runs" / "loso_v5" / "ckpt" / f"loso_{sub}.ckpt"
+        for s in load_pairs(REPO / "runs" / "ood" / sub):
+            if s.name in left:
+                yield s, ck
+
+
+def rigid_and_agreement(s, net) -> dict:
+    """The best rigid fit's score, the feature agreement along its map and its image's IoU (module docstring)."""
+    from mmpartial.operators import lumped_mass
+    from mmpartial.pipeline import normalize_pair
+    from mmpartial.scores import iou
+    from mmpartial.view_choice import feature_agreement, vertex_features
+    from mmpartial.views import ViewConfig, fit_region, fit_views, single_view, working_copies
+
+    vc = ViewConfig()
+    p_n, f_n, _ = normalize_pair(s.partial, s.full)
+    p_w, f_w = working_copies(p_n, f_n, vc)
+    fit = fit_views(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=single_view(p_w.V, p_w.F, vc))[0]
+    cos = feature_agreement([fit], p_n, f_n, *vertex_features(net, s.partial, s.full), vc.normal_weight)[0]
+    mass = lumped_mass(s.full.V, s.full.F)
+    return {"fit_score": fit.score, "cos": float(cos), "rigid": iou(fit_region(p_n.V, p_n.F, f_n, fit, vc), s.gt_full, mass)}
 
 
 def record(which: str, s, ckpt) -> dict:
     from experiments.pair_sets import initializer
     from mmpartial.operators import lumped_mass
-    from mmpartial.pipeline import PipelineConfig, localize_pair, normalize_pair
+    from mmpartial.pipeline import PipelineConfig, localize_pair
     from mmpartial.scores import iou, trivial_baselines
-    from mmpartial.view_choice import feature_agreement, vertex_features
-    from mmpartial.views import ViewConfig, fit_region, fit_views, single_view, working_copies
 
     t0 = time.perf_counter()
     net = initializer(ckpt)   # loaded once per process
+    if which == "loso":
+        c = next(r for r in map(json.loads, COMMITTED.open()) if r["set"] == "loso" and r["name"] == s.name)
+        return {"set": which, "name": s.name, "kind": c["kind"], "subject": c["subject"], "placed": None,
+                "default": c["after"], "all_ones": c["all_ones"], "random_region": c["random_region"],
+                **rigid_and_agreement(s, net), "seconds": time.perf_counter() - t0}
     mass = lumped_mass(s.full.V, s.full.F)
     res = localize_pair(s.partial, s.full, PipelineConfig(), initializer=net)
     base = trivial_baselines(s.gt_full, mass=mass, F=s.full.F, V=s.full.V)
@@ -74,12 +112,7 @@ def record(which: str, s, ckpt) -> dict:
            "default": iou(res.mask, s.gt_full, mass), "second_opinion_taken": bool((res.second_opinion or {}).get("taken")),
            "all_ones": base["all_ones_iou"], "random_region": base["random_region_iou"]}
     if res.views_region is None:
-        vc = ViewConfig()
-        p_n, f_n, _ = normalize_pair(s.partial, s.full)
-        p_w, f_w = working_copies(p_n, f_n, vc)
-        fit = fit_views(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=single_view(p_w.V, p_w.F, vc))[0]
-        cos = feature_agreement([fit], p_n, f_n, *vertex_features(net, s.partial, s.full), vc.normal_weight)[0]
-        row.update(fit_score=fit.score, cos=float(cos), rigid=iou(fit_region(p_n.V, p_n.F, f_n, fit, vc), s.gt_full, mass))
+        row.update(rigid_and_agreement(s, net))
     row["seconds"] = time.perf_counter() - t0
     return row
 
@@ -109,6 +142,8 @@ def block(rows: list, tau: float | None = None) -> dict:
 
 def summary() -> dict:
     rows = [json.loads(line) for line in LINES.open()]
+    loso = [r for r in rows if r["set"] == "loso"]
+    rows = [r for r in rows if r["set"] != "loso"]
     net = [r for r in rows if r["placed"] is None]
     choosing = [r for r in net if r["set"] in CHOOSING]
     out = {"command": "python experiments/rigid_features_gate.py run --set SET (procedural29, real11, clean12, "
@@ -129,9 +164,16 @@ def summary() -> dict:
             rule |= {f"{s} loss <= {LOSS}": out["per_set"][s]["gate"] - out["per_set"][s]["default"] >= -LOSS
                      for s in CONFIRMING if s in out["per_set"]}
             out["rule"], out["adopted"] = rule, all(rule.values())
+    if loso and "tau" in out:
+        tau, committed = out["tau"], [r for r in map(json.loads, COMMITTED.open()) if r["set"] == "loso"]
+        gate = {r["name"]: gated(r, tau) for r in loso}
+        out["loso"] = {"reading": "after the verdict; chose nothing", "network_path": block(loso, tau),
+                       "per_kind": {k: block([r for r in loso if r["kind"] == k], tau) for k in ("cut", "holes", "scan", "mixed")},
+                       "protocol": {"n": len(committed), "default": float(np.mean([r["after"] for r in committed])),
+                                    "gate": float(np.mean([gate.get(r["name"], r["after"]) for r in committed]))}}
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 
 
 if __name__ == "__main__":
-    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS))
+    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, allowed=verdict_gate(SUMMARY, "adopted", "loso")))
