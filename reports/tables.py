@@ -1313,6 +1313,11 @@ def session19() -> str:
                         f"choosing {gc['n']} ({gc['taken']} taken) / confirming {gf['n']} ({gf['taken']} taken) | "
                         f"{_f(gc['gate'])} / {_f(gf['gate'])} (worst set, {worst}: {ps[worst]['gate'] - ps[worst]['default']:+.4f}) | "
                         f"{_f(gc['default'])} / {_f(gf['default'])} | {base(gc)}; {base(gf)} | {yes(g)} |")
+        if "loso" in g:
+            ln, lp = g["loso"]["network_path"], g["loso"]["protocol"]
+            rows.append(f"| the same gate, leave-one-subject-out pairs left to the network path (a test reading, after the "
+                        f"verdict) / the whole protocol | {ln['n']} ({ln['taken']} taken) / {lp['n']} | {_f(ln['gate'])} / "
+                        f"{_f(lp['gate'])} | {_f(ln['default'])} / {_f(lp['default'])} | {base(ln)} | |")
     bp = REPO / "bench/results/loose_views.json"
     if bp.is_file():
         b = json.loads(bp.read_text())
