@@ -121,18 +121,16 @@ def choose(fits: list, key: str) -> int:
 def measure(name, kind, checkpoint, partial, full, gt) -> dict:
     """One record: where the view step places the pair and, for a loose single view, every fit's IoU
     and scores, the network path's IoU and the trivial baselines."""
-    from experiments.loose_views import loose_fits
+    from experiments.loose_views import loose_fits, record_head
     from experiments.pair_sets import as_sample, initializer
     from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import PipelineConfig, localize_pair
     from mmpartial.scores import iou, trivial_baselines
 
-    t0 = time.perf_counter()
     lf = loose_fits(partial, full)
-    row = {"name": name, "kind": kind, "model": str(Path(checkpoint).relative_to(REPO)), "share": lf.share}
-    if lf.placed != "view":
-        extra = {} if lf.fit_score is None else {"fit_score": lf.fit_score}
-        return {**row, "placed": lf.placed, **extra, "seconds": time.perf_counter() - t0}
+    row, early = record_head(lf, name, kind, checkpoint)
+    if early is not None:
+        return early
     mass = lumped_mass(full.V, full.F)
     net = localize_pair(partial, full, PipelineConfig(views="off", second_opinion="off"),
                         initializer=initializer(checkpoint))
@@ -142,7 +140,7 @@ def measure(name, kind, checkpoint, partial, full, gt) -> dict:
     return {**row, "placed": "view", "fit_score": lf.fit_score, "fits": rows,
             **{k: rows[choose(rows, k)]["iou"] for k in SCORES}, "net": iou(net.mask, gt, mass),
             "best": max(f["iou"] for f in rows), "all_ones": base["all_ones_iou"],
-            "random_region": base["random_region_iou"], "seconds": time.perf_counter() - t0}
+            "random_region": base["random_region_iou"], "seconds": time.perf_counter() - lf.started}
 
 
 def run(which: str, spec: str) -> None:

@@ -72,23 +72,22 @@ def medoid(regions: list, mass: np.ndarray) -> int:
 
 
 def measure(name, kind, partial, full, gt) -> dict:
-    from experiments.loose_views import loose_fits
+    from experiments.loose_views import loose_fits, record_head
     from experiments.pair_sets import as_sample
     from mmpartial.operators import lumped_mass
     from mmpartial.scores import iou, trivial_baselines
 
-    t0 = time.perf_counter()
     lf = loose_fits(partial, full)
-    row = {"name": name, "kind": kind, "share": lf.share}
-    if lf.placed != "view":
-        return {**row, "placed": lf.placed, "seconds": time.perf_counter() - t0}
+    row, early = record_head(lf, name, kind)
+    if early is not None:
+        return early
     mass, regions = lumped_mass(full.V, full.F), lf.regions
     ious = [iou(r, gt, mass) for r in regions]
     base = trivial_baselines(as_sample(name, kind, partial, full, gt), mass=mass, n_draws=5)
     return {**row, "placed": "view", "ious": ious, "scores": [m.score for m in lf.fits], "fit": ious[0],
             "consensus20": ious[medoid(regions, mass)], "consensus5": ious[medoid(regions[:5], mass)],
             "best": max(ious), "all_ones": base["all_ones_iou"], "random_region": base["random_region_iou"],
-            "seconds": time.perf_counter() - t0}
+            "seconds": time.perf_counter() - lf.started}
 
 
 def run(which: str, spec: str) -> None:

@@ -95,40 +95,21 @@ def _shipped():
     return SHIPPED_DIR / "default.ckpt"
 
 
-def vertex_features(net, partial, full) -> tuple[np.ndarray, np.ndarray]:
-    """(partial (n_p, W), full (n_f, W)) unit-normalised extractor features on the original vertices."""
-    pair = net.prepare(partial, full)
-    fp, ff, _, _ = net.features(pair.tensors)
-    out = []
-    for f, idx, w in ((fp, pair.fine_idx_p, pair.fine_w_p), (ff, pair.fine_idx_f, pair.fine_w_f)):
-        x = (f[idx] * w[..., None]).sum(axis=1)
-        out.append(x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12))
-    return out[0], out[1]
-
-
 def hypothesis_scores(lf, partial, full, feat_p, feat_f) -> list[dict]:
-    """Per continued fit of ``lf`` (:class:`experiments.loose_views.LooseFits`): its ``cos`` and ``dmed``
-    (module docstring) on the normalised pair."""
+    """Per continued fit of ``lf`` (:class:`experiments.loose_views.LooseFits`): its ``cos`` (the library's
+    :func:`mmpartial.view_choice.feature_agreement`) and ``dmed`` (module docstring) on the normalised pair."""
     from scipy.spatial import cKDTree
 
-    from mmpartial.mesh import face_areas
-    from mmpartial.operators import lumped_mass, vertex_normals
+    from mmpartial.operators import lumped_mass
     from mmpartial.pipeline import normalize_pair
-    from mmpartial.views import _oriented
+    from mmpartial.views import image_vertices
 
     p_n, f_n, _ = normalize_pair(partial, full)
     a = lumped_mass(p_n.V, p_n.F)
-    w = lf.config.normal_weight * float(np.sqrt(face_areas(f_n.V, f_n.F).sum()))
-    tree = cKDTree(_oriented(f_n.V, vertex_normals(f_n.V, f_n.F), w))
     by_feature = cKDTree(feat_f).query(feat_p)[1]
-    Np = vertex_normals(p_n.V, p_n.F)
-    out = []
-    for m in lf.fits:
-        j = tree.query(_oriented(*m.move(p_n.V, Np), w))[1]
-        cos = (feat_p * feat_f[j]).sum(axis=1)
-        out.append({"cos": float((a * cos).sum() / a.sum()),
-                    "dmed": float(np.median(np.linalg.norm(f_n.V[j] - f_n.V[by_feature], axis=1)))})
-    return out
+    return [{"cos": float((a * (feat_p * feat_f[j]).sum(axis=1)).sum() / a.sum()),
+             "dmed": float(np.median(np.linalg.norm(f_n.V[j] - f_n.V[by_feature], axis=1)))}
+            for j in image_vertices(p_n.V, p_n.F, f_n, lf.fits, lf.config.normal_weight)]
 
 
 def _ranks(values) -> np.ndarray:
@@ -149,19 +130,17 @@ def choose(hyps: list, key: str) -> int:
 def measure(name, kind, checkpoint, partial, full, gt) -> dict:
     """One record: where the view step places the pair and, for a loose single view, every hypothesis'
     IoU and scores, each choice's IoU and the trivial baselines."""
-    from experiments.loose_views import loose_fits
+    from experiments.loose_views import loose_fits, record_head
     from experiments.pair_sets import as_sample, initializer
     from mmpartial.operators import lumped_mass
     from mmpartial.scores import iou, trivial_baselines
+    from mmpartial.view_choice import vertex_features
 
-    t0 = time.perf_counter()
     lf = loose_fits(partial, full)
-    row = {"name": name, "kind": kind, "model": str(Path(checkpoint).relative_to(REPO)), "share": lf.share}
-    if lf.placed != "view":
-        extra = {} if lf.fit_score is None else {"fit_score": lf.fit_score}
-        return {**row, "placed": lf.placed, **extra, "seconds": time.perf_counter() - t0}
-    net = initializer(checkpoint)   # loaded once per process
-    feat_p, feat_f = vertex_features(net, partial, full)
+    row, early = record_head(lf, name, kind, checkpoint)
+    if early is not None:
+        return early
+    feat_p, feat_f = vertex_features(initializer(checkpoint), partial, full)
     mass = lumped_mass(full.V, full.F)
     hyps = [{"iou": iou(r, gt, mass), "fit": m.score, **s}
             for m, r, s in zip(lf.fits, lf.regions, hypothesis_scores(lf, partial, full, feat_p, feat_f))]
@@ -169,7 +148,7 @@ def measure(name, kind, checkpoint, partial, full, gt) -> dict:
     return {**row, "placed": "view", "fit_score": lf.fit_score, "hyps": hyps,
             **{k: hyps[choose(hyps, k)]["iou"] for k in CHOICES}, "best": max(h["iou"] for h in hyps),
             "all_ones": base["all_ones_iou"], "random_region": base["random_region_iou"],
-            "seconds": time.perf_counter() - t0}
+            "seconds": time.perf_counter() - lf.started}
 
 
 def run(which: str, spec: str) -> None:

@@ -55,17 +55,16 @@ def choose(fits: list, key: str) -> int:
 
 
 def measure(name, kind, partial, full, gt) -> dict:
-    from experiments.loose_views import loose_fits
+    from experiments.loose_views import loose_fits, record_head
     from mmpartial.articulate import articulate, moved_score
     from mmpartial.operators import lumped_mass
     from mmpartial.scores import iou
     from mmpartial.views import ViewConfig
 
-    t0 = time.perf_counter()
     lf = loose_fits(partial, full)
-    row = {"name": name, "kind": kind, "share": lf.share}
-    if lf.placed != "view":
-        return {**row, "placed": lf.placed, "seconds": time.perf_counter() - t0}
+    row, early = record_head(lf, name, kind)
+    if early is not None:
+        return early
     vc, untrimmed, p_w, f_w = lf.config, ViewConfig(trim=1.0), lf.p_w, lf.f_w
     mass = lumped_mass(full.V, full.F)
     rows = []
@@ -77,7 +76,7 @@ def measure(name, kind, partial, full, gt) -> dict:
                      "art": moved_score(p_w.V, p_w.F, f_w.V, f_w.F, art, m.region, vc),
                      "art4": moved_score(p_w.V, p_w.F, f_w.V, f_w.F, art4, m.region, vc)})
     return {**row, "placed": "view", "fits": rows, **{k: rows[choose(rows, k)]["iou"] for k in SCORES},
-            "best": max(f["iou"] for f in rows), "seconds": time.perf_counter() - t0}
+            "best": max(f["iou"] for f in rows), "seconds": time.perf_counter() - lf.started}
 
 
 def run(which: str, spec: str) -> None:

@@ -12,7 +12,7 @@ vertices of similar features.
   network's features on the original vertices, unit-normalised;
 * :func:`feature_agreement` ``(fits, partial, full, feat_p, feat_f, normal_weight) -> (h,)``: per
   hypothesis, the area-weighted mean cosine between each partial vertex's feature and that of the
-  full vertex its fitted position lands on (nearest by position and weighted normal, as
+  full vertex its fitted position lands on (:func:`mmpartial.views.image_vertices`, as
   :func:`mmpartial.views.fit_region`);
 * :func:`choose` ``(scores, agreement) -> int``: the hypothesis of lowest rank sum (fit score rank plus
   agreement rank, ties to the better fit).
@@ -43,24 +43,15 @@ def feature_agreement(fits, partial, full, feat_p: np.ndarray, feat_f: np.ndarra
                       normal_weight: float) -> np.ndarray:
     """(len(fits),) the area-weighted mean feature cosine along each fit's map (module docstring);
     ``normal_weight`` in units of sqrt(full area), as :class:`mmpartial.views.ViewConfig`'s."""
-    from scipy.spatial import cKDTree
-
-    from .mesh import face_areas
-    from .operators import lumped_mass, vertex_normals
-    from .views import _oriented
+    from .operators import lumped_mass
+    from .views import image_vertices
 
     if feat_p.shape[0] != partial.n_vertices or feat_f.shape[0] != full.n_vertices:
         raise ValueError(f"features of {feat_p.shape[0]} / {feat_f.shape[0]} vertices for meshes of "
                          f"{partial.n_vertices} / {full.n_vertices}")
     a = lumped_mass(partial.V, partial.F)
-    w = normal_weight * float(np.sqrt(face_areas(full.V, full.F).sum()))
-    tree = cKDTree(_oriented(full.V, vertex_normals(full.V, full.F), w))
-    Np = vertex_normals(partial.V, partial.F)
-    out = []
-    for m in fits:
-        j = tree.query(_oriented(*m.move(partial.V, Np), w))[1]
-        out.append(float((a * (feat_p * feat_f[j]).sum(axis=1)).sum() / a.sum()))
-    return np.asarray(out)
+    return np.asarray([float((a * (feat_p * feat_f[j]).sum(axis=1)).sum() / a.sum())
+                       for j in image_vertices(partial.V, partial.F, full, fits, normal_weight)])
 
 
 def _ranks(values) -> np.ndarray:

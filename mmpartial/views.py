@@ -410,13 +410,21 @@ def fit_region(Vp: np.ndarray, Fp: np.ndarray, full, match, config: ViewConfig |
     by position and weighted normal, and the ground-truth rule
     (:func:`mmpartial.data.groundtruth.region_from_image`) makes the region of that image, as for the
     engine's and SHREC'16's ground truth."""
-    from scipy.spatial import cKDTree
-
     from .data.groundtruth import region_from_image
-    from .operators import vertex_normals
 
     config = config or ViewConfig()
-    w = config.normal_weight * float(np.sqrt(face_areas(full.V, full.F).sum()))
+    return region_from_image(full, full.V[image_vertices(Vp, Fp, full, [match], config.normal_weight)[0]], Fp)
+
+
+def image_vertices(Vp: np.ndarray, Fp: np.ndarray, full, matches, normal_weight: float) -> list:
+    """For each of ``matches`` (anything with :class:`ViewMatch`'s ``move``), the (k,) full vertex each
+    partial vertex ``Vp`` (k, 3) lands on once moved: the nearest by position and normal, the normals
+    weighted by ``normal_weight`` in units of sqrt(full area) (one search tree for all matches)."""
+    from scipy.spatial import cKDTree
+
+    from .operators import vertex_normals
+
+    w = normal_weight * float(np.sqrt(face_areas(full.V, full.F).sum()))
     tree = cKDTree(_oriented(full.V, vertex_normals(full.V, full.F), w))
-    X = _oriented(*match.move(Vp, vertex_normals(Vp, Fp)), w)
-    return region_from_image(full, full.V[tree.query(X)[1]], Fp)
+    Np = vertex_normals(Vp, Fp)
+    return [tree.query(_oriented(*m.move(Vp, Np), w))[1] for m in matches]
