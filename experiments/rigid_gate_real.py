@@ -2,6 +2,7 @@
 
     python experiments/rigid_gate_real.py run --set real13|real14|real15|real16 [--shard i/n]
     python experiments/rigid_gate_real.py summary   # -> reports/eval/nested/rigid_gate_real.json
+    python experiments/rigid_gate_real.py reproduce # the pipeline's own records of 4 pairs -> the same JSON
 
 Session 19's ``rigid_features_gate.py`` gated the rigid fit's image of the pairs the view step does not
 place by the network's feature agreement along its map (the area-weighted mean cosine, at least
@@ -87,9 +88,40 @@ def summary() -> dict:
         p = out["pooled"]
         out["rule"] = {f"pooled gain >= {GAIN}": p["gate"] - p["default"] >= GAIN}
         out["adopted"] = all(out["rule"].values())
+    if SUMMARY.is_file() and "pipeline_reproduces" in (old := json.loads(SUMMARY.read_text())):
+        out["pipeline_reproduces"] = old["pipeline_reproduces"]   # written by ``reproduce``
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 
 
+def reproduce(n_each: int = 2) -> dict:
+    """The library's gate (``ViewConfig.rigid_agreement`` at this study's tau, through
+    :func:`mmpartial.pipeline.localize_pair`) on the first ``n_each`` network-path pairs of ``real13`` that
+    the gate takes and that it leaves: their IoU must equal the records' (``gated``); written to the summary."""
+    import dataclasses
+
+    from experiments.pair_sets import initializer
+    from mmpartial.operators import lumped_mass
+    from mmpartial.pipeline import PipelineConfig, localize_pair
+    from mmpartial.scores import iou
+    from mmpartial.views import ViewConfig
+
+    out = json.loads(SUMMARY.read_text())
+    tau = out["tau"]
+    recs = {r["name"]: r for r in map(json.loads, LINES.open()) if r["set"] == "real13" and r["placed"] is None}
+    want = [n for n in recs if recs[n]["cos"] >= tau][:n_each] + [n for n in recs if recs[n]["cos"] < tau][:n_each]
+    config = PipelineConfig(view=dataclasses.replace(ViewConfig(), rigid_agreement=round(tau, 3)))
+    rows = []
+    for s, ckpt in dop.items_at("real13", SEEDS):
+        if s.name in want:
+            res = localize_pair(s.partial, s.full, config, initializer=initializer(ckpt))
+            rows.append({"name": s.name, "record": rfg.gated(recs[s.name], tau), "pipeline": iou(
+                res.mask, s.gt_full, lumped_mass(s.full.V, s.full.F)), "placed": res.views_region})
+    out["pipeline_reproduces"] = {"rigid_agreement": round(tau, 3), "pairs": rows,
+                                  "max_abs_difference": max(abs(r["record"] - r["pipeline"]) for r in rows)}
+    SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
+    return out["pipeline_reproduces"]
+
+
 if __name__ == "__main__":
-    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS))
+    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, extra={"reproduce": reproduce}))

@@ -287,7 +287,8 @@ def _file_sha(path) -> str:
 def view_key(vc, features: bool = True) -> dict:
     """The resolved view settings ``vc`` as the settings key holds them: fields added later are left
     out where they act as before them, so that earlier records keep their key
-    (``articulated_rigid_score`` None; ``rigid_score_densified`` equal to ``rigid_score``, or never used
+    (``articulated_rigid_score`` None; ``rigid_agreement`` None, or any value without network features;
+    ``rigid_score_densified`` equal to ``rigid_score``, or never used
     because nothing is densified, ``min_full_vertices`` 0; ``loose_choice`` "fit", or any value where the
     run has no network features to choose by, ``features`` False: the pipeline then chooses by the fit)."""
     d = dataclasses.asdict(vc)
@@ -295,6 +296,8 @@ def view_key(vc, features: bool = True) -> dict:
         d.pop("loose_choice", None)
     if d.get("articulated_rigid_score") is None:
         d.pop("articulated_rigid_score", None)
+    if d.get("rigid_agreement") is None or not features:
+        d.pop("rigid_agreement", None)
     if d["rigid_score_densified"] == d["rigid_score"] or d["min_full_vertices"] == 0:
         d.pop("rigid_score_densified")
     return d

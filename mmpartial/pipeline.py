@@ -23,8 +23,10 @@
    (:func:`mmpartial.views.fit_region`); else a partial that one camera sees (almost) whole
    (:func:`mmpartial.views.single_view`) gets the full shape's view from the fitted camera (with init
    ``network``, the camera of the fit's continued hypotheses that the fit score and the network's
-   feature agreement rank best together, :mod:`mmpartial.view_choice`, ``view.loose_choice``); the
-   steps below are skipped for a pair placed here;
+   feature agreement rank best together, :mod:`mmpartial.view_choice`, ``view.loose_choice``); else
+   (``gated``, init ``network``) the fitted partial's image where the network's features agree along
+   the fit's map (cosine >= ``view.rigid_agreement``; placed "rigid_features"); the steps below are
+   skipped for a pair placed here;
 4. **fallback**: an empty network mask before a spectral refinement becomes the highest-probability
    ``area_ratio`` of the full shape (:func:`mmpartial.graph.area_cut`), with a note;
 5. **refinement** (``config.refine``): ``dual`` / ``lbo`` / ``si`` (:func:`mmpartial.align.refine`,
@@ -172,7 +174,7 @@ class PairResult:
     (fallback, empty ZoomOut) and the single-view step's decision; seconds: {"init", "refine"} wall
     times ({"views"} when that step ran); view_share: the partial's largest single-view share (None when
     the step is off); single_view: the region is the fitted camera's view; views_region: what the
-    step placed the pair by ("view", "rigid", "articulated") or None; view_fit_score: the rigid fit's
+    step placed the pair by ("view", "rigid", "rigid_features", "articulated") or None; view_fit_score: the rigid fit's
     score when the fit ran (None when it did not); second_opinion: step 7's record when it ran
     ({"fit_network", "fit_proposals", "taken"}; None otherwise).
     """
@@ -280,7 +282,7 @@ def _zoomout(partial, full, config, initializer, prepared=None):
 
 def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: dict, features=None):
     """Step 2b: (the partial's single-view share, its :class:`mmpartial.views.ViewMatch` or None, the
-    region or None, what placed it: "view", "rigid", "articulated" or None, the fit that made the
+    region or None, what placed it: "view", "rigid", "rigid_features", "articulated" or None, the fit that made the
     region: the ViewMatch or an :class:`mmpartial.articulate.Articulation`); the fit runs on
     :func:`mmpartial.views.working_copies`, the region is made on ``full_n``. ``single``: a single view gets the fitted
     camera's view; ``gated``: a partial whose fit scores at most ``rigid_score`` gets the fitted
@@ -288,7 +290,9 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
     their view, the others by their image. None: the network's steps decide. ``features``: None or a
     function of no arguments giving the network's vertex features of the pair
     (:func:`mmpartial.view_choice.vertex_features`); with ``view.loose_choice`` "features" a loose single
-    view's camera is the hypothesis :func:`mmpartial.view_choice.choose` picks, else the best fit's."""
+    view's camera is the hypothesis :func:`mmpartial.view_choice.choose` picks, else the best fit's; with
+    ``view.rigid_agreement`` a loose fit of a partial that is not a single view gives its image where the
+    features agree along its map at least that much ("rigid_features")."""
     from .views import ViewConfig, ViewError, fit_region, fit_views, single_view, view_region, working_copies
 
     t0 = time.perf_counter()
@@ -314,6 +318,9 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
                 found = _loose_choice(fits, partial_n, full_n, features, vc)
             region = found.region if f_w is full_n else view_region(full_n.V, full_n.F, found.camera)
             placed = "view"
+        elif config.views == "gated" and vc.rigid_agreement is not None and features is not None \
+                and _agreement(found, partial_n, full_n, features, vc) >= vc.rigid_agreement:
+            region, placed = fit_region(partial_n.V, partial_n.F, full_n, found, vc), "rigid_features"
     seconds["views"] = time.perf_counter() - t0
     return share, found, region, placed, art if art is not None else found
 
@@ -329,6 +336,16 @@ def _loose_choice(fits: list, partial_n: Mesh, full_n: Mesh, features, vc):
     log.info("loose single view: hypothesis %d of %d by fit and feature agreement (fit score %.4f, best %.4f)",
              i, len(fits), fits[i].score, fits[0].score)
     return fits[i]
+
+
+def _agreement(found, partial_n: Mesh, full_n: Mesh, features, vc) -> float:
+    """The network's feature agreement along the map of the fit ``found`` (:mod:`mmpartial.view_choice`)."""
+    from .view_choice import feature_agreement
+
+    cos = float(feature_agreement([found], partial_n, full_n, *features(), vc.normal_weight)[0])
+    log.info("rigid fit (score %.4f): feature agreement %.3f (the image is the region from %.3f)",
+             found.score, cos, vc.rigid_agreement)
+    return cos
 
 
 def _view_features(config: PipelineConfig, initializer, partial: Mesh, full: Mesh):
@@ -441,7 +458,8 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
                          f"the full shape's view from the rigidly fitted camera (fit score {fitted.score:.4f})"
                          if placed == "view" else
                          f"the region is the image of the {'piecewise-' * (placed == 'articulated')}rigidly "
-                         f"fitted partial (fit score {fitted.score:.4f}, single-view share {share:.3f})")
+                         f"fitted partial (fit score {fitted.score:.4f}, single-view share {share:.3f}"
+                         + (", the network's features agree along the fit's map)" if placed == "rigid_features" else ")"))
             log.info(notes[-1])
             return PairResult(mask=region.copy(), init_mask=None, start=None, prob=None, quality=None,
                               area_ratio=ratio, scale=c, refined=fitted, notes=notes, seconds=seconds,

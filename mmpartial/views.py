@@ -98,6 +98,16 @@ class ViewConfig:
         model exported without features), chosen on 29 fresh procedural validation pairs and confirmed on
         29 more (0.592 against 0.537; ``experiments/views_features.py``, ``views_features.json``); "fit":
         the lowest fit score;
+    rigid_agreement: with ``views: gated`` and network features, a partial that is neither tightly fitted
+        nor a single view gets the best rigid fit's image where the network's feature agreement along its
+        map (:func:`mmpartial.view_choice.feature_agreement`, a cosine) is at least this (None: never, the
+        network path decides; the pipeline also skips it where it has no network features, as for
+        ``loose_choice``). 0.488 (the default since session 20): the decile 0.48826 of session 19's choosing
+        pairs, rounded (no recorded agreement lies between), chosen there and confirmed overall (0.735
+        against 0.694) but not on its real-pose set (-0.0051, at most -0.005 allowed;
+        ``experiments/rigid_features_gate.py``); session 20 asked that question alone on 80 network-path
+        pairs of four fresh real-pose sets: 0.744 against 0.733 (rule +0.005; ``experiments/rigid_gate_real.py``,
+        ``rigid_gate_real.json``, where the pipeline reproduces 4 of its records exactly);
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
@@ -119,6 +129,7 @@ class ViewConfig:
     articulated_rigid_score: float | None = None
     articulate_levels: tuple = (2, 4, 8, 16, 32)
     loose_choice: str = "features"
+    rigid_agreement: float | None = 0.488
     detect_directions: int = 200
     n_views: int = 40
     n_angles: int = 12
@@ -154,6 +165,8 @@ class ViewConfig:
         object.__setattr__(self, "articulate_levels", tuple(int(k) for k in self.articulate_levels))
         if self.screen_iterations < 0 or self.iterations < 0:
             raise ViewError("screen_iterations and iterations must be >= 0")
+        if self.rigid_agreement is not None and not -1 <= self.rigid_agreement <= 1:
+            raise ViewError(f"rigid_agreement must be a cosine in [-1, 1] or None, got {self.rigid_agreement}")
         if self.loose_choice not in LOOSE_CHOICES:
             raise ViewError(f"loose_choice must be one of {LOOSE_CHOICES}, got {self.loose_choice!r}")
 

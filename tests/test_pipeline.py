@@ -13,9 +13,14 @@ from mmpartial.inference import TorchInitializer
 from mmpartial.localize import localize
 from mmpartial.models.dataset import DataSettings
 from mmpartial.pipeline import PipelineConfig, PipelineError, area_ratio, localize_pair
+from mmpartial.views import ViewConfig
 
 SMALL = dict(width=16, n_blocks=2, head_blocks=1, n_attention=1, heads=2, n_hks=8)
 FAST = RefineConfig(max_iter=6, n_work=400, k=8)
+# an untrained network's features are nearly alike everywhere (mean cosine of random vertex pairs about
+# 0.84 here), so the view step's rigid image by feature agreement would place every pair: tests of the
+# network path's own steps switch it off
+NO_AGREEMENT = ViewConfig(rigid_agreement=None)
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +64,7 @@ def test_partial_larger_than_whole_is_refused(sample):
 
 def test_empty_network_mask_falls_back_to_the_area_cut(sample, ckpt):
     init = TorchInitializer(ckpt)
-    cfg = PipelineConfig(mask_rule="threshold", threshold=1.0, refine="dual", refinement=FAST)
+    cfg = PipelineConfig(mask_rule="threshold", threshold=1.0, refine="dual", refinement=FAST, view=NO_AGREEMENT)
     r = localize_pair(sample.partial, sample.full, cfg, initializer=init)
     assert not r.init_mask.any() and r.start.any() and r.notes and "empty" in r.notes[0]
     from mmpartial.operators import lumped_mass
@@ -68,8 +73,8 @@ def test_empty_network_mask_falls_back_to_the_area_cut(sample, ckpt):
     assert mass[r.start].sum() / mass.sum() == pytest.approx(min(r.area_ratio, 1.0), abs=0.02)
     assert r.refined is not None and r.mask.shape == (sample.full.n_vertices,) and r.quality is not None
     # without a refinement the empty mask stays what the network said
-    r = localize_pair(sample.partial, sample.full, PipelineConfig(mask_rule="threshold", threshold=1.0, refine="off"),
-                      initializer=init)
+    r = localize_pair(sample.partial, sample.full, PipelineConfig(mask_rule="threshold", threshold=1.0, refine="off",
+                                                                  view=NO_AGREEMENT), initializer=init)
     assert not r.mask.any() and not r.notes
 
 
@@ -82,7 +87,7 @@ def test_localize_and_evaluation_get_the_same_mask(sample, ckpt, tmp_path):
     """Both callers go through localize_pair: same pair, same settings -> same mask and IoU."""
     overrides = {"max_iter": 6, "n_work": 400, "k": 8}
     summ = localize(sample.partial, sample.full, tmp_path / "loc", model=ckpt, refine="dual", mask_rule="threshold",
-                    union=False, refine_overrides=overrides, gt=sample.gt_full, cache=None, quiet=True)
+                    union=False, views="off", refine_overrides=overrides, gt=sample.gt_full, cache=None, quiet=True)
     argv = ["--init", "learned", "--refine", "dual", "--cache", "none", "--baselines.n_draws", "0"]
     for k, v in overrides.items():
         argv += [f"--refine_settings.{k}", str(v)]
@@ -98,8 +103,8 @@ def test_expected_iou_rule_makes_the_mask(sample, ckpt):
     from mmpartial.operators import lumped_mass
 
     init = TorchInitializer(ckpt)
-    r = localize_pair(sample.partial, sample.full, PipelineConfig(refine="off", mask_rule="expected_iou"),
-                      initializer=init)
+    r = localize_pair(sample.partial, sample.full, PipelineConfig(refine="off", mask_rule="expected_iou",
+                                                                  view=NO_AGREEMENT), initializer=init)
     assert np.array_equal(r.mask, expected_iou_cut(r.prob, lumped_mass(sample.full.V, sample.full.F)))
     with pytest.raises(PipelineError, match="mask_rule"):
         PipelineConfig(mask_rule="otsu")
@@ -111,6 +116,8 @@ def test_default_pipeline(sample, ckpt):
     cfg = PipelineConfig()
     assert (cfg.refine, cfg.mask_rule, cfg.union, cfg.second_opinion) == ("zoomout", "expected_iou", True, "proposals")
     assert PipelineConfig.default_refine("multistart") == "dual"
+    assert cfg.view is None or cfg.view.rigid_agreement == 0.488
+    cfg = PipelineConfig(view=NO_AGREEMENT)
     r = localize_pair(sample.partial, sample.full, cfg, initializer=TorchInitializer(ckpt))
     assert not r.second_opinion["taken"]  # this pair: the search's region fits loosely (score above the bound)
     assert (r.mask >= r.init_mask).all() and (r.mask >= r.refined.mask).all()

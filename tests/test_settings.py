@@ -129,10 +129,16 @@ def test_view_fields_added_later_keep_earlier_keys():
     def key(view):
         return settings_key(load_settings(REPO / "configs/eval/default.yaml", base + ["--view", view]))
 
-    # session 19's loose-view choice acts as before at "fit"; its default ("features") is a new key
-    assert key("{rigid_score_densified: 0.0665, loose_choice: fit}") == "205897d6792fd786"   # runs/eval/nested-gated/default-s12
-    assert key("{rigid_score_densified: 0.0665}") != "205897d6792fd786"
+    # session 19's loose-view choice acts as before at "fit" and session 20's rigid image by agreement at
+    # None; their defaults ("features", 0.488) are new keys
+    s12 = "{rigid_score_densified: 0.0665, loose_choice: fit, rigid_agreement: null}"
+    assert key(s12) == "205897d6792fd786"   # runs/eval/nested-gated/default-s12
+    assert key("{rigid_score_densified: 0.0665, rigid_agreement: null}") != "205897d6792fd786"
     assert key("{}") != "205897d6792fd786"
+    assert key("{}") != key("{rigid_agreement: null}")
+    assert "rigid_agreement" not in view_key(ViewConfig(rigid_agreement=None))
+    assert "rigid_agreement" not in view_key(ViewConfig(), features=False)
+    assert view_key(ViewConfig())["rigid_agreement"] == 0.488
     assert "loose_choice" not in view_key(ViewConfig(loose_choice="fit"))
     assert "loose_choice" not in view_key(ViewConfig(), features=False)
     assert view_key(ViewConfig())["loose_choice"] == "features"

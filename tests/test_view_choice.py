@@ -66,3 +66,36 @@ def test_pipeline_uses_features_only_with_a_plain_network():
     assert _view_features(PipelineConfig(init="multistart", refine="dual"), Net(), None, None) is None
     assert _view_features(PipelineConfig(), Adapter(), None, None) is None
     assert _view_features(PipelineConfig(), NoFeatures(), None, None) is None
+
+
+def test_rigid_agreement_setting_is_checked():
+    assert ViewConfig().rigid_agreement == 0.488
+    with pytest.raises(ViewError, match="rigid_agreement"):
+        ViewConfig(rigid_agreement=1.5)
+
+
+def test_view_step_takes_the_rigid_image_where_the_features_agree(blob):
+    """A partial neither tightly fitted (``rigid_score`` 0) nor a single view gets the best fit's image
+    where the feature agreement along the fit's map reaches ``rigid_agreement``, else the network decides."""
+    from mmpartial.data.partiality import PartialitySettings, make_partial
+    from mmpartial.operators import lumped_mass
+    from mmpartial.pipeline import PipelineConfig, _view_step, normalize_pair
+    from mmpartial.scores import iou
+
+    holes = make_partial(blob, "holes", 1, PartialitySettings(noise=0.02))
+    p_n, f_n, _ = normalize_pair(holes.partial, blob)
+    x = f_n.V - f_n.V.mean(axis=0)
+    feat_f = x / np.linalg.norm(x, axis=1, keepdims=True)   # features that follow the true map
+
+    def placed(tau, sign=1.0, views="gated"):
+        vc = ViewConfig(n_views=20, n_angles=8, rigid_score=0.0, rigid_score_densified=0.0, rigid_agreement=tau)
+        out = _view_step(p_n, f_n, PipelineConfig(views=views, view=vc), {},
+                         lambda: (sign * feat_f[holes.corr], feat_f))
+        return out[3], out[2]
+
+    where, region = placed(0.9)
+    assert where == "rigid_features"
+    assert iou(region, holes.gt_full, lumped_mass(blob.V, blob.F)) > 0.8
+    assert placed(0.9, sign=-1.0)[0] is None       # features that disagree: the network path
+    assert placed(None)[0] is None                 # the gate off
+    assert placed(0.9, views="single")[0] is None  # only the gated view step asks

@@ -7,7 +7,8 @@
 # piecewise-rigid refinement's image gated by its score), and the default with template adaptation (session 14,
 # `--adapt`, mmpartial.adapt). Resumable.
 #   bash reports/generalisation/synthetic.sh     # -> reports/generalisation/synthetic/ (then python reports/tables.py)
-#   ONLY_NEW=1 bash reports/generalisation/synthetic.sh   # session 16's setting alone -> reports/generalisation/synthetic_second_opinion/
+#   ONLY_NEW=1 bash reports/generalisation/synthetic.sh   # sessions 20 and 16 alone -> reports/generalisation/synthetic_{rigid_agreement,second_opinion}/
+#   ONLY_NEW=2 bash reports/generalisation/synthetic.sh   # session 20's default alone
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
@@ -17,10 +18,15 @@ common=(--config configs/eval/synthetic.yaml --init learned
         --baselines.n_draws 10 --checkpoint mmpartial/models/shipped/default.ckpt --progress false)
 out=runs/eval/synthetic-default
 # session 16: the default pipeline since then (step 7, the axiomatic search's second opinion); collected on its own
+# session 20: the default since then (the view step's rigid image where the network's features agree)
 $PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated \
-  --second_opinion proposals --out $out/learned-second-opinion
+  --second_opinion proposals --out $out/learned-rigid-agreement
+$PY eval.py --collect $out/learned-rigid-agreement --labels rigid_agreement --out reports/generalisation/synthetic_rigid_agreement
+[ "${ONLY_NEW:-0}" = 2 ] && exit 0   # ONLY_NEW=2: the session-20 default alone
+$PY eval.py "${common[@]}" --refine zoomout --mask_rule expected_iou --union true --views gated \
+  --second_opinion proposals --view '{rigid_agreement: null}' --out $out/learned-second-opinion
 $PY eval.py --collect $out/learned-second-opinion --labels second_opinion --out reports/generalisation/synthetic_second_opinion
-[ "${ONLY_NEW:-0}" = 1 ] && exit 0   # ONLY_NEW=1: the session-16 setting alone (the others' records are committed)
+[ "${ONLY_NEW:-0}" = 1 ] && exit 0   # ONLY_NEW=1: the session-16 and -20 settings alone (the others' records are committed)
 $PY eval.py "${common[@]}" --refine off --out $out/learned-off
 $PY eval.py "${common[@]}" --refine zoomout --out $out/learned-zoomout
 $PY eval.py "${common[@]}" --refine dual --refine_settings "{}" --out $out/learned-dual
