@@ -48,9 +48,23 @@ def main(argv=None) -> int:
     init = make_initializer(shipped_model(), threads=1)
     configs = {"features": PipelineConfig(), "fit": PipelineConfig(view=ViewConfig(loose_choice="fit"))}
     samples = [load_sample(args.root, n) for n in names]
-    localize_pair(samples[0].partial, samples[0].full, configs["fit"], initializer=init)   # warm-up
+    rows, med = time_configs(names, samples, configs, init, args.repeats, localize_pair)
+    out = {"command": "python bench/loose_views.py" + "".join(f" {a}" for a in (argv or sys.argv[1:])),
+           "shapes": names, "rows": rows, "median": med, "ratio_features_over_fit": med["features_s"] / med["fit_s"],
+           "machine": machine(load_before)}
+    Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+    print(json.dumps({k: out[k] for k in ("median", "ratio_features_over_fit")}, indent=1))
+    return 0
+
+
+def time_configs(names: list, samples: list, configs: dict, init, repeats: int, localize_pair) -> tuple[list, dict]:
+    """(rows, medians): ``localize_pair`` under each of ``configs`` ({key: PipelineConfig}) alternately on each
+    sample, ``repeats`` times, after a warm-up on the first with the last config; per row the seconds in all
+    (``<key>_s``) and in the view step (``<key>_views_s``) and what placed the pair (``<key>_placed``)."""
+    last = list(configs.values())[-1]
+    localize_pair(samples[0].partial, samples[0].full, last, initializer=init)   # warm-up
     rows = []
-    for rep in range(args.repeats):
+    for rep in range(repeats):
         for name, s in zip(names, samples):
             row = {"shape": name, "repeat": rep}
             for key, cfg in configs.items():
@@ -60,14 +74,14 @@ def main(argv=None) -> int:
                 row[f"{key}_placed"] = r.views_region
             rows.append(row)
             print(json.dumps(row), flush=True)
-    med = {k: float(np.median([r[k] for r in rows])) for k in ("features_s", "fit_s", "features_views_s", "fit_views_s")}
-    out = {"command": "python bench/loose_views.py" + "".join(f" {a}" for a in (argv or sys.argv[1:])),
-           "shapes": names, "rows": rows, "median": med, "ratio_features_over_fit": med["features_s"] / med["fit_s"],
-           "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count(),
-                       "loadavg_before": load_before, "loadavg_after": os.getloadavg(), "torch_threads": 1}}
-    Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
-    print(json.dumps({k: out[k] for k in ("median", "ratio_features_over_fit")}, indent=1))
-    return 0
+    keys = [f"{k}{t}" for k in configs for t in ("_s", "_views_s")]
+    return rows, {k: float(np.median([r[k] for r in rows])) for k in keys}
+
+
+def machine(load_before) -> dict:
+    """The machine record of a one-thread bench run."""
+    return {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count(),
+            "loadavg_before": load_before, "loadavg_after": os.getloadavg(), "torch_threads": 1}
 
 
 if __name__ == "__main__":

@@ -529,6 +529,8 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
         rec["view_share"], rec["single_view"], rec["views_region"] = r.view_share, r.single_view, r.views_region
         if r.view_fit_score is not None:
             rec["view_fit_score"] = r.view_fit_score
+        if r.view_agreement is not None:
+            rec["view_agreement"] = r.view_agreement
         rec["views_s"] = r.seconds["views"]
     if r.second_opinion is not None:
         rec.update({f"second_opinion_{k}": v for k, v in r.second_opinion.items()})

@@ -352,6 +352,13 @@ def _initializer(initializer, model, cache, threshold, threads, adapt: bool = Fa
 DEFAULT = PipelineConfig()  # the default pipeline (its settings are chosen and documented there)
 
 
+def _view_settings(config) -> dict | None:
+    """The view step's resolved settings (:class:`mmpartial.views.ViewConfig`) as a dict, None with the step off."""
+    from .views import ViewConfig
+
+    return None if config.views == "off" else dataclasses.asdict(config.view or ViewConfig())
+
+
 def localize(partial_path, full_path, out, model=None, refine: str | None = None, refine_config=None,
              refine_overrides: dict | None = None, gt=None, cache="default", threshold: float = 0.5,
              force: bool = False, quiet: bool = False, up: str = "z", max_area_ratio: float = 1.1,
@@ -505,8 +512,8 @@ def _summary(command, partial, full, mass, r, config, initializer, partial_scale
         "refine_cost": None if ref is None else ref.cost, "refine_iterations": None if ref is None else ref.n_iter,
         "init_operator_seconds": None if res is None else res.operator_seconds,
         "init_network_seconds": None if res is None else res.network_seconds,
-        "views": config.views, "single_view": r.single_view, "view_share": r.view_share,
-        "views_region": r.views_region, "view_fit_score": r.view_fit_score,
+        "views": config.views, "view_settings": _view_settings(config), "single_view": r.single_view, "view_share": r.view_share,
+        "views_region": r.views_region, "view_fit_score": r.view_fit_score, "view_agreement": r.view_agreement,
         "second_opinion": config.second_opinion if config.init == "network" else None,
         "second_opinion_record": r.second_opinion,
         "pipeline_seconds": r.seconds, "warnings": caught,

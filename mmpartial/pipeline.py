@@ -175,7 +175,8 @@ class PairResult:
     times ({"views"} when that step ran); view_share: the partial's largest single-view share (None when
     the step is off); single_view: the region is the fitted camera's view; views_region: what the
     step placed the pair by ("view", "rigid", "rigid_features", "articulated") or None; view_fit_score: the rigid fit's
-    score when the fit ran (None when it did not); second_opinion: step 7's record when it ran
+    score when the fit ran (None when it did not); view_agreement: the network's feature agreement along
+    the best fit's map when ``view.rigid_agreement`` asked it (None otherwise); second_opinion: step 7's record when it ran
     ({"fit_network", "fit_proposals", "taken"}; None otherwise).
     """
 
@@ -193,6 +194,7 @@ class PairResult:
     view_share: float | None = None
     views_region: str | None = None
     view_fit_score: float | None = None
+    view_agreement: float | None = None
     second_opinion: dict | None = None
 
     @property
@@ -283,7 +285,8 @@ def _zoomout(partial, full, config, initializer, prepared=None):
 def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: dict, features=None):
     """Step 2b: (the partial's single-view share, its :class:`mmpartial.views.ViewMatch` or None, the
     region or None, what placed it: "view", "rigid", "rigid_features", "articulated" or None, the fit that made the
-    region: the ViewMatch or an :class:`mmpartial.articulate.Articulation`); the fit runs on
+    region: the ViewMatch or an :class:`mmpartial.articulate.Articulation`, the feature agreement of the
+    best fit or None); the fit runs on
     :func:`mmpartial.views.working_copies`, the region is made on ``full_n``. ``single``: a single view gets the fitted
     camera's view; ``gated``: a partial whose fit scores at most ``rigid_score`` gets the fitted
     partial's image, else a single view its view; ``rigid``: every partial is placed, single views by
@@ -300,7 +303,7 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
     p_w, f_w = working_copies(partial_n, full_n, vc)
     share, camera = single_view(p_w.V, p_w.F, vc)
     single = share >= vc.detect_fraction
-    found = region = placed = art = None
+    found = region = placed = art = agreement = None
     if single or config.views in ("gated", "rigid"):
         try:
             fits = fit_views(p_w.V, p_w.F, f_w.V, f_w.F, vc, camera=(share, camera))   # lowest score first
@@ -318,11 +321,12 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
                 found = _loose_choice(fits, partial_n, full_n, features, vc)
             region = found.region if f_w is full_n else view_region(full_n.V, full_n.F, found.camera)
             placed = "view"
-        elif config.views == "gated" and vc.rigid_agreement is not None and features is not None \
-                and _agreement(found, partial_n, full_n, features, vc) >= vc.rigid_agreement:
-            region, placed = fit_region(partial_n.V, partial_n.F, full_n, found, vc), "rigid_features"
+        elif config.views == "gated" and vc.rigid_agreement is not None and features is not None:
+            agreement = _agreement(found, partial_n, full_n, features, vc)
+            if agreement >= vc.rigid_agreement:
+                region, placed = fit_region(partial_n.V, partial_n.F, full_n, found, vc), "rigid_features"
     seconds["views"] = time.perf_counter() - t0
-    return share, found, region, placed, art if art is not None else found
+    return share, found, region, placed, art if art is not None else found, agreement
 
 
 def _loose_choice(fits: list, partial_n: Mesh, full_n: Mesh, features, vc):
@@ -448,9 +452,9 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     ratio = area_ratio(partial, full, config.max_area_ratio)
     partial_n, full_n, c = normalize_pair(partial, full)
     mass = lumped_mass(full.V, full.F)  # vertex areas; every use is a fraction, so any unit
-    notes, seconds, share, fit_score = [], {}, None, None
+    notes, seconds, share, fit_score, agreement = [], {}, None, None, None
     if config.views != "off":
-        share, found, region, placed, fitted = _view_step(partial_n, full_n, config, seconds,
+        share, found, region, placed, fitted, agreement = _view_step(partial_n, full_n, config, seconds,
                                                           _view_features(config, initializer, partial, full))
         fit_score = None if found is None else found.score
         if region is not None:
@@ -463,7 +467,8 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
             log.info(notes[-1])
             return PairResult(mask=region.copy(), init_mask=None, start=None, prob=None, quality=None,
                               area_ratio=ratio, scale=c, refined=fitted, notes=notes, seconds=seconds,
-                              view_share=share, views_region=placed, view_fit_score=fit_score)
+                              view_share=share, views_region=placed, view_fit_score=fit_score,
+                              view_agreement=agreement)
     if getattr(initializer, "adapts", False) and (config.init == "network" or config.refine == "zoomout"):
         # a TemplateAdapter: the network adapted to this full shape
         t0 = time.perf_counter()
@@ -516,4 +521,4 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
             log.info(notes[-1])
     return PairResult(mask=mask, init_mask=first, start=start, prob=prob, quality=quality,
                       area_ratio=ratio, scale=c, init=res, refined=refined, notes=notes, seconds=seconds,
-                      view_share=share, view_fit_score=fit_score, second_opinion=opinion)
+                      view_share=share, view_fit_score=fit_score, view_agreement=agreement, second_opinion=opinion)

@@ -928,9 +928,17 @@ def loso_second_opinion() -> str:
     if lf.is_file():
         lo = json.loads(lf.read_text())["loso"]
         new = [lo["all"], *(lo["per_subject"][s] for s in d["per_subject"]), *(lo["per_kind"][k] for k in d["per_kind"])]
-        rows.insert(4, f"| **the default pipeline since session 19** (step 7, and a loosely fitted single view's camera by its fit "
-                       f"and the network's features; `loose_features.json`, {lo['rerun_pairs']['n']} pairs re-run) | "
-                       + " | ".join(_f(g["after"]) for g in new) + " |")
+        ra = REPO / "reports/generalisation/rigid_agreement.json"
+        bold = "" if ra.is_file() else "**"
+        rows.insert(4, f"| {bold}the default pipeline {'of' if ra.is_file() else 'since'} session 19{bold} (step 7, and a loosely "
+                       f"fitted single view's camera by its fit and the network's features; `loose_features.json`, "
+                       f"{lo['rerun_pairs']['n']} pairs re-run) | " + " | ".join(_f(g["after"]) for g in new) + " |")
+        if ra.is_file():
+            lo = json.loads(ra.read_text())["loso"]
+            new = [lo["all"], *(lo["per_subject"][s] for s in d["per_subject"]), *(lo["per_kind"][k] for k in d["per_kind"])]
+            rows.insert(5, f"| **the default pipeline since session 20** (and the rigid fit's image where the network's features "
+                           f"agree along its map; `rigid_agreement.json`, {lo['rerun_pairs']['n']} pairs re-run, {lo['placed']} "
+                           f"placed by it) | " + " | ".join(_f(g["after"]) for g in new) + " |")
     return "\n".join(rows)
 
 
@@ -1058,18 +1066,30 @@ def cuts_gated() -> str:
                           f"{_f(so['second_opinion']['taken_previous_iou'])})",
                           "the same with the full shapes at 10 % of their vertices (`DECIMATE=0.1`, same command) / "
                           "10 % minus 100 %, same shapes")
+    ra = None
     lf = REPO / "reports/generalisation/loose_features.json"
     if lf.is_file():
         lf = json.loads(lf.read_text())
         c1, c10, re1 = lf["cuts-1"], lf["cuts-0.1"], lf["cuts-1"]["rerun_pairs"]
-        rows.append(f"| **the default pipeline** (session 19: a loosely fitted single view's camera by its fit and the network's "
-                    f"feature agreement; `bash reports/generalisation/loose_features.sh`, `loose_features.json`; the "
-                    f"{re1['n']} shapes it can change re-run: {_f(re1['after'])} against {_f(re1['before'])}) | "
-                    f"{_f(c1['all']['after'])} | " + " | ".join(_f(c1["per_fold"][f]["after"]) for f in "012") + " |")
+        ra = REPO / "reports/generalisation/rigid_agreement.json"
+        bold = "" if ra.is_file() else "**"
+        rows.append(f"| {bold}the default pipeline{bold} {'of ' * ra.is_file()}(session 19: a loosely fitted single view's camera "
+                    f"by its fit and the network's feature agreement; `bash reports/generalisation/loose_features.sh`, "
+                    f"`loose_features.json`; the {re1['n']} shapes it can change re-run: {_f(re1['after'])} against "
+                    f"{_f(re1['before'])}) | {_f(c1['all']['after'])} | " + " | ".join(_f(c1["per_fold"][f]["after"]) for f in "012") + " |")
         rows.append(f"| the same at 10 % of the full shapes' vertices / 10 % minus 100 %, same shapes | "
                     f"{_f(c10['all']['after'])} / {lf['cuts_density']['after']:+.3f} | | | |")
+        if ra.is_file():
+            ra = json.loads(ra.read_text())
+            c1, c10, re1 = ra["cuts-1"], ra["cuts-0.1"], ra["cuts-1"]["rerun_pairs"]
+            rows.append(f"| **the default pipeline** (session 20: and the rigid fit's image where the network's features agree "
+                        f"along its map; `bash reports/generalisation/rigid_agreement.sh`, `rigid_agreement.json`; the "
+                        f"{re1['n']} shapes it can change re-run, {c1['placed']} placed by it: {_f(re1['after'])} against "
+                        f"{_f(re1['before'])}) | {_f(c1['all']['after'])} | " + " | ".join(_f(c1["per_fold"][f]["after"]) for f in "012") + " |")
+            rows.append(f"| the same at 10 % of the full shapes' vertices ({c10['placed']} placed by it) / 10 % minus 100 %, "
+                        f"same shapes | {_f(c10['all']['after'])} / {ra['cuts_density']['after']:+.3f} | | | |")
     s11 = _load("reports/eval/nested/views_gated_s11.json")
-    rows.insert(-1 if not isinstance(lf, dict) else -3, "| the default pipeline of session 11 (full shapes decimated to 8000 vertices for the fit; "
+    rows.insert(-1 if not isinstance(lf, dict) else -3 - 2 * isinstance(ra, dict), "| the default pipeline of session 11 (full shapes decimated to 8000 vertices for the fit; "
                 f"`views_gated_s11.json`) | {_f(s11['all']['iou'])} | "
                 + " | ".join(_f(s11["per_fold"][f]["iou"]) for f in "012") + " |")
     if (REPO / "reports/eval/nested/views_second_opinion_image.json").is_file():
@@ -1262,6 +1282,39 @@ def session18() -> str:
     return "\n".join(rows)
 
 
+def session20() -> str:
+    """Session 20: the rigid image by feature agreement confirmed on fresh real poses (rigid_gate_real.json) and
+    its test readings as the default (rigid_agreement.json, the synthetic benchmark, the demo), beside baselines."""
+    g = _load("reports/eval/nested/rigid_gate_real.json")
+    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
+    p, ci = g["pooled"], g["pooled_gain_90ci"]
+    rows = ["| candidate or test reading (script; rule in its docstring, written before its run) | pairs | with it | "
+            "without (session 19's default) | all-ones / random region | adopted |", "| --- | --- | --- | --- | --- | --- |",
+            f"| the rigid fit's image where the network's features agree along its map (cosine >= {g['tau']:.3f}, session "
+            f"19's), fresh real TOSCA poses (`rigid_gate_real.py`; rule: pooled gain >= {g['rule_bar']['pooled gain']}) | "
+            f"network-path pairs of real13-16, {p['n']} ({p['taken']} taken) | {_f(p['gate'])} (gain 90 % bootstrap "
+            f"{ci[0]:+.3f} to {ci[1]:+.3f}) | {_f(p['default'])} | {base(p)} | {'yes' if g.get('adopted') else 'no'} |"]
+    for k, b in g["per_kind"].items():
+        rows.append(f"| the same, {k} | {b['n']} ({b['taken']} taken) | {_f(b['gate'])} | {_f(b['default'])} | {base(b)} | |")
+    rp = REPO / "reports/generalisation/rigid_agreement.json"
+    if rp.is_file():
+        r = json.loads(rp.read_text())
+        for key, label in (("loso", "leave-one-subject-out protocol, each subject's own model"),
+                           ("cuts-1", "SHREC'16 CUTS, nested checkpoints"), ("cuts-0.1", "the same at 10 % of the vertices")):
+            a, re_ = r[key]["all"], r[key]["rerun_pairs"]
+            rows.append(f"| the default pipeline with it, {label} (`rigid_agreement.sh`; a test reading; {re_['n']} "
+                        f"network-path pairs re-run, {r[key]['placed']} placed by it) | {a['n']} | {_f(a['after'])} | "
+                        f"{_f(a['before'])} | {_f(a['all_ones'])} / {_f(a['random_region'])} | |")
+    sp = REPO / "reports/generalisation/synthetic_rigid_agreement/summary.json"
+    if sp.is_file():
+        m = json.loads(sp.read_text())["settings"]["rigid_agreement"]["mean"]
+        old = _load("reports/generalisation/synthetic_second_opinion/summary.json")["settings"]["second_opinion"]["mean"]
+        rows.append(f"| the default pipeline with it, the synthetic benchmark (`ONLY_NEW=2 bash reports/generalisation/"
+                    f"synthetic.sh`; a test reading) | {m['n']} | {_f(m['iou'])} | {_f(old['iou'])} | "
+                    f"{_f(m['all_ones_iou'])} / {_f(m['random_region_iou'])} | |")
+    return "\n".join(rows)
+
+
 def session19() -> str:
     """Session 19's candidates (views_features, zoomout_variants, nicp_look in reports/eval/nested/) and the test
     readings of the adopted one (reports/generalisation/loose_features.json), each beside its trivial baselines."""
@@ -1394,7 +1447,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,

@@ -91,9 +91,10 @@ def test_view_step_takes_the_rigid_image_where_the_features_agree(blob):
         vc = ViewConfig(n_views=20, n_angles=8, rigid_score=0.0, rigid_score_densified=0.0, rigid_agreement=tau)
         out = _view_step(p_n, f_n, PipelineConfig(views=views, view=vc), {},
                          lambda: (sign * feat_f[holes.corr], feat_f))
-        return out[3], out[2]
+        return out[3], out[2], out[5]
 
-    where, region = placed(0.9)
+    where, region, agreement = placed(0.9)
+    assert agreement >= 0.9
     assert where == "rigid_features"
     assert iou(region, holes.gt_full, lumped_mass(blob.V, blob.F)) > 0.8
     assert placed(0.9, sign=-1.0)[0] is None       # features that disagree: the network path
