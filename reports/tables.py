@@ -127,8 +127,15 @@ def synthetic() -> str:
     so = "reports/generalisation/synthetic_second_opinion/summary.json"
     if (REPO / so).is_file():
         m = _load(so)["settings"]["second_opinion"]["mean"]
-        rows.append(f"| **the default pipeline since session 16** (step 7: the axiomatic search's region where it fits "
-                    f"tightly and better; `ONLY_NEW=1 bash reports/generalisation/synthetic.sh`) | {_f(m['iou'])} |")
+        ra = REPO / "reports/generalisation/synthetic_rigid_agreement/summary.json"
+        bold = "" if ra.is_file() else "**"
+        rows.append(f"| {bold}the default pipeline {'of sessions 16-19' if ra.is_file() else 'since session 16'}{bold} (step 7: "
+                    f"the axiomatic search's region where it fits tightly and better; `ONLY_NEW=1 bash "
+                    f"reports/generalisation/synthetic.sh`) | {_f(m['iou'])} |")
+        if ra.is_file():
+            m = json.loads(ra.read_text())["settings"]["rigid_agreement"]["mean"]
+            rows.append(f"| **the default pipeline since session 20** (and the rigid fit's image where the network's "
+                        f"features agree along its map; `ONLY_NEW=2 bash reports/generalisation/synthetic.sh`) | {_f(m['iou'])} |")
     return "\n".join(rows)
 
 
@@ -1073,7 +1080,7 @@ def cuts_gated() -> str:
         c1, c10, re1 = lf["cuts-1"], lf["cuts-0.1"], lf["cuts-1"]["rerun_pairs"]
         ra = REPO / "reports/generalisation/rigid_agreement.json"
         bold = "" if ra.is_file() else "**"
-        rows.append(f"| {bold}the default pipeline{bold} {'of ' * ra.is_file()}(session 19: a loosely fitted single view's camera "
+        rows.append(f"| {bold}the default pipeline{bold} {'of session 19 (' if ra.is_file() else '(session 19: '}a loosely fitted single view's camera "
                     f"by its fit and the network's feature agreement; `bash reports/generalisation/loose_features.sh`, "
                     f"`loose_features.json`; the {re1['n']} shapes it can change re-run: {_f(re1['after'])} against "
                     f"{_f(re1['before'])}) | {_f(c1['all']['after'])} | " + " | ".join(_f(c1["per_fold"][f]["after"]) for f in "012") + " |")
@@ -1312,6 +1319,15 @@ def session20() -> str:
         rows.append(f"| the default pipeline with it, the synthetic benchmark (`ONLY_NEW=2 bash reports/generalisation/"
                     f"synthetic.sh`; a test reading) | {m['n']} | {_f(m['iou'])} | {_f(old['iou'])} | "
                     f"{_f(m['all_ones_iou'])} / {_f(m['random_region_iou'])} | |")
+    bp = REPO / "bench/results/rigid_agreement.json"
+    if bp.is_file():
+        b = json.loads(bp.read_text())
+        med, placed = b["median"], sum(r["agreement_placed"] == "rigid_features" for r in b["rows"])
+        rows.append(f"| seconds a CUTS pair the view step does not place by its fit alone, with it against without (`{b['command']}`, "
+                    f"{len(b['shapes'])} pairs, {placed} of {len(b['rows'])} runs placed by it, one thread, same run; medians) | "
+                    f"{len(b['rows'])} runs | {med['agreement_s']:.1f} s (view step {med['agreement_views_s']:.1f} s) | "
+                    f"{med['without_s']:.1f} s (view step {med['without_views_s']:.1f} s; ratio "
+                    f"{b['ratio_agreement_over_without']:.2f}) | | — |")
     return "\n".join(rows)
 
 
