@@ -30,6 +30,10 @@ verdict and choose nothing: ``loso`` (after the verdict) scores the gate at the 
 leave-one-subject-out pairs the default pipeline leaves to the network path, each subject with its own
 model, against the committed default records of the same pairs (``reports/generalisation/
 loose_features_per_pair.jsonl``).
+
+Verdict (``rigid_features_gate.json``): tau 0.488, confirming +0.042 but ``real12`` -0.0051: not adopted.
+Session 20 asked the failed question alone on fresh real-pose pairs (``rigid_gate_real.py``: +0.011,
+rule +0.005), and the gate became the default (``ViewConfig.rigid_agreement``).
 """
 from __future__ import annotations
 
