@@ -91,16 +91,27 @@ def collect() -> dict:
         rows = [r for r in out_rows if r["set"] == f"cuts-{key}"]
         summary[f"cuts-{key}"] = {"all": _block(rows), "rerun_pairs": _block([r for r in rows if r["rerun"]]),
                                   "per_fold": {str(f): _block([r for r in rows if r["fold"] == f]) for f in (0, 1, 2)}}
-    a, b = summary["cuts-0.1"]["all"], summary["cuts-1"]["all"]
-    summary["cuts_density"] = {"before": a["before"] - b["before"], "after": a["after"] - b["after"]}
+    summary["cuts_density"] = density(summary)
     SUMMARY.write_text(json.dumps(summary, indent=1) + "\n")
     return summary
 
 
-if __name__ == "__main__":
-    if sys.argv[1:2] == ["names"]:
-        print("[" + ", ".join(names(sys.argv[2], sys.argv[3])) + "]")
-    elif sys.argv[1:2] == ["collect"]:
+def density(summary: dict) -> dict:
+    """CUTS at 10 % minus at full resolution, before and after (``summary``'s "cuts-0.1" / "cuts-1" blocks)."""
+    a, b = summary["cuts-0.1"]["all"], summary["cuts-1"]["all"]
+    return {"before": a["before"] - b["before"], "after": a["after"] - b["after"]}
+
+
+def main(doc: str, names, collect, argv=None) -> None:
+    """``names loso SUBJECT | names cuts 1|0.1`` prints a list for eval.py's ``--names``; ``collect`` prints the summary."""
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["names"]:
+        print("[" + ", ".join(names(argv[1], argv[2])) + "]")
+    elif argv[:1] == ["collect"]:
         print(json.dumps(collect(), indent=1))
     else:
-        raise SystemExit(__doc__)
+        raise SystemExit(doc)
+
+
+if __name__ == "__main__":
+    main(__doc__, names, collect)

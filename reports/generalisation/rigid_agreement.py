@@ -19,7 +19,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from loose_features import _block, _new, _rows  # noqa: E402
+from loose_features import _block, _new, _rows, density, main  # noqa: E402
 
 REPO = HERE.parents[1]
 RUNS = REPO / "runs" / "eval" / "rigid_agreement"
@@ -67,16 +67,10 @@ def collect() -> dict:
     out["loso"]["per_kind"] = {k: _block([r for r in loso if r["kind"] == k]) for k in ("cut", "holes", "scan", "mixed")}
     for s in ("cuts-1", "cuts-0.1"):
         out[s]["per_fold"] = {str(f): _block([r for r in rows if r["set"] == s and r["fold"] == f]) for f in (0, 1, 2)}
-    a, b = out["cuts-0.1"]["all"], out["cuts-1"]["all"]
-    out["cuts_density"] = {"before": a["before"] - b["before"], "after": a["after"] - b["after"]}
+    out["cuts_density"] = density(out)
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 
 
 if __name__ == "__main__":
-    if sys.argv[1:2] == ["names"]:
-        print("[" + ", ".join(names(sys.argv[2], sys.argv[3])) + "]")
-    elif sys.argv[1:2] == ["collect"]:
-        print(json.dumps(collect(), indent=1))
-    else:
-        raise SystemExit(__doc__)
+    main(__doc__, names, collect)
