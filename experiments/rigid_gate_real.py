@@ -3,6 +3,7 @@
     python experiments/rigid_gate_real.py run --set real13|real14|real15|real16 [--shard i/n]
     python experiments/rigid_gate_real.py summary   # -> reports/eval/nested/rigid_gate_real.json
     python experiments/rigid_gate_real.py reproduce # the pipeline's own records of 4 pairs -> the same JSON
+    python experiments/rigid_gate_real.py chance    # the features' chance agreement on its pairs -> the same JSON
 
 Session 19's ``rigid_features_gate.py`` gated the rigid fit's image of the pairs the view step does not
 place by the network's feature agreement along its map (the area-weighted mean cosine, at least
@@ -88,8 +89,8 @@ def summary() -> dict:
         p = out["pooled"]
         out["rule"] = {f"pooled gain >= {GAIN}": p["gate"] - p["default"] >= GAIN}
         out["adopted"] = all(out["rule"].values())
-    if SUMMARY.is_file() and "pipeline_reproduces" in (old := json.loads(SUMMARY.read_text())):
-        out["pipeline_reproduces"] = old["pipeline_reproduces"]   # written by ``reproduce``
+    old = json.loads(SUMMARY.read_text()) if SUMMARY.is_file() else {}
+    out |= {k: old[k] for k in ("pipeline_reproduces", "chance_agreement") if k in old}   # reproduce, chance
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 
@@ -123,5 +124,32 @@ def reproduce(n_each: int = 2) -> dict:
     return out["pipeline_reproduces"]
 
 
+def chance() -> dict:
+    """The features' chance agreement (:func:`mmpartial.view_choice.chance_agreement`) on every network-path
+    pair of the four sets, beside the fit's agreement: the pipeline skips the gate where chance reaches tau
+    (a guard for models whose features cannot tell maps apart, fixed before this ran); written to the summary."""
+    from experiments.pair_sets import initializer
+    from mmpartial.pipeline import normalize_pair
+    from mmpartial.view_choice import chance_agreement, vertex_features
+
+    out = json.loads(SUMMARY.read_text())
+    recs = {(r["set"], r["name"]): r for r in map(json.loads, LINES.open()) if r["placed"] is None}
+    rows = []
+    for which in SETS:
+        for s, ckpt in dop.items_at(which, SEEDS):
+            if (which, s.name) in recs:
+                p_n, f_n, _ = normalize_pair(s.partial, s.full)
+                c = chance_agreement(p_n, f_n, *vertex_features(initializer(ckpt), s.partial, s.full))
+                rows.append({"set": which, "name": s.name, "chance": c, "cos": recs[(which, s.name)]["cos"]})
+    ch = np.array([r["chance"] for r in rows])
+    out["chance_agreement"] = {"n": len(rows), "min": float(ch.min()), "median": float(np.median(ch)),
+                               "max": float(ch.max()), "at_or_above_tau": int((ch >= out["tau"]).sum()),
+                               "taken_median_margin": float(np.median([r["cos"] - r["chance"] for r in rows
+                                                                       if r["cos"] >= out["tau"]])),
+                               "pairs": rows}
+    SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
+    return {k: v for k, v in out["chance_agreement"].items() if k != "pairs"}
+
+
 if __name__ == "__main__":
-    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, extra={"reproduce": reproduce}))
+    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, extra={"reproduce": reproduce, "chance": chance}))

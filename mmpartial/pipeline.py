@@ -295,7 +295,7 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
     (:func:`mmpartial.view_choice.vertex_features`); with ``view.loose_choice`` "features" a loose single
     view's camera is the hypothesis :func:`mmpartial.view_choice.choose` picks, else the best fit's; with
     ``view.rigid_agreement`` a loose fit of a partial that is not a single view gives its image where the
-    features agree along its map at least that much ("rigid_features")."""
+    features agree along its map at least that much, and by chance less ("rigid_features")."""
     from .views import ViewConfig, ViewError, fit_region, fit_views, single_view, view_region, working_copies
 
     t0 = time.perf_counter()
@@ -322,8 +322,8 @@ def _view_step(partial_n: Mesh, full_n: Mesh, config: PipelineConfig, seconds: d
             region = found.region if f_w is full_n else view_region(full_n.V, full_n.F, found.camera)
             placed = "view"
         elif config.views == "gated" and vc.rigid_agreement is not None and features is not None:
-            agreement = _agreement(found, partial_n, full_n, features, vc)
-            if agreement >= vc.rigid_agreement:
+            agreement, agrees = _agreement(found, partial_n, full_n, features, vc)
+            if agrees:
                 region, placed = fit_region(partial_n.V, partial_n.F, full_n, found, vc), "rigid_features"
     seconds["views"] = time.perf_counter() - t0
     return share, found, region, placed, art if art is not None else found, agreement
@@ -342,14 +342,21 @@ def _loose_choice(fits: list, partial_n: Mesh, full_n: Mesh, features, vc):
     return fits[i]
 
 
-def _agreement(found, partial_n: Mesh, full_n: Mesh, features, vc) -> float:
-    """The network's feature agreement along the map of the fit ``found`` (:mod:`mmpartial.view_choice`)."""
-    from .view_choice import feature_agreement
+def _agreement(found, partial_n: Mesh, full_n: Mesh, features, vc) -> tuple[float, bool]:
+    """(the network's feature agreement along the map of the fit ``found``, whether it places the pair:
+    at least ``vc.rigid_agreement`` while the features' chance agreement is below it; :mod:`mmpartial.view_choice`)."""
+    from .view_choice import chance_agreement, feature_agreement
 
-    cos = float(feature_agreement([found], partial_n, full_n, *features(), vc.normal_weight)[0])
-    log.info("rigid fit (score %.4f): feature agreement %.3f (the image is the region from %.3f)",
-             found.score, cos, vc.rigid_agreement)
-    return cos
+    feat_p, feat_f = features()
+    cos = float(feature_agreement([found], partial_n, full_n, feat_p, feat_f, vc.normal_weight)[0])
+    chance = chance_agreement(partial_n, full_n, feat_p, feat_f)
+    log.info("rigid fit (score %.4f): feature agreement %.3f, chance %.3f (the image is the region from %.3f)",
+             found.score, cos, chance, vc.rigid_agreement)
+    if chance >= vc.rigid_agreement:
+        log.warning("the network's features agree by chance (%.3f) as much as the rigid image needs (%.3f): they cannot "
+                    "judge the fit, so the view step leaves the pair to the network path (a model of another recipe "
+                    "needs its own view.rigid_agreement)", chance, vc.rigid_agreement)
+    return cos, cos >= vc.rigid_agreement > chance
 
 
 def _view_features(config: PipelineConfig, initializer, partial: Mesh, full: Mesh):

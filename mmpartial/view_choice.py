@@ -14,6 +14,8 @@ vertices of similar features.
   hypothesis, the area-weighted mean cosine between each partial vertex's feature and that of the
   full vertex its fitted position lands on (:func:`mmpartial.views.image_vertices`, as
   :func:`mmpartial.views.fit_region`);
+* :func:`chance_agreement` ``(partial, full, feat_p, feat_f) -> float``: the agreement of a map that lands
+  anywhere (the expected cosine with a full vertex drawn by area), the features' floor;
 * :func:`choose` ``(scores, agreement) -> int``: the hypothesis of lowest rank sum (fit score rank plus
   agreement rank, ties to the better fit).
 
@@ -52,6 +54,18 @@ def feature_agreement(fits, partial, full, feat_p: np.ndarray, feat_f: np.ndarra
     a = lumped_mass(partial.V, partial.F)
     return np.asarray([float((a * (feat_p * feat_f[j]).sum(axis=1)).sum() / a.sum())
                        for j in image_vertices(partial.V, partial.F, full, fits, normal_weight)])
+
+
+def chance_agreement(partial, full, feat_p: np.ndarray, feat_f: np.ndarray) -> float:
+    """The agreement a map landing anywhere would get: the area-weighted mean over partial vertices of the
+    expected cosine with a full vertex drawn by area (``feat_p`` against the area-weighted mean of
+    ``feat_f``). Near a map's own agreement, the features cannot tell maps apart (an untrained network's
+    features are alike everywhere)."""
+    from .operators import lumped_mass
+
+    a_p, a_f = lumped_mass(partial.V, partial.F), lumped_mass(full.V, full.F)
+    mean_f = (a_f[:, None] * feat_f).sum(axis=0) / a_f.sum()
+    return float((a_p * (feat_p @ mean_f)).sum() / a_p.sum())
 
 
 def _ranks(values) -> np.ndarray:

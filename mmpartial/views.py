@@ -102,7 +102,9 @@ class ViewConfig:
         nor a single view gets the best rigid fit's image where the network's feature agreement along its
         map (:func:`mmpartial.view_choice.feature_agreement`, a cosine) is at least this (None: never, the
         network path decides; the pipeline also skips it where it has no network features, as for
-        ``loose_choice``). 0.488 (the default since session 20): the decile 0.48826 of session 19's choosing
+        ``loose_choice``, and, with a warning, where the features' chance agreement
+        (:func:`mmpartial.view_choice.chance_agreement`) reaches it: features that cannot tell maps apart,
+        as an untrained network's, would pass every fit). 0.488 (the default since session 20): the decile 0.48826 of session 19's choosing
         pairs, rounded (no recorded agreement lies between), chosen there and confirmed overall (0.735
         against 0.694) but not on its real-pose set (-0.0051, at most -0.005 allowed;
         ``experiments/rigid_features_gate.py``); session 20 asked that question alone on 80 network-path

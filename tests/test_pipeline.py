@@ -1,6 +1,7 @@
 """The one pipeline (mmpartial.pipeline): settings validation, each init and refinement, the fallback,
 and the property that `mmpartial localize` and the evaluation get the same mask from it."""
 import json
+import logging
 
 import numpy as np
 import pytest
@@ -110,15 +111,18 @@ def test_expected_iou_rule_makes_the_mask(sample, ckpt):
         PipelineConfig(mask_rule="otsu")
 
 
-def test_default_pipeline(sample, ckpt):
+def test_default_pipeline(sample, ckpt, caplog):
     """The default: expected-IoU network mask, ZoomOut, union, the search's second opinion; multistart
     defaults to dual."""
     cfg = PipelineConfig()
     assert (cfg.refine, cfg.mask_rule, cfg.union, cfg.second_opinion) == ("zoomout", "expected_iou", True, "proposals")
     assert PipelineConfig.default_refine("multistart") == "dual"
     assert cfg.view is None or cfg.view.rigid_agreement == 0.488
-    cfg = PipelineConfig(view=NO_AGREEMENT)
-    r = localize_pair(sample.partial, sample.full, cfg, initializer=TorchInitializer(ckpt))
+    # the untrained network's features agree by chance beyond the gate's cosine: the view step does not
+    # trust them, says so, and leaves the pair to the network path
+    with caplog.at_level(logging.WARNING, logger="mmpartial.pipeline"):
+        r = localize_pair(sample.partial, sample.full, cfg, initializer=TorchInitializer(ckpt))
+    assert r.views_region is None and r.view_agreement is not None and "agree by chance" in caplog.text
     assert not r.second_opinion["taken"]  # this pair: the search's region fits loosely (score above the bound)
     assert (r.mask >= r.init_mask).all() and (r.mask >= r.refined.mask).all()
 

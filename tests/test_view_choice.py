@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from mmpartial.view_choice import choose, feature_agreement
+from mmpartial.view_choice import chance_agreement, choose, feature_agreement
 from mmpartial.views import ViewConfig, ViewError, ViewMatch
 
 
@@ -98,5 +98,19 @@ def test_view_step_takes_the_rigid_image_where_the_features_agree(blob):
     assert where == "rigid_features"
     assert iou(region, holes.gt_full, lumped_mass(blob.V, blob.F)) > 0.8
     assert placed(0.9, sign=-1.0)[0] is None       # features that disagree: the network path
+    # features alike everywhere agree along any map, and as much by chance: the gate does not trust them
+    same = np.ones_like(feat_f) / np.sqrt(feat_f.shape[1])
+    vc = ViewConfig(n_views=20, n_angles=8, rigid_score=0.0, rigid_score_densified=0.0, rigid_agreement=0.9)
+    out = _view_step(p_n, f_n, PipelineConfig(view=vc), {}, lambda: (same[holes.corr], same))
+    assert out[5] == pytest.approx(1.0) and out[3] is None
     assert placed(None)[0] is None                 # the gate off
     assert placed(0.9, views="single")[0] is None  # only the gated view step asks
+
+
+def test_chance_agreement_is_the_floor_of_any_map(blob):
+    x = blob.V - blob.V.mean(axis=0)
+    feat = x / np.linalg.norm(x, axis=1, keepdims=True)
+    # centred directions average to about nothing: a random landing agrees by about 0
+    assert abs(chance_agreement(blob, blob, feat, feat)) < 0.2
+    same = np.ones_like(feat) / np.sqrt(3)
+    assert chance_agreement(blob, blob, same, same) == pytest.approx(1.0)

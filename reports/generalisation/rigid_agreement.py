@@ -2,6 +2,7 @@
 
     python reports/generalisation/rigid_agreement.py names loso SUBJECT | names cuts 1|0.1   # the pairs to run
     python reports/generalisation/rigid_agreement.py collect   # -> rigid_agreement.json, rigid_agreement_per_pair.jsonl
+    python reports/generalisation/rigid_agreement.py chance    # the features' chance agreement on the placed pairs
 
 The change acts only on a pair the view step leaves to the network path (``views_region`` None), so those
 pairs of session 19's default records (``loose_features_per_pair.jsonl``, column ``after``: the
@@ -68,9 +69,54 @@ def collect() -> dict:
     for s in ("cuts-1", "cuts-0.1"):
         out[s]["per_fold"] = {str(f): _block([r for r in rows if r["set"] == s and r["fold"] == f]) for f in (0, 1, 2)}
     out["cuts_density"] = density(out)
+    if SUMMARY.is_file() and "chance_on_placed" in (old := json.loads(SUMMARY.read_text())):
+        out["chance_on_placed"] = old["chance_on_placed"]   # written by ``chance``
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 
 
+def chance() -> dict:
+    """The features' chance agreement (:func:`mmpartial.view_choice.chance_agreement`, each pair with its own
+    model, the samples as eval.py loads them) on every pair the new branch placed: the pipeline leaves a pair
+    to the network path where chance reaches ``rigid_agreement`` (a guard added after these runs), so these
+    records stand as long as none does. Written to the summary under ``chance_on_placed``."""
+    import numpy as np
+
+    from mmpartial.evaluation import load_samples, load_settings
+    from mmpartial.inference import make_initializer
+    from mmpartial.pipeline import normalize_pair
+    from mmpartial.view_choice import chance_agreement, vertex_features
+    from mmpartial.views import ViewConfig
+
+    placed = [r for r in _rows(LINES) if r["rerun"] and r["views_region"] == "rigid_features"]
+    values = []
+    for (which, key), group in _groups(placed).items():
+        config, argv = (("pairs", ["--root", str(REPO / "runs" / "ood" / key)]) if which == "loso" else
+                        ("default", ["--fold", "all", "--decimate", key]))
+        cfg = load_settings(REPO / "configs" / "eval" / f"{config}.yaml",
+                            argv + ["--names", "[" + ", ".join(r["name"] for r in group) + "]"])
+        for s in load_samples(cfg):
+            ck = REPO / (f"runs/loso_v5/ckpt/loso_{key}.ckpt" if which == "loso" else f"checkpoints/nested_fold{s.fold}.ckpt")
+            p_n, f_n, _ = normalize_pair(s.partial, s.full)
+            values.append(chance_agreement(p_n, f_n, *vertex_features(make_initializer(ck, threads=1), s.partial, s.full)))
+    out = json.loads(SUMMARY.read_text())
+    tau = ViewConfig().rigid_agreement
+    out["chance_on_placed"] = {"n": len(values), "expected": len(placed), "max": float(np.max(values)),
+                               "median": float(np.median(values)), "at_or_above_tau": int(sum(v >= tau for v in values))}
+    SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
+    return out["chance_on_placed"]
+
+
+def _groups(rows: list) -> dict:
+    """{("loso", subject) | ("cuts", "1" / "0.1"): rows} in a fixed order."""
+    out = {}
+    for r in rows:
+        out.setdefault(("loso", r["subject"]) if r["set"] == "loso" else ("cuts", r["set"].split("-", 1)[1]), []).append(r)
+    return out
+
+
 if __name__ == "__main__":
-    main(__doc__, names, collect)
+    if sys.argv[1:2] == ["chance"]:
+        print(json.dumps(chance(), indent=1))
+    else:
+        main(__doc__, names, collect)
