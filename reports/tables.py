@@ -1319,6 +1319,24 @@ def session20() -> str:
         rows.append(f"| the default pipeline with it, the synthetic benchmark (`ONLY_NEW=2 bash reports/generalisation/"
                     f"synthetic.sh`; a test reading) | {m['n']} | {_f(m['iou'])} | {_f(old['iou'])} | "
                     f"{_f(m['all_ones_iou'])} / {_f(m['random_region_iou'])} | |")
+    fp = REPO / "reports/eval/nested/views_fallback.json"
+    if fp.is_file():
+        v = json.loads(fp.read_text())
+        if "confirming" in v:
+            c, f, h = v["choosing"], v["confirming"], v["humans2"]
+            rows.append(f"| a loose single view only where its chosen camera's feature agreement is at least tau "
+                        f"({v['tau']:.3f}, chosen on the choosing pairs), else the network path (`views_fallback.py`; rule: "
+                        f"+{v['rule_bars']['confirming gain']} confirming, humans2 >= -{v['rule_bars']['humans2 loss']}) | "
+                        f"session 19's loose views, choosing {c['n']} ({c['fell_back']} fall back) / confirming {f['n']} "
+                        f"({f['fell_back']}) / humans2 {h['n']} ({h['fell_back']}) | {_f(c['fallback'])} / {_f(f['fallback'])} / "
+                        f"{_f(h['fallback'])} (network path {_f(c['network'])} / {_f(f['network'])} / {_f(h['network'])}) | "
+                        f"view {_f(c['view'])} / {_f(f['view'])} / {_f(h['view'])} | {base(c)}; {base(f)}; {base(h)} | "
+                        f"{'yes' if v.get('adopted') else 'no'} |")
+        if "loso" in v:
+            lo = v["loso"]
+            rows.append(f"| the same, leave-one-subject-out loose views (a test reading, after the verdict) | {lo['n']} "
+                        f"({lo['fell_back']} fall back) | {_f(lo['fallback'])} (network path {_f(lo['network'])}) | view "
+                        f"{_f(lo['view'])} | {base(lo)} | |")
     bp = REPO / "bench/results/rigid_agreement.json"
     if bp.is_file():
         b = json.loads(bp.read_text())
