@@ -180,11 +180,12 @@ class Initializer:
         lp, lf = self.logits(pair.tensors)
         return self._result(pair, lp, lf, time.perf_counter() - t0)
 
-    def predict_with_features(self, pair: PreparedPair):
+    def predict_with_features(self, pair: PreparedPair, feats=None):
         """(InitResult, features) from one network pass: :meth:`predict_prepared` and :meth:`features`
-        together, for ZoomOut after the initial mask."""
+        together, for ZoomOut after the initial mask. ``feats``: this pair's :meth:`features` output when
+        already computed (its network time is then 0)."""
         t0 = time.perf_counter()
-        feats = self.features(pair.tensors)
+        feats = self.features(pair.tensors) if feats is None else feats
         return self._result(pair, feats[2], feats[3], time.perf_counter() - t0), feats
 
     def predict(self, partial: Mesh, full: Mesh) -> InitResult:

@@ -236,8 +236,9 @@ def normalize_pair(partial: Mesh, full: Mesh):
     return dataclasses.replace(partial, V=partial.V * c), dataclasses.replace(full, V=full.V * c), float(c)
 
 
-def _initial(partial, full, config, initializer, init_mask, mass):
-    """(InitResult or None, initial mask or None, (prepared pair, features) for ZoomOut or None)."""
+def _initial(partial, full, config, initializer, init_mask, mass, shared=None):
+    """(InitResult or None, initial mask or None, (prepared pair, features) for ZoomOut or None);
+    ``shared``: the :class:`_NetworkPass` of the view step, whose pass is reused where it ran."""
     if config.init == "given":
         if init_mask is None:
             raise PipelineError("init 'given' needs init_mask")
@@ -251,8 +252,9 @@ def _initial(partial, full, config, initializer, init_mask, mass):
     if initializer is None:
         raise PipelineError("init 'network' needs an initializer (mmpartial.inference.make_initializer)")
     if config.refine == "zoomout":  # one network pass gives the probabilities and ZoomOut's features
-        pair = initializer.prepare(partial, full)
-        res, feats = initializer.predict_with_features(pair)
+        reuse = shared is not None and shared.result is not None and shared.initializer is initializer
+        pair, feats = shared.result if reuse else (initializer.prepare(partial, full), None)
+        res, feats = initializer.predict_with_features(pair, feats)
         return res, network_mask(res.prob_full, mass, config), (pair, feats)
     res = initializer.predict(partial, full)
     return res, network_mask(res.prob_full, mass, config), None
@@ -359,15 +361,31 @@ def _agreement(found, partial_n: Mesh, full_n: Mesh, features, vc) -> tuple[floa
     return cos, cos >= vc.rigid_agreement > chance
 
 
-def _view_features(config: PipelineConfig, initializer, partial: Mesh, full: Mesh):
+class _NetworkPass:
+    """The network's one pass over a pair (prepared pair, :meth:`features` output), made when first asked:
+    the view step's feature agreement and step 3's probabilities and ZoomOut's features share it."""
+
+    def __init__(self, initializer, partial: Mesh, full: Mesh):
+        self.initializer, self.partial, self.full, self.result = initializer, partial, full, None
+
+    def __call__(self):
+        if self.result is None:
+            pair = self.initializer.prepare(self.partial, self.full)
+            self.result = pair, self.initializer.features(pair.tensors)
+        return self.result
+
+
+def _view_features(config: PipelineConfig, initializer, partial: Mesh, full: Mesh, shared: _NetworkPass | None = None):
     """None, or the function of no arguments giving the network's vertex features of the pair for the view
-    step's loose choice: init "network", a plain initializer with features (not a template adapter)."""
+    step's loose choice: init "network", a plain initializer with features (not a template adapter);
+    ``shared``: the pair's :class:`_NetworkPass`, filled when the features are first asked."""
     if config.init != "network" or initializer is None or getattr(initializer, "adapts", False) \
             or not getattr(initializer, "has_features", True) or not hasattr(initializer, "features"):
         return None
     from .view_choice import vertex_features
 
-    return lambda: vertex_features(initializer, partial, full)
+    shared = shared if shared is not None else _NetworkPass(initializer, partial, full)
+    return lambda: vertex_features(initializer, partial, full, prepared=shared())
 
 
 def _articulated(p_w: Mesh, f_w: Mesh, found, vc, tight: bool):
@@ -460,9 +478,10 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
     partial_n, full_n, c = normalize_pair(partial, full)
     mass = lumped_mass(full.V, full.F)  # vertex areas; every use is a fraction, so any unit
     notes, seconds, share, fit_score, agreement = [], {}, None, None, None
+    shared = _NetworkPass(initializer, partial, full)   # one network pass for the view step and step 3
     if config.views != "off":
         share, found, region, placed, fitted, agreement = _view_step(partial_n, full_n, config, seconds,
-                                                          _view_features(config, initializer, partial, full))
+                                                          _view_features(config, initializer, partial, full, shared))
         fit_score = None if found is None else found.score
         if region is not None:
             notes.append(f"single-view partial ({share:.3f} of its area seen from one direction): the region is "
@@ -482,7 +501,7 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
         initializer = initializer.initializer(full)
         seconds["adapt"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    res, first, prepared = _initial(partial, full, config, initializer, init_mask, mass)
+    res, first, prepared = _initial(partial, full, config, initializer, init_mask, mass, shared)
     seconds["init"] = time.perf_counter() - t0
     prob, start = (None if res is None else res.prob_full), first
     if start is not None and not start.any() and config.refine in SPECTRAL:

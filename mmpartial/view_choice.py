@@ -29,11 +29,15 @@ from __future__ import annotations
 import numpy as np
 
 
-def vertex_features(initializer, partial, full) -> tuple[np.ndarray, np.ndarray]:
+def vertex_features(initializer, partial, full, prepared=None) -> tuple[np.ndarray, np.ndarray]:
     """(partial (n_p, W), full (n_f, W)): the network's extractor features at its working resolution,
-    carried to the original vertices of ``partial`` and ``full`` by the decimation maps, unit rows."""
-    pair = initializer.prepare(partial, full)
-    fp, ff, _, _ = initializer.features(pair.tensors)
+    carried to the original vertices of ``partial`` and ``full`` by the decimation maps, unit rows.
+    ``prepared``: (the initializer's prepared pair, its ``features`` output) of this pair, when already
+    computed (the pipeline's one network pass); else both are computed here."""
+    if prepared is None:
+        pair = initializer.prepare(partial, full)
+        prepared = pair, initializer.features(pair.tensors)
+    pair, (fp, ff, _, _) = prepared
     out = []
     for f, idx, w in ((fp, pair.fine_idx_p, pair.fine_w_p), (ff, pair.fine_idx_f, pair.fine_w_f)):
         x = (np.asarray(f, float)[idx] * w[..., None]).sum(axis=1)

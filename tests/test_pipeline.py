@@ -221,3 +221,25 @@ def test_second_opinion_that_cannot_run_keeps_the_network_region(sample, ckpt, m
     r = localize_pair(sample.partial, sample.full, PipelineConfig(**base), initializer=init)
     assert np.array_equal(r.mask, off.mask) and not r.second_opinion["taken"]
     assert "6 free vertices" in r.second_opinion["skipped"] and "no second opinion" in r.notes[-1]
+
+
+def test_view_step_and_network_path_share_one_network_pass(sample, ckpt):
+    """Where the view step asks the network's features and then leaves the pair to the network path,
+    steps 3 and 5 reuse that pass: one prepare and one features call, and the same mask as a fresh pass."""
+    calls = []
+
+    class Counting(TorchInitializer):
+        def prepare(self, partial, full):
+            calls.append("prepare")
+            return super().prepare(partial, full)
+
+        def features(self, tensors):
+            calls.append("features")
+            return super().features(tensors)
+
+    r = localize_pair(sample.partial, sample.full, PipelineConfig(second_opinion="off"), initializer=Counting(ckpt))
+    assert r.view_agreement is not None and r.views_region is None
+    assert calls == ["prepare", "features"]   # the view step's pass, reused by step 3 and ZoomOut
+    fresh = localize_pair(sample.partial, sample.full, PipelineConfig(second_opinion="off", view=NO_AGREEMENT),
+                          initializer=TorchInitializer(ckpt))
+    assert np.array_equal(r.mask, fresh.mask)
