@@ -23,9 +23,10 @@ for s in "$@"; do
       --data.sources.pairs_per_subject 24 --trainer.max_epochs 12 --data.holdout_subjects "[$s]" \
       --checkpoint.export_dir runs/loso_v5/ckpt --checkpoint.name "loso_$s.ckpt" --output.dir "runs/loso_v5/train/$s"
   fi
+  s16='{loose_choice: fit, rigid_agreement: null}'   # the view step of sessions 11-18 (its records' keys)
   for so in off proposals; do
     $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine zoomout \
-      --mask_rule expected_iou --union true --views gated --second_opinion $so --checkpoint "$ck" \
+      --mask_rule expected_iou --union true --views gated --second_opinion $so --checkpoint "$ck" --view "$s16" \
       --name "loso_v5_$s" --out "runs/eval/loso_second_opinion/$s/$so" --progress false
   done
 done
