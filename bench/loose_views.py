@@ -34,7 +34,7 @@ def main(argv=None) -> int:
 
     from mmpartial.data.shrec16 import load_sample
     from mmpartial.inference import make_initializer, shipped_model
-    from mmpartial.pipeline import PipelineConfig, localize_pair
+    from mmpartial.pipeline import PipelineConfig
     from mmpartial.views import ViewConfig
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     init = make_initializer(shipped_model(), threads=1)
     configs = {"features": PipelineConfig(), "fit": PipelineConfig(view=ViewConfig(loose_choice="fit"))}
     samples = [load_sample(args.root, n) for n in names]
-    rows, med = time_configs(names, samples, configs, init, args.repeats, localize_pair)
+    rows, med = time_configs(names, samples, configs, init, args.repeats)
     out = {"command": "python bench/loose_views.py" + "".join(f" {a}" for a in (argv or sys.argv[1:])),
            "shapes": names, "rows": rows, "median": med, "ratio_features_over_fit": med["features_s"] / med["fit_s"],
            "machine": machine(load_before)}
@@ -57,10 +57,12 @@ def main(argv=None) -> int:
     return 0
 
 
-def time_configs(names: list, samples: list, configs: dict, init, repeats: int, localize_pair) -> tuple[list, dict]:
+def time_configs(names: list, samples: list, configs: dict, init, repeats: int) -> tuple[list, dict]:
     """(rows, medians): ``localize_pair`` under each of ``configs`` ({key: PipelineConfig}) alternately on each
     sample, ``repeats`` times, after a warm-up on the first with the last config; per row the seconds in all
     (``<key>_s``) and in the view step (``<key>_views_s``) and what placed the pair (``<key>_placed``)."""
+    from mmpartial.pipeline import localize_pair
+
     last = list(configs.values())[-1]
     localize_pair(samples[0].partial, samples[0].full, last, initializer=init)   # warm-up
     rows = []

@@ -34,7 +34,7 @@ def main(argv=None) -> int:
 
     from mmpartial.data.shrec16 import load_sample
     from mmpartial.inference import make_initializer, shipped_model
-    from mmpartial.pipeline import PipelineConfig, localize_pair
+    from mmpartial.pipeline import PipelineConfig
     from mmpartial.views import ViewConfig
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     init = make_initializer(shipped_model(), threads=1)
     configs = {"agreement": PipelineConfig(), "without": PipelineConfig(view=ViewConfig(rigid_agreement=None))}
     samples = [load_sample(args.root, n) for n in names]
-    rows, med = time_configs(names, samples, configs, init, args.repeats, localize_pair)
+    rows, med = time_configs(names, samples, configs, init, args.repeats)
     out = {"command": "python bench/rigid_agreement.py" + "".join(f" {a}" for a in (argv or sys.argv[1:])),
            "shapes": names, "rows": rows, "median": med,
            "ratio_agreement_over_without": med["agreement_s"] / med["without_s"], "machine": machine(load_before)}

@@ -104,12 +104,13 @@ class ViewConfig:
         network path decides; the pipeline also skips it where it has no network features, as for
         ``loose_choice``, and, with a warning, where the features' chance agreement
         (:func:`mmpartial.view_choice.chance_agreement`) reaches it: features that cannot tell maps apart,
-        as an untrained network's, would pass every fit). 0.488 (the default since session 20): the decile 0.48826 of session 19's choosing
-        pairs, rounded (no recorded agreement lies between), chosen there and confirmed overall (0.735
-        against 0.694) but not on its real-pose set (-0.0051, at most -0.005 allowed;
-        ``experiments/rigid_features_gate.py``); session 20 asked that question alone on 80 network-path
-        pairs of four fresh real-pose sets: 0.744 against 0.733 (rule +0.005; ``experiments/rigid_gate_real.py``,
-        ``rigid_gate_real.json``, where the pipeline reproduces 4 of its records exactly);
+        as an untrained network's, would pass every fit). 0.488 (the default since session 20): the
+        decile 0.48826 of session 19's choosing pairs, rounded (no recorded agreement lies between),
+        chosen there and confirmed overall (0.735 against 0.694) but not on its real-pose set (-0.0051,
+        at most -0.005 allowed; ``experiments/rigid_features_gate.py``); session 20 asked that question
+        alone on 80 network-path pairs of four fresh real-pose sets: 0.744 against 0.733 (rule +0.005;
+        ``experiments/rigid_gate_real.py``, ``rigid_gate_real.json``, where the pipeline reproduces 4 of
+        its records exactly);
     detect_directions: directions tried for the single-view share;
     n_views: camera directions on the full shape (Fibonacci sphere); n_angles: spins about each;
     n_points: partial and view points sampled for the fit;
