@@ -252,11 +252,13 @@ def _initial(partial, full, config, initializer, init_mask, mass, shared=None):
     if initializer is None:
         raise PipelineError("init 'network' needs an initializer (mmpartial.inference.make_initializer)")
     reuse = shared is not None and shared.result is not None and shared.initializer is initializer
-    pair, feats = shared.result if reuse else (initializer.prepare(partial, full), None)
     if config.refine == "zoomout":  # one network pass gives the probabilities and ZoomOut's features
+        pair, feats = shared.result if reuse else (initializer.prepare(partial, full), None)
         res, feats = initializer.predict_with_features(pair, feats)
         return res, network_mask(res.prob_full, mass, config), (pair, feats)
-    res = initializer.predict_prepared(pair)
+    # an initializer may offer ``predict`` alone; one that made the view step's pass reuses its prepared pair
+    res = initializer.predict_prepared(shared.result[0]) if reuse and hasattr(initializer, "predict_prepared") \
+        else initializer.predict(partial, full)
     return res, network_mask(res.prob_full, mass, config), None
 
 
