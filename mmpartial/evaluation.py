@@ -327,6 +327,8 @@ def settings_key(cfg: EvalSettings) -> str:
         keep["adapt"] = AdaptConfig().key()
     if cfg.refine == "zoomout":
         keep["zoomout"] = dataclasses.asdict(cfg.zoomout)
+        if keep["zoomout"]["init"] == "features":  # the initial map before session 21: earlier records' key
+            keep["zoomout"].pop("init")
     elif cfg.refine != "off":
         # the resolved settings, so that an edited refine_config file is not taken for the old one
         resolved = dataclasses.asdict(refine_config(cfg))

@@ -6,7 +6,9 @@ Pipeline, all at the network's working resolution (the decimated pair of :func:`
 1. the overlap network's extractor features (trained with an InfoNCE correspondence loss,
    :func:`models.lightning.correspondence_loss`) give a point map: each partial vertex goes to the
    full vertex of nearest feature, among the full vertices the network predicts as overlapping
-   (probability >= ``threshold``; all vertices when none are);
+   (probability >= ``threshold``; all vertices when none are); or, with ``init: anchors``, the
+   feature matches that preserve geodesic distances, and every partial vertex mapped from its
+   distances to them (:mod:`mmpartial.anchors`);
 2. the point map becomes a rectangular functional map between the first ``k_full`` Neumann
    eigenfunctions of the full shape and the partial eigenfunctions whose eigenvalues lie below the
    full shape's ``k_full``-th (a partial shape's spectrum is a slanted diagonal of the full one's,
@@ -31,21 +33,30 @@ from scipy.spatial import cKDTree
 from .mesh import Mesh
 
 
+INITS = ("features", "anchors")
+
+
 @dataclass(frozen=True)
 class ZoomOutConfig:
     """k_full: full eigenfunctions of the initial map; k_full_max: after ZoomOut (<= the network's
     eigenbasis size); step: full eigenfunctions added per iteration; threshold: network probability
-    of the full vertices the initial map may hit; max_stretch: image-triangle filter (see module)."""
+    of the full vertices the initial map may hit; max_stretch: image-triangle filter (see module);
+    init: the initial map, "features" (each partial vertex's nearest full feature, step 1) or
+    "anchors" (:func:`mmpartial.anchors.anchor_map`: the feature matches that preserve geodesic
+    distances, and every vertex mapped from them; ``threshold`` is not used)."""
 
     k_full: int = 16
     k_full_max: int = 64
     step: int = 4
     threshold: float = 0.5
     max_stretch: float | None = None
+    init: str = "features"
 
     def __post_init__(self):
         if not (1 <= self.k_full <= self.k_full_max) or self.step < 1:
             raise ValueError(f"need 1 <= k_full <= k_full_max and step >= 1, got {self}")
+        if self.init not in INITS:
+            raise ValueError(f"ZoomOut init must be one of {INITS}, got {self.init!r}")
 
     def fitted(self, k_basis: int) -> "ZoomOutConfig":
         """These settings with the basis sizes capped at a network's eigenbasis size ``k_basis``."""
@@ -150,7 +161,12 @@ class ZoomOutRefiner:
         evals_f, evals_p = t["evals_f"].double().numpy(), t["evals_p"].double().numpy()
         mass_p = t["mass_p"].double().numpy()
         c = self.cfg
-        corr0 = feature_map(fp, ff, pf >= c.threshold)
+        if c.init == "anchors":
+            from .anchors import anchor_map
+
+            corr0 = anchor_map(dec_p, dec_f, np.asarray(fp), np.asarray(ff)).corr
+        else:
+            corr0 = feature_map(fp, ff, pf >= c.threshold)
         corr, C = zoomout(corr0, evals_f, evecs_f, evals_p, evecs_p, mass_p, c.k_full, c.k_full_max, c.step)
         X = dec_f.V[corr]
         Fp = dec_p.F if c.max_stretch is None else stretch_filter(dec_p.F, dec_p.V, X, c.max_stretch)
