@@ -11,14 +11,18 @@ feature matches that preserve geodesic distances (spectral matching of 48 partia
 candidates) and maps every partial vertex from its distances to them.
 
 How the settings were chosen (development pairs, training-side, never drawn before and not used
-again): ``runs/anchors/proto.py`` on the pairs of ``procedural31`` / ``real31`` (seed 6500) and
-``procedural32`` / ``real32`` (seed 6550), shipped model; on their 28 network-path pairs the union with
-the anchors' ZoomOut 0.655 against 0.619 with the features' (all-ones 0.500). Four variants were
-measured there (more samples and candidates, 32 nearest anchors, relative tolerance 0.10: 0.646, 0.646,
-0.656); the module's first settings were kept (within 0.001 of the best). Then the library's code
-(Euclidean candidate separation, a final pruning of anchors inconsistent with their nearest ones,
-written for ``tests/test_anchors.py``) re-measured on the same development pairs (``runs/anchors/
-lib_dev.py``), with ``clean31`` (32 null-shape cuts, nested fold-0 checkpoint) added as the guard's kind.
+again): a prototype on the pairs of ``procedural31`` / ``real31`` (seed 6500) and ``procedural32`` /
+``real32`` (seed 6550), shipped model; on their 28 network-path pairs the union with the anchors'
+ZoomOut 0.655 against 0.619 with the features' (all-ones 0.500). Four variants were measured there
+(more samples and candidates, 32 nearest anchors, relative tolerance 0.10: 0.646, 0.646, 0.656); the
+module's first settings were kept (within 0.001 of the best). Then the library's code (Euclidean
+candidate separation, a final pruning of anchors inconsistent with their nearest ones, written for
+``tests/test_anchors.py``) re-measured through the pipeline on the same development pairs, with
+``clean31`` (32 null-shape cuts, nested fold-0 checkpoint) added as the guard's kind: 35 network-path
+pairs 0.646 against 0.629. Those development scripts and their records lived under ``runs/anchors/``
+(not committed) and were lost with the session's machine; the numbers above are from its log and
+are not reproducible from this checkout. They chose the settings only; the verdict below is on
+fresh pairs, by this committed script.
 
 This script: fresh training-side pairs at new seeds, the sets of ``zoomout_variants.py``'s kinds:
 ``procedural33`` (``synthetic_subjects(33)``, 6 a subject) / ``real33`` (the real TOSCA subjects, partial
@@ -34,6 +38,10 @@ on each kind of set (procedural, real, clean; both seeds together) at most ``LOS
 bootstrap interval of the pooled gain is reported beside it (it decides nothing). Test readings (the
 leave-one-subject-out pairs, CUTS, the synthetic benchmark, the demo) come only after the verdict and
 choose nothing.
+
+Result (session 21): 39 of the 200 pairs reach the network path; pooled 0.555 against 0.552 (+0.003),
+procedural -0.066, real +0.015, clean +0.058: **not adopted** (``init`` stays "features"; "anchors" is
+an option). No test reading was made.
 """
 from __future__ import annotations
 

@@ -1289,6 +1289,29 @@ def session18() -> str:
     return "\n".join(rows)
 
 
+def session21() -> str:
+    """Session 21: ZoomOut's initial map from geodesically consistent anchors against the features' nearest
+    neighbours (zoomout_anchors.json), on the network-path pairs of six fresh validation sets, beside baselines."""
+    z = _load("reports/eval/nested/zoomout_anchors.json")
+    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
+    p, ci, bars = z["pooled"], z["pooled_gain_90ci"], z["rule_bars"]
+    rows = ["| ZoomOut's initial map (script; rule in its docstring, written before its run) | pairs | anchors | "
+            "features (the default) | all-ones / random region | adopted |", "| --- | --- | --- | --- | --- | --- |",
+            f"| geodesically consistent feature matches (`zoomout_anchors.py`; rule: pooled gain >= {bars['gain']}, each "
+            f"kind of set >= -{bars['loss_per_kind_of_set']}) | network-path pairs of procedural33-34, real33-34, "
+            f"clean33-34: {p['n']} of {z['n']} ({p['better_by_0.01']} better, {p['worse_by_0.01']} worse by 0.01) | "
+            f"{_f(p['anchors'])} (gain 90 % bootstrap {ci[0]:+.3f} to {ci[1]:+.3f}) | {_f(p['features'])} | {base(p)} | "
+            f"{'yes' if z.get('adopted') else 'no'} |"]
+    for group in ("per_kind_of_set", "per_partiality"):
+        for k, b in z[group].items():
+            label = f"{k} sets" if group == "per_kind_of_set" else k
+            rows.append(f"| the same, {label} | {b['n']} | {_f(b['anchors'])} | {_f(b['features'])} | {base(b)} | |")
+    a = z["all_pairs"]
+    rows.append(f"| the default pipeline over all pairs of the six sets (the view step places the others) | {z['n']} | "
+                f"{_f(a['anchors'])} | {_f(a['features'])} | {base(a)} | |")
+    return "\n".join(rows)
+
+
 def session20() -> str:
     """Session 20: the rigid image by feature agreement confirmed on fresh real poses (rigid_gate_real.json) and
     its test readings as the default (rigid_agreement.json, the synthetic benchmark, the demo), beside baselines."""
@@ -1481,7 +1504,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"session21": session21, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
