@@ -1312,6 +1312,47 @@ def session21() -> str:
     return "\n".join(rows)
 
 
+def session21_fit() -> str:
+    """Session 21: ZoomOut started from the rigid fit's map (zoomout_from_fit.json), on the choosing pairs."""
+    z = _load("reports/eval/nested/zoomout_from_fit.json")
+    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
+    labels = {"view": ("single views placed by their loose fit", {"zo_fit": "ZoomOut from the fit",
+                                                                  "zo_fit_view": "that and the view in common"}),
+              "network": ("pairs left to the network path", {"zo_fit": "ZoomOut from the best rigid fit",
+                                                             "union_fit": "the network's mask united with it"})}
+    rows = [f"| pairs (`zoomout_from_fit.py`, choosing sets procedural39 / real39; rule: best +{z['rule_bars']['gain']} "
+            "there, then confirmed) | n | today's region | variants | all-ones / random region | candidate |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for g, (label, names) in labels.items():
+        r = z["groups"][g]
+        ch, today = r["choosing"], g  # the group is named by its region today
+        rows.append(f"| {label} | {ch['n']} | {_f(ch[today])} | "
+                    + "; ".join(f"{n} {_f(ch[k])}" for k, n in names.items())
+                    + f" | {base(ch)} | {r.get('candidate') or 'none'} |")
+    return "\n".join(rows)
+
+
+
+def session21_views() -> str:
+    """Session 21: which region a loosely fitted single view gives (view_region_variants.json), beside baselines."""
+    v = _load("reports/eval/nested/view_region_variants.json")
+    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
+    names = {"image": "the fitted partial's image", "union": "view or image", "inter": "view and image",
+             "dilate1": "view grown by a ring", "dilate2": "by two rings", "erode1": "view shrunk by a ring",
+             "cone_any": "seen from any of 7 cameras within 10 degrees", "cone_all": "from all 7"}
+    ch, co = v["choosing"], v.get("confirming", {})
+    rows = ["| region of a single view placed by its loose fit (`view_region_variants.py`; rule: best on choosing "
+            f"+{v['rule_bars']['gain']}, then +{v['rule_bars']['gain']} confirming, each kind >= -{v['rule_bars']['loss_per_kind']}) | "
+            f"choosing ({ch['n']} pairs) | confirming ({co.get('n', 0)} pairs) | adopted |", "| --- | --- | --- | --- |",
+            f"| the fitted camera's view (today's) | {_f(ch['view'])} | {_f(co.get('view'))} | |"]
+    for k, label in names.items():
+        cand = k == v.get("candidate")
+        rows.append(f"| {label}{' (the candidate)' if cand else ''} | {_f(ch[k])} | {_f(co.get(k))} | "
+                    f"{('yes' if v.get('adopted') else 'no') if cand else ''} |")
+    rows.append(f"| all-ones / random region | {base(ch)} | {base(co)} | |")
+    return "\n".join(rows)
+
+
 def session20() -> str:
     """Session 20: the rigid image by feature agreement confirmed on fresh real poses (rigid_gate_real.json) and
     its test readings as the default (rigid_agreement.json, the synthetic benchmark, the demo), beside baselines."""
@@ -1504,7 +1545,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"session21": session21, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
