@@ -1,0 +1,96 @@
+"""The leave-one-subject-out protocol's models, committed: install a retraining, restore it.
+
+    python reports/generalisation/loso_checkpoints.py install   # runs/loso_v5 -> checkpoints/loso_v5/ + MANIFEST.json
+    python reports/generalisation/loso_checkpoints.py restore   # checkpoints/loso_v5/ -> runs/loso_v5/ckpt/
+
+The protocol's default rows use the fifth recipe's eight models (one per held-out subject,
+``loso_retrain.sh``, about 20 min each on one thread). Until session 21 they lived under ``runs/`` (not
+committed) and every fresh machine retrained them; session 21's retraining, with the same command,
+did not reproduce the validation curves committed in ``validation_curves.json`` (already at epoch 0),
+so the models behind the earlier rows cannot be rebuilt. ``install`` copies every finished retraining
+(all 12 epochs in its ``metrics.csv``) into ``checkpoints/loso_v5/`` and writes ``MANIFEST.json``: per
+subject the sha256, the validation IoU per epoch (engine pairs of the training subjects, seed 1000) and
+its largest difference from the committed curve. ``restore`` puts the committed models where the
+scripts look (``runs/loso_v5/ckpt/loso_<subject>.ckpt``), checking each sha256, and never over a
+different file.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import hashlib
+import json
+import shutil
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+RECIPE, EPOCHS = "loso_v5", 12
+RUNS = REPO / "runs" / RECIPE
+COMMITTED = REPO / "checkpoints" / RECIPE
+MANIFEST = COMMITTED / "MANIFEST.json"
+CURVES = REPO / "reports" / "generalisation" / "validation_curves.json"
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def curve(subject: str) -> list:
+    """[(epoch, val_iou)] of the retraining of ``subject`` under runs/ ([] where there is none)."""
+    path = RUNS / "train" / subject / "foldall" / "version_0" / "metrics.csv"
+    if not path.is_file():
+        return []
+    return [(int(r["epoch"]), float(r["val_iou"])) for r in csv.DictReader(path.open()) if r.get("val_iou")]
+
+
+def install() -> dict:
+    old = json.loads(CURVES.read_text())["curves"]
+    manifest = json.loads(MANIFEST.read_text()) if MANIFEST.is_file() else {}
+    COMMITTED.mkdir(parents=True, exist_ok=True)
+    for ck in sorted((RUNS / "ckpt").glob("loso_*.ckpt")):
+        subject = ck.stem.removeprefix("loso_")
+        mine = curve(subject)
+        if len(mine) != EPOCHS:
+            continue
+        before = {r["epoch"]: r["val_iou"] for r in old.get(f"{RECIPE}/train/{subject}", [])}
+        shutil.copyfile(ck, COMMITTED / ck.name)
+        manifest[subject] = {"sha256": sha256(ck), "best_val_iou": max(v for _, v in mine),
+                             "val_iou": [v for _, v in mine],
+                             "max_abs_difference_from_committed_curve": max(abs(v - before[e]) for e, v in mine)
+                             if len(before) == EPOCHS else None}
+    MANIFEST.write_text(json.dumps({k: manifest[k] for k in sorted(manifest)}, indent=1) + "\n")
+    return manifest
+
+
+def restore() -> list:
+    """Copy each committed model (sha256 checked against the manifest) to runs/; a different file
+    already there is left alone and named in the error."""
+    if not MANIFEST.is_file():
+        raise SystemExit(f"{MANIFEST}: no committed models")
+    manifest, dest, done, clash = json.loads(MANIFEST.read_text()), RUNS / "ckpt", [], []
+    dest.mkdir(parents=True, exist_ok=True)
+    for subject, entry in manifest.items():
+        src, dst = COMMITTED / f"loso_{subject}.ckpt", dest / f"loso_{subject}.ckpt"
+        if sha256(src) != entry["sha256"]:
+            raise SystemExit(f"{src}: its sha256 is not the one in {MANIFEST}")
+        if dst.is_file() and sha256(dst) != entry["sha256"]:
+            clash.append(str(dst))
+            continue
+        shutil.copyfile(src, dst)
+        done.append(subject)
+    if clash:
+        raise SystemExit(f"left alone (another model is there): {', '.join(clash)}")
+    return done
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("command", choices=("install", "restore"))
+    a = p.parse_args(argv)
+    print(json.dumps({"install": install, "restore": restore}[a.command](), indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

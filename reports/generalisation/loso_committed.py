@@ -1,0 +1,63 @@
+"""Collect ``loso_committed.sh``: the leave-one-subject-out protocol with the committed models.
+
+    python reports/generalisation/loso_committed.py   # -> loso_committed.json, loso_committed_per_pair.jsonl
+
+Per pair: the default pipeline's IoU and the network's alone with session 21's committed models
+(``checkpoints/loso_v5/``), the trivial baselines, and the default's IoU in session 20's records
+(``rigid_agreement_per_pair.jsonl``, made with models that can no longer be rebuilt) beside it. Means
+over all pairs, per subject and per partiality kind. A test reading: nothing is chosen from it.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from loose_features import _new, _rows  # noqa: E402
+
+REPO = HERE.parents[1]
+RUNS = REPO / "runs" / "eval" / "loso_committed"
+SETS = REPO / "runs" / "ood"
+OLD = HERE / "rigid_agreement_per_pair.jsonl"
+LINES, SUMMARY = HERE / "loso_committed_per_pair.jsonl", HERE / "loso_committed.json"
+KEYS = ("default", "network", "session20_default", "all_ones", "random_region")
+
+
+def _block(rows: list) -> dict:
+    return {"n": len(rows), **{k: float(np.mean([r[k] for r in rows])) for k in KEYS},
+            "placed_by_view_step": sum(r["views_region"] is not None for r in rows)}
+
+
+def collect() -> dict:
+    old = {r["name"]: r for r in _rows(OLD) if r["set"] == "loso"}
+    manifest = json.loads((REPO / "checkpoints" / "loso_v5" / "MANIFEST.json").read_text())
+    rows = []
+    for subject in sorted(manifest):
+        default, network = _new(RUNS / subject / "default"), _new(RUNS / subject / "network")
+        kinds = {m["name"]: m["kind"] for m in map(json.loads, (SETS / subject / "meta.jsonl").open())}
+        if set(default) != set(kinds) or set(network) != set(kinds):
+            raise SystemExit(f"{subject}: not every pair run yet (bash reports/generalisation/loso_committed.sh {subject})")
+        for name in sorted(kinds):
+            d = default[name]
+            if {d.get("model_sha256"), network[name].get("model_sha256")} != {manifest[subject]["sha256"]}:
+                raise SystemExit(f"{subject}/{name}: made with another model than the committed one")
+            rows.append({"subject": subject, "name": name, "kind": kinds[name], "views_region": d.get("views_region"),
+                         "default": d["iou"], "network": network[name]["iou"],
+                         "session20_default": old[name]["after"], "all_ones": d["all_ones_iou"],
+                         "random_region": d["random_region_iou"]})
+    out = {"command": "bash reports/generalisation/loso_committed.sh && python reports/generalisation/loso_committed.py",
+           "models": {s: manifest[s]["sha256"] for s in sorted(manifest)}, "all": _block(rows),
+           "per_subject": {s: _block([r for r in rows if r["subject"] == s]) for s in sorted(manifest)},
+           "per_kind": {k: _block([r for r in rows if r["kind"] == k]) for k in sorted({r["kind"] for r in rows})}}
+    LINES.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
+    return out
+
+
+if __name__ == "__main__":
+    print(json.dumps(collect()["all"], indent=1))

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The leave-one-subject-out protocol read with the committed models (checkpoints/loso_v5/, session 21's
+# retraining; loso_checkpoints.py): the default pipeline and the network alone on every subject's test
+# set (runs/ood/<subject>, make_sets.py), so that the protocol's rows can be rebuilt from a clean checkout.
+# A test reading: nothing is chosen from it.
+#   bash reports/generalisation/loso_committed.sh [SUBJECT ...]      # resumable; JOBS=2 for two workers
+#   python reports/generalisation/loso_committed.py                  # -> loso_committed.json, _per_pair.jsonl
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+PY=${PY:-.venv/bin/python}
+export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+$PY reports/generalisation/loso_checkpoints.py restore > /dev/null
+out=runs/eval/loso_committed
+for s in ${@:-cat centaur david dog horse michael victoria wolf}; do
+  ck=runs/loso_v5/ckpt/loso_$s.ckpt
+  [ -f "$ck" ] || { echo "no committed model for $s"; continue; }
+  [ -d runs/ood/$s ] || $PY reports/generalisation/make_sets.py --out runs/ood --subjects $s
+  $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine off --mask_rule threshold \
+    --checkpoint $ck --name "loso_v5_$s" --out $out/$s/network --progress false ${JOBS:+--jobs $JOBS}
+  $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine zoomout \
+    --mask_rule expected_iou --union true --views gated --second_opinion proposals \
+    --checkpoint $ck --name "loso_v5_$s" --out $out/$s/default --progress false ${JOBS:+--jobs $JOBS}
+done
