@@ -34,6 +34,16 @@ def pending(items, spec: str, finished: set, key):
             yield item
 
 
+def run_pairs(lines: Path, which: str, items, record, spec: str, shown) -> None:
+    """Append ``record(which, sample, checkpoint)`` for each pending (sample, checkpoint) of ``items`` in
+    this shard to ``lines``, one JSON line a pair, and log ``shown(row)`` (a tuple) beside its name."""
+    finished = done(lines, "set", "name")
+    with lines.open("a") as f:
+        for s, ckpt in pending(items, spec, finished, lambda t: (which, t[0].name)):
+            row = record(which, s, ckpt)
+            print(json.dumps(row), file=f, flush=True)
+            print(which, s.name, *shown(row), flush=True)
+
 def choose_on_grid(grid, rows: list, value) -> tuple[float, dict]:
     """(the grid value ``t`` of highest mean ``value(row, t)`` over ``rows``, ties to the smaller; the
     mean at each grid value) -- how the experiments choose a bound on their choosing pairs."""

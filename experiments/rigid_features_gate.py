@@ -49,7 +49,7 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
 from experiments import default_or_proposals as dop  # noqa: E402
-from experiments.records import done, pending, run_summary_main, verdict_gate  # noqa: E402
+from experiments.records import run_pairs, run_summary_main, verdict_gate  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "rigid_features_gate_per_pair.jsonl"
@@ -122,13 +122,8 @@ def record(which: str, s, ckpt) -> dict:
 
 
 def run(which: str, spec: str) -> None:
-    finished = done(LINES, "set", "name")
-    with LINES.open("a") as f:
-        for s, ckpt in pending(items(which), spec, finished, lambda t: (which, t[0].name)):
-            row = record(which, s, ckpt)
-            print(json.dumps(row), file=f, flush=True)
-            print(which, s.name, row["kind"], row["placed"], round(row["default"], 3),
-                  {k: round(row[k], 3) for k in ("cos", "rigid", "fit_score") if k in row}, flush=True)
+    run_pairs(LINES, which, items(which), record, spec, lambda row: (row["kind"], row["placed"], round(row["default"], 3),
+                                    {k: round(row[k], 3) for k in ("cos", "rigid", "fit_score") if k in row}))
 
 
 def gated(row: dict, tau: float) -> float:

@@ -42,7 +42,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
-from experiments.records import done, pending, run_summary_main  # noqa: E402
+from experiments.records import run_pairs, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "view_region_variants_per_pair.jsonl"
@@ -127,13 +127,8 @@ def record(which: str, s, ckpt) -> dict:
 
 
 def run(which: str, spec: str) -> None:
-    finished = done(LINES, "set", "name")
-    with LINES.open("a") as f:
-        for s, ckpt in pending(items(which), spec, finished, lambda t: (which, t[0].name)):
-            row = record(which, s, ckpt)
-            print(json.dumps(row), file=f, flush=True)
-            print(which, s.name, row["kind"], row["placed"], round(row["default"], 3),
-                  {k: round(row[k], 3) for k in VARIANTS if k in row}, flush=True)
+    run_pairs(LINES, which, items(which), record, spec, lambda row: (row["kind"], row["placed"], round(row["default"], 3),
+                                    {k: round(row[k], 3) for k in VARIANTS if k in row}))
 
 
 def block(rows: list) -> dict:

@@ -48,7 +48,7 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
 from experiments import default_or_proposals as dop  # noqa: E402
-from experiments.records import done, group_rule, pending, run_summary_main  # noqa: E402
+from experiments.records import group_rule, run_pairs, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
 LINES = OUT / "zoomout_variants_per_pair.jsonl"
@@ -161,13 +161,8 @@ def record(which: str, s, ckpt) -> dict:
 
 
 def run(which: str, spec: str) -> None:
-    finished = done(LINES, "set", "name")
-    with LINES.open("a") as f:
-        for s, ckpt in pending(items(which), spec, finished, lambda t: (which, t[0].name)):
-            row = record(which, s, ckpt)
-            print(json.dumps(row), file=f, flush=True)
-            shown = {k: round(v, 3) for k, v in row.get("union", {}).items()}
-            print(which, s.name, row["kind"], row["placed"], round(row["pipeline"], 3), shown, flush=True)
+    run_pairs(LINES, which, items(which), record, spec, lambda row: (
+        row["kind"], row["placed"], round(row["pipeline"], 3), {k: round(v, 3) for k, v in row.get("union", {}).items()}))
 
 
 def block(rows: list) -> dict:
