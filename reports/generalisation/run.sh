@@ -77,6 +77,9 @@ $PY reports/generalisation/select_by_cost.py summary
 # 5. tables
 $PY reports/generalisation/collect.py
 $PY reports/generalisation/pictures.py
+# the protocol with the committed leave-one-subject-out models (session 21: checkpoints/loso_v5/, no training)
+bash reports/generalisation/loso_committed.sh
+$PY reports/generalisation/loso_committed.py
 bash reports/demo/run.sh
 $PY reports/tables.py
 # per-shape records of the synthetic benchmark beside its summary
