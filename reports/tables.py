@@ -1333,18 +1333,18 @@ def session21_fit() -> str:
 
 
 
-def session21_loso() -> str:
-    """Session 21: the leave-one-subject-out protocol with the committed models (loso_committed.json): the
+def session22_loso() -> str:
+    """Sessions 21-22: the leave-one-subject-out protocol with the committed models (loso_committed.json): the
     default pipeline and the network alone, beside session 20's records and the trivial baselines."""
     z = _load("reports/generalisation/loso_committed.json")
     rows = ["| pairs (`loso_committed.sh`; committed models `checkpoints/loso_v5/`) | n | default pipeline | network alone | "
-            "default, session 20's records (models not rebuildable) | all-ones / random region |",
-            "| --- | --- | --- | --- | --- | --- |"]
+            "default, session 20's records | pairs within 0.001 of them | all-ones / random region |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
     blocks = [("all", z["all"])] + [(f"held-out {k}", b) for k, b in z["per_subject"].items()] \
         + [(f"kind {k}", b) for k, b in z["per_kind"].items()]
     for label, b in blocks:
         rows.append(f"| {label} | {b['n']} | {_f(b['default'])} | {_f(b['network'])} | {_f(b['session20_default'])} | "
-                    f"{_f(b['all_ones'])} / {_f(b['random_region'])} |")
+                    f"{b['same_as_session20']} | {_f(b['all_ones'])} / {_f(b['random_region'])} |")
     return "\n".join(rows)
 
 
@@ -1560,7 +1560,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session21_loso": session21_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,

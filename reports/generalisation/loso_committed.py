@@ -4,7 +4,7 @@
 
 Per pair: the default pipeline's IoU and the network's alone with session 21's committed models
 (``checkpoints/loso_v5/``), the trivial baselines, and the default's IoU in session 20's records
-(``rigid_agreement_per_pair.jsonl``, made with models that can no longer be rebuilt) beside it. Means
+(``rigid_agreement_per_pair.jsonl``) beside it, with how many pairs agree within 0.001. Means
 over all pairs, per subject and per partiality kind. A test reading: nothing is chosen from it.
 """
 from __future__ import annotations
@@ -30,7 +30,9 @@ KEYS = ("default", "network", "session20_default", "all_ones", "random_region")
 
 def _block(rows: list) -> dict:
     return {"n": len(rows), **{k: float(np.mean([r[k] for r in rows])) for k in KEYS},
-            "placed_by_view_step": sum(r["views_region"] is not None for r in rows)}
+            "placed_by_view_step": sum(r["views_region"] is not None for r in rows),
+            "same_as_session20": sum(abs(r["default"] - r["session20_default"]) < 1e-3 for r in rows),
+            "largest_difference_from_session20": float(max(abs(r["default"] - r["session20_default"]) for r in rows))}
 
 
 def collect() -> dict:
