@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The leave-one-subject-out protocol read with the committed models (checkpoints/loso_v5/, session 21's
-# retraining; loso_checkpoints.py): the default pipeline and the network alone on every subject's test
-# set (runs/ood/<subject>, make_sets.py), so that the protocol's rows can be rebuilt from a clean checkout.
+# retraining; loso_checkpoints.py): the default pipeline, the network alone and the network refined by the
+# dual alignment or by ZoomOut on every subject's test set (runs/ood/<subject>, make_sets.py), so that the protocol's rows can be rebuilt from a clean checkout.
 # A test reading: nothing is chosen from it.
 #   bash reports/generalisation/loso_committed.sh [SUBJECT ...]      # resumable; JOBS=2 for two workers
 #   python reports/generalisation/loso_committed.py                  # -> loso_committed.json, _per_pair.jsonl
@@ -20,4 +20,9 @@ for s in ${@:-cat centaur david dog horse michael victoria wolf}; do
   $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine zoomout \
     --mask_rule expected_iou --union true --views gated --second_opinion proposals \
     --checkpoint $ck --name "loso_v5_$s" --out $out/$s/default --progress false ${JOBS:+--jobs $JOBS}
+  # issue 13's out-of-distribution line: the network's mask (p >= 0.5) refined by the dual alignment or by ZoomOut
+  for refine in dual zoomout; do
+    $PY eval.py --config configs/eval/pairs.yaml --root runs/ood/$s --init learned --refine $refine --mask_rule threshold \
+      --checkpoint $ck --name "loso_v5_$s" --out $out/$s/$refine --progress false ${JOBS:+--jobs $JOBS}
+  done
 done
