@@ -1338,12 +1338,14 @@ def session22_loso() -> str:
     default pipeline and the network alone, beside session 20's records and the trivial baselines."""
     z = _load("reports/generalisation/loso_committed.json")
     rows = ["| pairs (`loso_committed.sh`; committed models `checkpoints/loso_v5/`) | n | default pipeline | network alone | "
-            "default, session 20's records | pairs within 0.001 of them | all-ones / random region |",
-            "| --- | --- | --- | --- | --- | --- | --- |"]
+            "network + dual | network + ZoomOut | default, session 20's records | pairs within 0.001 of them | "
+            "all-ones / random region |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     blocks = [("all", z["all"])] + [(f"held-out {k}", b) for k, b in z["per_subject"].items()] \
         + [(f"kind {k}", b) for k, b in z["per_kind"].items()]
     for label, b in blocks:
-        rows.append(f"| {label} | {b['n']} | {_f(b['default'])} | {_f(b['network'])} | {_f(b['session20_default'])} | "
+        rows.append(f"| {label} | {b['n']} | {_f(b['default'])} | {_f(b['network'])} | {_f(b['dual'])} | {_f(b['zoomout'])} | "
+                    f"{_f(b['session20_default'])} | "
                     f"{b['same_as_session20']} | {_f(b['all_ones'])} / {_f(b['random_region'])} |")
     return "\n".join(rows)
 

@@ -4,10 +4,12 @@
     python reports/generalisation/loso_checkpoints.py restore   # checkpoints/loso_v5/ -> runs/loso_v5/ckpt/
 
 The protocol's default rows use the fifth recipe's eight models (one per held-out subject,
-``loso_retrain.sh``, about 20 min each on one thread). Until session 21 they lived under ``runs/`` (not
-committed) and every fresh machine retrained them; session 21's retraining, with the same command,
-did not reproduce the validation curves committed in ``validation_curves.json`` (already at epoch 0),
-so the models behind the earlier rows cannot be rebuilt. ``install`` copies every finished retraining
+``loso_retrain.sh``, about 18 min each, two at once on 2 cores). Until session 21 they lived under
+``runs/`` (not committed) and every fresh machine retrained them. The retraining of sessions 21-22, with
+the same command, is deterministic but does not rebuild all the earlier models: its validation curves
+differ from those committed in ``validation_curves.json`` (session 8; already at epoch 0), and it
+reproduces session 20's protocol records for victoria and horse only (docs/generalisation.md,
+"Sessions 21-22"). ``install`` copies every finished retraining
 (all 12 epochs in its ``metrics.csv``) into ``checkpoints/loso_v5/`` and writes ``MANIFEST.json``: per
 subject the sha256, the validation IoU per epoch (engine pairs of the training subjects, seed 1000) and
 its largest difference from the committed curve. ``restore`` puts the committed models where the

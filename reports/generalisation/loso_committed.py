@@ -2,8 +2,9 @@
 
     python reports/generalisation/loso_committed.py   # -> loso_committed.json, loso_committed_per_pair.jsonl
 
-Per pair: the default pipeline's IoU and the network's alone with session 21's committed models
-(``checkpoints/loso_v5/``), the trivial baselines, and the default's IoU in session 20's records
+Per pair, with the committed models (``checkpoints/loso_v5/``): the default pipeline's IoU, the
+network's alone (its p >= 0.5 mask) and that mask refined by the dual alignment or by ZoomOut (issue 13's
+out-of-distribution line), the trivial baselines, and the default's IoU in session 20's records
 (``rigid_agreement_per_pair.jsonl``) beside it, with how many pairs agree within 0.001. Means
 over all pairs, per subject and per partiality kind. A test reading: nothing is chosen from it.
 """
@@ -25,7 +26,8 @@ RUNS = REPO / "runs" / "eval" / "loso_committed"
 SETS = REPO / "runs" / "ood"
 OLD = HERE / "rigid_agreement_per_pair.jsonl"
 LINES, SUMMARY = HERE / "loso_committed_per_pair.jsonl", HERE / "loso_committed.json"
-KEYS = ("default", "network", "session20_default", "all_ones", "random_region")
+KEYS = ("default", "network", "dual", "zoomout", "session20_default", "all_ones", "random_region")
+RUNS_OF = ("default", "network", "dual", "zoomout")
 
 
 def _block(rows: list) -> dict:
@@ -40,16 +42,16 @@ def collect() -> dict:
     manifest = json.loads((REPO / "checkpoints" / "loso_v5" / "MANIFEST.json").read_text())
     rows = []
     for subject in sorted(manifest):
-        default, network = _new(RUNS / subject / "default"), _new(RUNS / subject / "network")
+        runs = {k: _new(RUNS / subject / k) for k in RUNS_OF}
         kinds = {m["name"]: m["kind"] for m in map(json.loads, (SETS / subject / "meta.jsonl").open())}
-        if set(default) != set(kinds) or set(network) != set(kinds):
+        if any(set(r) != set(kinds) for r in runs.values()):
             raise SystemExit(f"{subject}: not every pair run yet (bash reports/generalisation/loso_committed.sh {subject})")
         for name in sorted(kinds):
-            d = default[name]
-            if {d.get("model_sha256"), network[name].get("model_sha256")} != {manifest[subject]["sha256"]}:
+            d = runs["default"][name]
+            if {runs[k][name].get("model_sha256") for k in RUNS_OF} != {manifest[subject]["sha256"]}:
                 raise SystemExit(f"{subject}/{name}: made with another model than the committed one")
             rows.append({"subject": subject, "name": name, "kind": kinds[name], "views_region": d.get("views_region"),
-                         "default": d["iou"], "network": network[name]["iou"],
+                         **{k: runs[k][name]["iou"] for k in RUNS_OF},
                          "session20_default": old[name]["after"], "all_ones": d["all_ones_iou"],
                          "random_region": d["random_region_iou"]})
     out = {"command": "bash reports/generalisation/loso_committed.sh && python reports/generalisation/loso_committed.py",

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The fifth leave-one-subject-out recipe's models (loso_v5.sh's training command, without its old
-# evaluation), trained in session 21 to be committed (checkpoints/loso_v5/, loso_checkpoints.py): the
-# models behind the earlier protocol rows lived under runs/ and a retraining with today's code and
-# packages does not reproduce their validation curves.
+# evaluation), trained in sessions 21-22 to be committed (checkpoints/loso_v5/, loso_checkpoints.py): the
+# models behind the earlier protocol rows lived under runs/, and this retraining (deterministic) rebuilds
+# only some of them (docs/generalisation.md, "Sessions 21-22").
 #   bash reports/generalisation/loso_retrain.sh victoria michael dog centaur & bash ... horse david cat wolf
 #   python reports/generalisation/loso_checkpoints.py install
 set -euo pipefail
