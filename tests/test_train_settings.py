@@ -3,6 +3,7 @@ keys refused, checkpoints in the same form (and every stored checkpoint still lo
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 import yaml
@@ -167,8 +168,22 @@ def test_a_partial_section_override_keeps_the_section_default():
 
 
 def test_the_training_sets_are_the_old_ones_synthetic():
+    """The synthetic generator's meshes change in their last bits between installs (the fixture's notes), so
+    its samples are compared by hashes of their vertices rounded to 1e-6."""
     ref = BEFORE["training_sets"]["default_synthetic"]
-    _check_training_set(ref, load_settings(REPO / ref["config"], ref["overrides"]))
+    cfg = load_settings(REPO / ref["config"], ref["overrides"])
+    train, val, test = split_roles(cfg.data, ref["fold"], progress=False)
+    assert sorted({_rounded(s.partial) for s in train} | {_rounded(s.full) for s in train}) == ref["rounded"]["training_set"]
+    assert [_rounded(s.partial) for s in val] == ref["rounded"]["validation"]
+    assert [_rounded(s.partial) for s in test] == ref["rounded"]["test"]
+
+
+def _rounded(mesh) -> str:
+    import hashlib
+
+    h = hashlib.sha256(np.round(np.asarray(mesh.V, np.float64), 6).tobytes())
+    h.update(np.asarray(mesh.F, np.int64).tobytes())
+    return h.hexdigest()[:16]
 
 
 def test_the_training_sets_are_the_old_ones_nested_two_classes(shrec_root):
