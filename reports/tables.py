@@ -23,6 +23,11 @@ def _f(x) -> str:
     return "" if x is None else f"{x:.3f}"
 
 
+def _baselines(b: dict) -> str:
+    """"all-ones / random region" of a block with those keys (missing ones shown as the blank _f gives)."""
+    return f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"
+
+
 def _load(rel: str) -> dict:
     return json.loads((REPO / rel).read_text())
 
@@ -1235,7 +1240,6 @@ def session18() -> str:
     ip = _load("reports/eval/nested/image_projection.json")
     df = _load("reports/eval/nested/density_floor.json")
     yes = lambda d: "yes" if d.get("adopted") else "no"  # noqa: E731
-    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
     p11, hu, lo = va["procedural11"], va["humans"], va["loso"]
     c10, c100 = ip["choosing"]["10"], ip["choosing"]["100"]
     cl10, cl100 = ip["per_set"]["clean"]["10"], ip["per_set"]["clean"]["100"]
@@ -1244,39 +1248,39 @@ def session18() -> str:
             f"| a loose single-view fit's camera chosen by agreement with the network's region (`views_agreement.py`; "
             f"rule: +0.03 on procedural11) | procedural11, placed by the view ({p11['view_placed']}) | best: fit + agreement "
             f"rank sum {_f(p11['fit+agree'])}; agreement {_f(p11['agree_region'])}; the network's region {_f(p11['net'])} | "
-            f"fit {_f(p11['fit'])} (best of 20: {_f(p11['best'])}) | {base(p11)} | {yes(_load('reports/eval/nested/views_agreement.json').get('confirm', {}))} |",
+            f"fit {_f(p11['fit'])} (best of 20: {_f(p11['best'])}) | {_baselines(p11)} | {yes(_load('reports/eval/nested/views_agreement.json').get('confirm', {}))} |",
             f"| the same, TOSCA humans (a veto set: the network trained on them) | {hu['view_placed']} | soft agreement "
             f"{_f(hu['agree_prob'])}; the network's region {_f(hu['net'])} | fit {_f(hu['fit'])} (best {_f(hu['best'])}) | "
-            f"{base(hu)} | |",
+            f"{_baselines(hu)} | |",
             f"| the same, leave-one-subject-out test scans and mixtures (a test reading, after the verdict) | "
             f"{lo['view_placed']} | rank sum {_f(lo['fit+agree'])}; soft agreement {_f(lo['agree_prob'])} | fit "
-            f"{_f(lo['fit'])} (best {_f(lo['best'])}) | {base(lo)} | |",
+            f"{_f(lo['fit'])} (best {_f(lo['best'])}) | {_baselines(lo)} | |",
             f"| the same hypotheses scored after a piecewise-rigid fit (`views_scores.py`, a diagnosis; 0.05 would have "
             f"earned a rule) | humans {vs['humans']['n']}; procedural {vs['procedural11']['n'] + vs.get('procedural12', {'n': 0})['n']} | "
             f"humans: 2-32 patches {_f(vs['humans']['art'])}, 2-4 patches {_f(vs['humans']['art4'])}, untrimmed "
             f"{_f(vs['humans']['untrimmed'])}; procedural11: {_f(vs['procedural11']['art'])} | fit "
-            f"{_f(vs['humans']['fit'])}; {_f(vs['procedural11']['fit'])} | {base(hu)}; {base(p11)} | — |",
+            f"{_f(vs['humans']['fit'])}; {_f(vs['procedural11']['fit'])} | {_baselines(hu)}; {_baselines(p11)} | — |",
             "| the same hypotheses voting: the medoid of their regions (`views_consensus.py`; rule: +0.03 on the "
             f"choosing pairs) | humans, procedural11, procedural12 ({vc['n']}) | medoid of 5 {_f(vc['consensus5'])}, "
-            f"of 20 {_f(vc['consensus20'])} | fit {_f(vc['fit'])} (best {_f(vc['best'])}) | {base(vc)} | "
+            f"of 20 {_f(vc['consensus20'])} | fit {_f(vc['fit'])} (best {_f(vc['best'])}) | {_baselines(vc)} | "
             f"{yes(_load('reports/eval/nested/views_consensus.json'))} |",
             f"| the final region's stray pieces dropped (`mask_pieces.py`; rule: +0.01 on both groups) | choosing "
             f"{mp['choosing']['n']}; confirming {mp['confirming']['n']} | largest piece {_f(mp['choosing']['largest'])}; "
             f"{_f(mp['confirming']['largest'])} | {_f(mp['choosing']['default'])}; {_f(mp['confirming']['default'])} | "
-            f"{base(mp['choosing'])}; {base(mp['confirming'])} | {yes(mp)} |",
+            f"{_baselines(mp['choosing'])}; {_baselines(mp['confirming'])} | {yes(mp)} |",
             f"| the fitted partial's image laid on the surface, not snapped to vertices (`image_projection.py`; rule: "
             f"+0.005 at 10 %) | placed choosing pairs at 10 % ({c10['placed']}) / full resolution ({c100['placed']}) | "
             f"one-ring projection {_f(c10['ring'])} / {_f(c100['ring'])}; unsnapped {_f(c10['moved'])} / {_f(c100['moved'])} | "
-            f"{_f(c10['snap'])} / {_f(c100['snap'])} | {base(c10)}; {base(c100)} | {yes(ip)} |",
+            f"{_f(c10['snap'])} / {_f(c100['snap'])} | {_baselines(c10)}; {_baselines(c100)} | {yes(ip)} |",
             f"| the same, clean same-pose cuts only | {cl10['placed']} / {cl100['placed']} | {_f(cl10['ring'])} / "
-            f"{_f(cl100['ring'])} | {_f(cl10['snap'])} / {_f(cl100['snap'])} | {base(cl10)}; {base(cl100)} | |"]
+            f"{_f(cl100['ring'])} | {_f(cl10['snap'])} / {_f(cl100['snap'])} | {_baselines(cl10)}; {_baselines(cl100)} | |"]
     su = _load("reports/eval/nested/soft_union.json")
     sc, sn = su["choosing"], su["choosing"]["on_network_path"]
     rows.append(f"| the network path's region as one expected-IoU cut of the averaged opinions, (p + z) / 2, instead "
                 f"of the union (`soft_union.py`; rule: +0.01 on both groups) | choosing {sc['n']} (network path "
                 f"{sc['network_path']}) | {_f(sc['soft'])} (network path {_f(sn['soft'])}, area {_f(sn['area_soft'])}); "
                 f"threshold mask ∪ ZoomOut {_f(sc['threshold_union'])} | {_f(sc['union'])} (network path {_f(sn['union'])}, "
-                f"area {_f(sn['area_union'])}; truth {_f(sn['gt_area'])}) | {base(sc)} | {yes(su)} |")
+                f"area {_f(sn['area_union'])}; truth {_f(sn['gt_area'])}) | {_baselines(sc)} | {yes(su)} |")
     for key, label in (("clean", "clean validation cuts"), ("cuts", "CUTS (a test reading)")):
         d = df.get(key)
         if d:
@@ -1293,29 +1297,27 @@ def session21() -> str:
     """Session 21: ZoomOut's initial map from geodesically consistent anchors against the features' nearest
     neighbours (zoomout_anchors.json), on the network-path pairs of six fresh validation sets, beside baselines."""
     z = _load("reports/eval/nested/zoomout_anchors.json")
-    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
     p, ci, bars = z["pooled"], z["pooled_gain_90ci"], z["rule_bars"]
     rows = ["| ZoomOut's initial map (script; rule in its docstring, written before its run) | pairs | anchors | "
             "features (the default) | all-ones / random region | adopted |", "| --- | --- | --- | --- | --- | --- |",
             f"| geodesically consistent feature matches (`zoomout_anchors.py`; rule: pooled gain >= {bars['gain']}, each "
             f"kind of set >= -{bars['loss_per_kind_of_set']}) | network-path pairs of procedural33-34, real33-34, "
             f"clean33-34: {p['n']} of {z['n']} ({p['better_by_0.01']} better, {p['worse_by_0.01']} worse by 0.01) | "
-            f"{_f(p['anchors'])} (gain 90 % bootstrap {ci[0]:+.3f} to {ci[1]:+.3f}) | {_f(p['features'])} | {base(p)} | "
+            f"{_f(p['anchors'])} (gain 90 % bootstrap {ci[0]:+.3f} to {ci[1]:+.3f}) | {_f(p['features'])} | {_baselines(p)} | "
             f"{'yes' if z.get('adopted') else 'no'} |"]
     for group in ("per_kind_of_set", "per_partiality"):
         for k, b in z[group].items():
             label = f"{k} sets" if group == "per_kind_of_set" else k
-            rows.append(f"| the same, {label} | {b['n']} | {_f(b['anchors'])} | {_f(b['features'])} | {base(b)} | |")
+            rows.append(f"| the same, {label} | {b['n']} | {_f(b['anchors'])} | {_f(b['features'])} | {_baselines(b)} | |")
     a = z["all_pairs"]
     rows.append(f"| the default pipeline over all pairs of the six sets (the view step places the others) | {z['n']} | "
-                f"{_f(a['anchors'])} | {_f(a['features'])} | {base(a)} | |")
+                f"{_f(a['anchors'])} | {_f(a['features'])} | {_baselines(a)} | |")
     return "\n".join(rows)
 
 
 def session21_fit() -> str:
     """Session 21: ZoomOut started from the rigid fit's map (zoomout_from_fit.json), on the choosing pairs."""
     z = _load("reports/eval/nested/zoomout_from_fit.json")
-    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
     labels = {"view": ("single views placed by their loose fit", {"zo_fit": "ZoomOut from the fit",
                                                                   "zo_fit_view": "that and the view in common"}),
               "network": ("pairs left to the network path", {"zo_fit": "ZoomOut from the best rigid fit",
@@ -1328,14 +1330,14 @@ def session21_fit() -> str:
         ch, today = r["choosing"], g  # the group is named by its region today
         rows.append(f"| {label} | {ch['n']} | {_f(ch[today])} | "
                     + "; ".join(f"{n} {_f(ch[k])}" for k, n in names.items())
-                    + f" | {base(ch)} | {r.get('candidate') or 'none'} |")
+                    + f" | {_baselines(ch)} | {r.get('candidate') or 'none'} |")
     return "\n".join(rows)
-
 
 
 def session22_loso() -> str:
     """Sessions 21-22: the leave-one-subject-out protocol with the committed models (loso_committed.json): the
-    default pipeline and the network alone, beside session 20's records and the trivial baselines."""
+    default pipeline, the network alone and refined by the dual alignment or ZoomOut, beside session 20's records
+    and the trivial baselines."""
     z = _load("reports/generalisation/loso_committed.json")
     rows = ["| pairs (`loso_committed.sh`; committed models `checkpoints/loso_v5/`) | n | default pipeline | network alone | "
             "network + dual | network + ZoomOut | default, session 20's records | pairs within 0.001 of them | "
@@ -1346,14 +1348,13 @@ def session22_loso() -> str:
     for label, b in blocks:
         rows.append(f"| {label} | {b['n']} | {_f(b['default'])} | {_f(b['network'])} | {_f(b['dual'])} | {_f(b['zoomout'])} | "
                     f"{_f(b['session20_default'])} | "
-                    f"{b['same_as_session20']} | {_f(b['all_ones'])} / {_f(b['random_region'])} |")
+                    f"{b['same_as_session20']} | {_baselines(b)} |")
     return "\n".join(rows)
 
 
 def session21_views() -> str:
     """Session 21: which region a loosely fitted single view gives (view_region_variants.json), beside baselines."""
     v = _load("reports/eval/nested/view_region_variants.json")
-    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
     names = {"image": "the fitted partial's image", "union": "view or image", "inter": "view and image",
              "dilate1": "view grown by a ring", "dilate2": "by two rings", "erode1": "view shrunk by a ring",
              "cone_any": "seen from any of 7 cameras within 10 degrees", "cone_all": "from all 7"}
@@ -1366,7 +1367,7 @@ def session21_views() -> str:
         cand = k == v.get("candidate")
         rows.append(f"| {label}{' (the candidate)' if cand else ''} | {_f(ch[k])} | {_f(co.get(k))} | "
                     f"{('yes' if v.get('adopted') else 'no') if cand else ''} |")
-    rows.append(f"| all-ones / random region | {base(ch)} | {base(co)} | |")
+    rows.append(f"| all-ones / random region | {_baselines(ch)} | {_baselines(co)} | |")
     return "\n".join(rows)
 
 
@@ -1374,16 +1375,15 @@ def session20() -> str:
     """Session 20: the rigid image by feature agreement confirmed on fresh real poses (rigid_gate_real.json) and
     its test readings as the default (rigid_agreement.json, the synthetic benchmark, the demo), beside baselines."""
     g = _load("reports/eval/nested/rigid_gate_real.json")
-    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
     p, ci = g["pooled"], g["pooled_gain_90ci"]
     rows = ["| candidate or test reading (script; rule in its docstring, written before its run) | pairs | with it | "
             "without (session 19's default) | all-ones / random region | adopted |", "| --- | --- | --- | --- | --- | --- |",
             f"| the rigid fit's image where the network's features agree along its map (cosine >= {g['tau']:.3f}, session "
             f"19's), fresh real TOSCA poses (`rigid_gate_real.py`; rule: pooled gain >= {g['rule_bar']['pooled gain']}) | "
             f"network-path pairs of real13-16, {p['n']} ({p['taken']} taken) | {_f(p['gate'])} (gain 90 % bootstrap "
-            f"{ci[0]:+.3f} to {ci[1]:+.3f}) | {_f(p['default'])} | {base(p)} | {'yes' if g.get('adopted') else 'no'} |"]
+            f"{ci[0]:+.3f} to {ci[1]:+.3f}) | {_f(p['default'])} | {_baselines(p)} | {'yes' if g.get('adopted') else 'no'} |"]
     for k, b in g["per_kind"].items():
-        rows.append(f"| the same, {k} | {b['n']} ({b['taken']} taken) | {_f(b['gate'])} | {_f(b['default'])} | {base(b)} | |")
+        rows.append(f"| the same, {k} | {b['n']} ({b['taken']} taken) | {_f(b['gate'])} | {_f(b['default'])} | {_baselines(b)} | |")
     rp = REPO / "reports/generalisation/rigid_agreement.json"
     if rp.is_file():
         r = json.loads(rp.read_text())
@@ -1411,13 +1411,13 @@ def session20() -> str:
                         f"session 19's loose views, choosing {c['n']} ({c['fell_back']} fall back) / confirming {f['n']} "
                         f"({f['fell_back']}) / humans2 {h['n']} ({h['fell_back']}) | {_f(c['fallback'])} / {_f(f['fallback'])} / "
                         f"{_f(h['fallback'])} (network path {_f(c['network'])} / {_f(f['network'])} / {_f(h['network'])}) | "
-                        f"view {_f(c['view'])} / {_f(f['view'])} / {_f(h['view'])} | {base(c)}; {base(f)}; {base(h)} | "
+                        f"view {_f(c['view'])} / {_f(f['view'])} / {_f(h['view'])} | {_baselines(c)}; {_baselines(f)}; {_baselines(h)} | "
                         f"{'yes' if v.get('adopted') else 'no'} |")
         if "loso" in v:
             lo = v["loso"]
             rows.append(f"| the same, leave-one-subject-out loose views (a test reading, after the verdict) | {lo['n']} "
                         f"({lo['fell_back']} fall back) | {_f(lo['fallback'])} (network path {_f(lo['network'])}) | view "
-                        f"{_f(lo['view'])} | {base(lo)} | |")
+                        f"{_f(lo['view'])} | {_baselines(lo)} | |")
     bp = REPO / "bench/results/rigid_agreement.json"
     if bp.is_file():
         b = json.loads(bp.read_text())
@@ -1437,28 +1437,27 @@ def session19() -> str:
     lf = _load("reports/generalisation/loose_features.json")
     nl = _load("reports/eval/nested/nicp_look.json")
     yes = lambda d: "yes" if d.get("adopted") else "no"  # noqa: E731
-    base = lambda b: f"{_f(b.get('all_ones'))} / {_f(b.get('random_region'))}"  # noqa: E731
     c, f, h, lo = vf["choosing"], vf["confirming"], vf["per_set"]["humans2"], vf["per_set"]["loso"]
     rows = ["| candidate, look or test reading (script; rule in its docstring, written before its run) | pairs | candidate | "
             "today's | all-ones / random region | adopted |", "| --- | --- | --- | --- | --- | --- |",
             f"| a loosely fitted single view's camera by the rank sum of its fit score and the network's feature agreement "
             f"along its map (`views_features.py`; rule: +0.03 choosing, +0.02 confirming, humans2 >= -0.01) | choosing: "
             f"procedural21-23, placed by a loose view ({c['n']}) | {_f(c['fit+cos'])} (features alone {_f(c['cos'])}; "
-            f"median-distance rank sum {_f(c['fit+dmed'])}) | fit {_f(c['fit'])} (best of 20: {_f(c['best'])}) | {base(c)} | "
+            f"median-distance rank sum {_f(c['fit+dmed'])}) | fit {_f(c['fit'])} (best of 20: {_f(c['best'])}) | {_baselines(c)} | "
             f"{yes(vf)} |",
             f"| the same, confirming: procedural24-26 | {f['n']} | {_f(f['fit+cos'])} | fit {_f(f['fit'])} (best "
-            f"{_f(f['best'])}) | {base(f)} | |",
+            f"{_f(f['best'])}) | {_baselines(f)} | |",
             f"| the same, TOSCA human scans (a veto set: the shipped network trained on these subjects) | {h['n']} | "
-            f"{_f(h['fit+cos'])} | fit {_f(h['fit'])} (best {_f(h['best'])}) | {base(h)} | |",
+            f"{_f(h['fit+cos'])} | fit {_f(h['fit'])} (best {_f(h['best'])}) | {_baselines(h)} | |",
             f"| the same, leave-one-subject-out test scans and mixtures (a test reading, after the verdict) | {lo['n']} | "
-            f"{_f(lo['fit+cos'])} | fit {_f(lo['fit'])} (best {_f(lo['best'])}) | {base(lo)} | |",
+            f"{_f(lo['fit+cos'])} | fit {_f(lo['fit'])} (best {_f(lo['best'])}) | {_baselines(lo)} | |",
             f"| the default pipeline with it, all {lf['loso']['all']['n']} leave-one-subject-out pairs (`loose_features.sh`; "
             f"a test reading) | {lf['loso']['all']['n']} | {_f(lf['loso']['all']['after'])} | {_f(lf['loso']['all']['before'])} | "
-            f"{base(lf['loso']['all'])} | |",
+            f"{_baselines(lf['loso']['all'])} | |",
             f"| the same, SHREC'16 CUTS (nested checkpoints; {lf['cuts-1']['rerun_pairs']['n']} shapes placed by a loose "
             f"view) / at 10 % of the vertices | {lf['cuts-1']['all']['n']} | {_f(lf['cuts-1']['all']['after'])} / "
             f"{_f(lf['cuts-0.1']['all']['after'])} | {_f(lf['cuts-1']['all']['before'])} / {_f(lf['cuts-0.1']['all']['before'])} | "
-            f"{base(lf['cuts-1']['all'])} | |"]
+            f"{_baselines(lf['cuts-1']['all'])} | |"]
     zp = REPO / "reports/eval/nested/zoomout_variants.json"
     if zp.is_file():
         z = json.loads(zp.read_text())
@@ -1468,7 +1467,7 @@ def session19() -> str:
                         f"both groups, each set >= -0.005) | network-path pairs, choosing {zc['n']} / confirming {zf['n']} | "
                         f"best on choosing, `{pick}`: {_f(zc[pick])} / {_f(zf[pick])}; SI basis {_f(zc['si'])} / "
                         f"{_f(zf['si'])}; dual basis {_f(zc['dual'])} / {_f(zf['dual'])} | {_f(zc['lbo'])} / {_f(zf['lbo'])} | "
-                        f"{base(zc)}; {base(zf)} | {yes(z)} |")
+                        f"{_baselines(zc)}; {_baselines(zf)} | {yes(z)} |")
     gp = REPO / "reports/eval/nested/rigid_features_gate.json"
     if gp.is_file():
         g = json.loads(gp.read_text())
@@ -1480,12 +1479,12 @@ def session19() -> str:
                         f"(`rigid_features_gate.py`; rule: +0.01 confirming, each set >= -0.005) | network-path pairs, "
                         f"choosing {gc['n']} ({gc['taken']} taken) / confirming {gf['n']} ({gf['taken']} taken) | "
                         f"{_f(gc['gate'])} / {_f(gf['gate'])} (worst set, {worst}: {ps[worst]['gate'] - ps[worst]['default']:+.4f}) | "
-                        f"{_f(gc['default'])} / {_f(gf['default'])} | {base(gc)}; {base(gf)} | {yes(g)} |")
+                        f"{_f(gc['default'])} / {_f(gf['default'])} | {_baselines(gc)}; {_baselines(gf)} | {yes(g)} |")
         if "loso" in g:
             ln, lp = g["loso"]["network_path"], g["loso"]["protocol"]
             rows.append(f"| the same gate, leave-one-subject-out pairs left to the network path (a test reading, after the "
                         f"verdict) / the whole protocol | {ln['n']} ({ln['taken']} taken) / {lp['n']} | {_f(ln['gate'])} / "
-                        f"{_f(lp['gate'])} | {_f(ln['default'])} / {_f(lp['default'])} | {base(ln)} | |")
+                        f"{_f(lp['gate'])} | {_f(ln['default'])} / {_f(lp['default'])} | {_baselines(ln)} | |")
     bp = REPO / "bench/results/loose_views.json"
     if bp.is_file():
         b = json.loads(bp.read_text())
@@ -1495,7 +1494,7 @@ def session19() -> str:
                     f"{b['ratio_features_over_fit']:.2f}) | | — |")
     rows.append(f"| non-rigid ICP after the rigid fit (`nicp_look.py`, a look on {nl['n']} dev pairs in other poses, no rule) "
                 f"| {nl['n']} | stiff {_f(nl['stiff'])}, stiff and longer {_f(nl['stiff_long'])}, soft {_f(nl['soft'])}, "
-                f"softest {_f(nl['softest'])} | rigid image {_f(nl['rigid'])} | {base(nl)} | — |")
+                f"softest {_f(nl['softest'])} | rigid image {_f(nl['rigid'])} | {_baselines(nl)} | — |")
     return "\n".join(rows)
 
 
