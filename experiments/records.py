@@ -44,6 +44,7 @@ def run_pairs(lines: Path, which: str, items, record, spec: str, shown) -> None:
             print(json.dumps(row), file=f, flush=True)
             print(which, s.name, *shown(row), flush=True)
 
+
 def choose_on_grid(grid, rows: list, value) -> tuple[float, dict]:
     """(the grid value ``t`` of highest mean ``value(row, t)`` over ``rows``, ties to the smaller; the
     mean at each grid value) -- how the experiments choose a bound on their choosing pairs."""

@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import argparse
 import csv
-import hashlib
 import json
 import shutil
 import sys
 from pathlib import Path
+
+from mmpartial.inference import sha256
 
 REPO = Path(__file__).resolve().parents[2]
 RECIPE, EPOCHS = "loso_v5", 12
@@ -32,10 +33,6 @@ RUNS = REPO / "runs" / RECIPE
 COMMITTED = REPO / "checkpoints" / RECIPE
 MANIFEST = COMMITTED / "MANIFEST.json"
 CURVES = REPO / "reports" / "generalisation" / "validation_curves.json"
-
-
-def sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def curve(subject: str) -> list:
