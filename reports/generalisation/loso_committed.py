@@ -26,8 +26,8 @@ RUNS = REPO / "runs" / "eval" / "loso_committed"
 SETS = REPO / "runs" / "ood"
 OLD = HERE / "rigid_agreement_per_pair.jsonl"
 LINES, SUMMARY = HERE / "loso_committed_per_pair.jsonl", HERE / "loso_committed.json"
-KEYS = ("default", "network", "dual", "zoomout", "session20_default", "all_ones", "random_region")
-RUNS_OF = ("default", "network", "dual", "zoomout")
+RUNS_OF = ("default", "network", "dual", "zoomout")  # the run folders of loso_committed.sh, per subject
+KEYS = (*RUNS_OF, "session20_default", "all_ones", "random_region")
 
 
 def _block(rows: list) -> dict:
