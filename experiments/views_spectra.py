@@ -176,6 +176,20 @@ def block(rows: list) -> dict:
     return {"n": len(rows), **{k: float(np.mean([r[k] for r in rows])) if rows else None for k in keys}}
 
 
+def resolution(rows: list) -> dict:
+    """How far the spectra see the best camera (a diagnosis, never a choice): per pair, the spectral error of the
+    hypothesis of highest IoU minus the lowest error, and its rank by error (0: the lowest), medians over ``rows``."""
+    gap, rank, low = [], [], []
+    for r in rows:
+        h = [x for x in r["hyps"] if np.isfinite(x["spec"])]
+        best, errs = max(h, key=lambda x: x["iou"]), sorted(x["spec"] for x in h)
+        gap.append(best["spec"] - errs[0])
+        rank.append(errs.index(best["spec"]))
+        low.append(errs[0])
+    return {"n": len(rows), "median_gap": float(np.median(gap)), "median_rank": float(np.median(rank)),
+            "median_lowest_error": float(np.median(low)), "hypotheses": int(np.median([len(r["hyps"]) for r in rows]))}
+
+
 def summary() -> dict:
     rows = [json.loads(line) for line in LINES.open()]
     placed = {s: {p: sum(r["placed"] == p for r in rows if r["set"] == s) for p in ("not single", "tight", "view")}
@@ -199,6 +213,7 @@ def summary() -> dict:
                 f"humans3: {pick} >= {BASE} - {LOSS}": h[pick] >= h[BASE] - LOSS}
         out["pick"], out["rule"], out["adopted"] = pick, rule, all(rule.values())
         out["median_spectra_seconds"] = float(np.median([r["spectra_seconds"] for r in view]))
+        out["spectral_resolution"] = resolution([r for r in view if r["set"] != "loso"])
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 

@@ -1334,6 +1334,26 @@ def session21_fit() -> str:
     return "\n".join(rows)
 
 
+def session23() -> str:
+    """Session 23: a loose single view's camera by the dual Dirichlet spectra of each hypothesis' region
+    (views_spectra.json), on fresh validation pairs and, after the verdict, the protocol's loose views."""
+    v = _load("reports/eval/nested/views_spectra.json")
+    base, bars = v["rule_bars"]["base"], v["rule_bars"]
+    groups = [("choosing: procedural42-44", v["choosing"]), ("confirming: procedural45-47", v["confirming"]),
+              ("TOSCA human scans, humans3 (a veto set: the shipped model trained on these subjects)", v["per_set"]["humans3"])]
+    if "loso" in v["per_set"]:
+        groups.append(("leave-one-subject-out test scans and mixtures (a test reading, after the verdict)", v["per_set"]["loso"]))
+    rows = [f"| loose single views (`views_spectra.py`; rule: the best candidate +{bars['choosing_gain']} over {base} choosing, "
+            f"+{bars['confirming_gain']} confirming, humans3 >= -{bars['humans3_loss']}) | pairs | fit + features (today's) | "
+            "+ LBO and SI spectra | + LBO spectra | + SI spectra | spectra alone | fit alone | best of 20 | all-ones / random region |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for label, b in groups:
+        rows.append(f"| {label} | {b['n']} | {_f(b[base])} | {_f(b['fit+cos+spec'])} | {_f(b['fit+cos+lbo'])} | "
+                    f"{_f(b['fit+cos+si'])} | {_f(b['spec'])} | {_f(b['fit'])} | {_f(b['best'])} | {_baselines(b)} |")
+    rows.append(f"| verdict: the choosing pick {v['pick']} | | adopted: {'yes' if v['adopted'] else 'no'} | | | | | | | |")
+    return "\n".join(rows)
+
+
 def session22_loso() -> str:
     """Sessions 21-22: the leave-one-subject-out protocol with the committed models (loso_committed.json): the
     default pipeline, the network alone and refined by the dual alignment or ZoomOut, beside session 20's records
@@ -1561,7 +1581,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
