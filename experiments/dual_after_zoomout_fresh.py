@@ -149,7 +149,7 @@ def block(rows: list) -> dict:
     for v in variants():
         out[f"{v}_better_by_0.01"] = sum(r[v] > r["zoomout"] + 0.01 for r in rows)
         out[f"{v}_worse_by_0.01"] = sum(r[v] < r["zoomout"] - 0.01 for r in rows)
-        out[f"{v}_refined_kept"] = sum(not r[f"{v}_kept_zoomout"] for r in rows)
+        out[f"{v}_refined_taken"] = sum(not r[f"{v}_kept_zoomout"] for r in rows)
         out[f"{v}_median_seconds"] = float(np.median([r["seconds"][v] + r["seconds"]["zoomout"] for r in rows])) if rows else None
     return out
 
