@@ -99,6 +99,16 @@ def loso_items():
             yield s, ckpt
 
 
+KINDS = ("cut", "holes", "scan", "mixed")
+
+
+def kind_of(name: str) -> str:
+    """The partiality kind a pair's name carries (``<subject>_t6000_<kind><i>_s<seed>``, engine cuts
+    ``<class>_cut<i>_s<seed>``); CUTS shapes are cuts. (The protocol pairs' records written before this
+    function say "cut" whatever their kind; :func:`summary` reads every kind from the name.)"""
+    return next((k for k in KINDS if f"_{k}" in name), "cut")
+
+
 def record(which: str, s, ckpt) -> dict:
     """One pair: the network's and ZoomOut's masks as the nested CUTS table makes them, each variant from
     ZoomOut's mask (guarded and not), costs, seconds and the trivial baselines."""
@@ -111,7 +121,7 @@ def record(which: str, s, ckpt) -> dict:
     mass = lumped_mass(s.full.V, s.full.F)
     plain = dict(mask_rule="threshold", union=False, views="off", second_opinion="off")
     init = initializer(ckpt)
-    row = {"set": which, "name": s.name, "kind": s.meta.get("kind", "cut") if s.meta else "cut",
+    row = {"set": which, "name": s.name, "kind": kind_of(s.name),
            "model": str(Path(ckpt).relative_to(REPO)), "seconds": {}}
     t0 = time.perf_counter()
     net = localize_pair(s.partial, s.full, PipelineConfig(refine="off", **plain), initializer=init)
@@ -154,6 +164,19 @@ def block(rows: list) -> dict:
     return out
 
 
+def reproduction(rows: list) -> dict:
+    """How this script's network and ZoomOut masks on CUTS compare with the nested table's committed records
+    (``reports/eval/nested/per_shape.jsonl``, settings network-alone and learned-zoomout): the largest IoU
+    difference and the shapes within 1e-6."""
+    table = {(r["shape"], r["setting"]): r["iou"] for r in map(json.loads, (OUT / "per_shape.jsonl").open())
+             if r.get("protocol") == "nested"}
+    out = {}
+    for key, setting in (("network", "network-alone"), ("zoomout", "learned-zoomout")):
+        d = [abs(r[key] - table[(r["name"], setting)]) for r in rows]
+        out[key] = {"largest_difference": float(max(d)), "within_1e-6": int(sum(x <= 1e-6 for x in d)), "n": len(d)}
+    return out
+
+
 def summary() -> dict:
     rows = [json.loads(line) for line in LINES.open()]
     per = {s: block([r for r in rows if r["set"] == s]) for s in SETS if any(r["set"] == s for r in rows)}
@@ -167,11 +190,12 @@ def summary() -> dict:
                 f"{pick} better by 0.01 on more pairs than worse": val[f"{pick}_better_by_0.01"] > val[f"{pick}_worse_by_0.01"]}
         out["pick"], out["rule"], out["passed"] = pick, rule, all(rule.values())
     if "loso" in per:
-        out["loso_per_kind"] = {k: block([r for r in rows if r["set"] == "loso" and r["kind"] == k])
-                                for k in ("cut", "holes", "scan", "mixed")}
+        out["loso_per_kind"] = {k: block([r for r in rows if r["set"] == "loso" and kind_of(r["name"]) == k])
+                                for k in KINDS}
     if "cuts" in per:
         out["cuts_per_fold"] = {f: block([r for r in rows if r["set"] == "cuts" and r["model"].endswith(f"fold{f}.ckpt")])
                                 for f in range(3)}
+        out["cuts_against_the_nested_table"] = reproduction([r for r in rows if r["set"] == "cuts"])
     SUMMARY.write_text(json.dumps(out, indent=1) + "\n")
     return out
 

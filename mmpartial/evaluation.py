@@ -31,7 +31,8 @@ Settings (:class:`EvalSettings`, which holds the defaults; a YAML file such as `
   threshold``) or ``expected_iou`` (:func:`mmpartial.graph.expected_iou_cut`);
 * ``refine``: ``dual``, ``lbo``, ``si`` (:class:`mmpartial.align.RefineConfig` mode;
   ``refine_settings``: its fields, on top of the YAML file ``refine_config`` when given), ``zoomout``
-  (``zoomout``: :class:`mmpartial.fmaps.ZoomOutConfig`) or ``off``;
+  (``zoomout``: :class:`mmpartial.fmaps.ZoomOutConfig`), ``zoomout-dual`` (ZoomOut, then the dual
+  refinement from its region; ``refine_settings`` on top of :data:`mmpartial.pipeline.AFTER_ZOOMOUT`) or ``off``;
 * ``normalize``: ``area`` (the only value since the one pipeline, :mod:`mmpartial.pipeline`) scales both
   shapes by ``1 / sqrt(area(full))`` before the refinement (see
   :func:`mmpartial.pipeline.normalize_pair`); the network always
@@ -70,14 +71,15 @@ from .data.pairs import PairFormatError, load_pairs
 from .data.shrec16 import list_cuts, load_shrec16, parse_name
 from .data.synthetic import make_benchmark
 from .fmaps import ZoomOutConfig
-from .pipeline import MASK_RULES, SECOND_OPINIONS, SPECTRAL, VIEWS, PipelineConfig, PipelineError, localize_pair
+from .pipeline import (MASK_RULES, SECOND_OPINIONS, SPECTRAL, VIEWS, ZOOMOUT, PipelineConfig, PipelineError,
+                       localize_pair, refine_defaults)
 from .scores import full_mass, plot_cumulative_iou, score_sample, trivial_baselines
 from .settings import build, gather, load
 
 log = logging.getLogger(__name__)
 REPO = Path(__file__).resolve().parents[1]
 INITS = ("learned", "onnx", "multistart", "gt-corrupt", "none")
-REFINES = ("dual", "lbo", "si", "zoomout", "off")
+REFINES = ("dual", "lbo", "si", "zoomout", "zoomout-dual", "off")
 DATASETS = ("shrec16", "pairs", "synthetic")
 BACKENDS = ("loky", "dask")
 CORRUPTIONS = ("dilate", "erode", "blob")
@@ -184,8 +186,8 @@ class EvalSettings:
                 raise EvalError(f"fold must be 0, 1, 2 or 'all', got {self.fold!r}") from exc
             if self.fold not in (0, 1, 2):
                 raise EvalError(f"fold must be 0, 1, 2 or 'all', got {self.fold!r}")
-        if self.refine == "zoomout" and self.init not in ("learned", "onnx"):
-            raise EvalError("refine zoomout refines the network's features: it needs init learned (a checkpoint) "
+        if self.refine in ZOOMOUT and self.init not in ("learned", "onnx"):
+            raise EvalError(f"refine {self.refine} refines the network's features: it needs init learned (a checkpoint) "
                             "or onnx (an ONNX file exported with features)")
         if self.adapt and self.init != "learned":
             raise EvalError("adapt fine-tunes the network in torch (mmpartial.adapt): it needs init learned "
@@ -325,11 +327,13 @@ def settings_key(cfg: EvalSettings) -> str:
         from .adapt import AdaptConfig
 
         keep["adapt"] = AdaptConfig().key()
-    if cfg.refine == "zoomout":
+    if cfg.refine in ZOOMOUT:
         keep["zoomout"] = dataclasses.asdict(cfg.zoomout)
         if keep["zoomout"]["init"] == "features":  # the initial map before session 21: earlier records' key
             keep["zoomout"].pop("init")
-    elif cfg.refine != "off":
+    if cfg.refine == "zoomout-dual":
+        keep["refine_settings"] = dataclasses.asdict(refine_config(cfg))  # resolved: AFTER_ZOOMOUT + overrides
+    elif cfg.refine not in ("off", "zoomout"):
         # the resolved settings, so that an edited refine_config file is not taken for the old one
         resolved = dataclasses.asdict(refine_config(cfg))
         for k, v in LATER_REFINE_DEFAULTS.items():  # settings added later, at their default: keys unchanged
@@ -432,10 +436,13 @@ def initializer_for(path, cfg: EvalSettings):
 
 def refine_config(cfg: EvalSettings) -> RefineConfig:
     """The refinement's settings: ``refine_settings`` (on top of the YAML file ``refine_config`` when
-    given), with mode ``refine``."""
-    over = {**_changed(cfg.refine_settings, RefineConfig()), "mode": cfg.refine}
+    given, itself on top of :data:`mmpartial.pipeline.AFTER_ZOOMOUT` for ``zoomout-dual``), with mode
+    ``refine`` (``dual`` for ``zoomout-dual``)."""
+    after = refine_defaults(cfg.refine)
+    over = {**_changed(cfg.refine_settings, RefineConfig()), "mode": "dual" if after else cfg.refine}
     path = _repo_path(cfg.refine_config) if cfg.refine_config else None
-    return load(RefineConfig, path, over, error=EvalError)
+    return load(RefineConfig, path, over, error=EvalError, first=after)
+
 
 
 def _prefixed(scores: dict, prefix: str) -> dict:
@@ -470,7 +477,7 @@ def pipeline_config(cfg: EvalSettings) -> PipelineConfig:
         return PipelineConfig(init=PIPELINE_INITS[cfg.init], refine=cfg.refine, mask_rule=cfg.mask_rule,
                               union=bool(cfg.union), threshold=float(cfg.threshold), views=cfg.views,
                               view=view_config(cfg),
-                              refinement=refine_config(cfg) if cfg.refine in SPECTRAL else None,
+                              refinement=refine_config(cfg) if cfg.refine in (*SPECTRAL, "zoomout-dual") else None,
                               zoomout=cfg.zoomout, second_opinion=cfg.second_opinion)
     except PipelineError as exc:
         raise EvalError(str(exc)) from exc
@@ -499,7 +506,7 @@ def evaluate_sample(sample, cfg: EvalSettings, model=None) -> dict:
     t_all = time.perf_counter()
     mass = full_mass(sample)
     pc = pipeline_config(cfg)
-    needs_net = cfg.init in ("learned", "onnx") or cfg.refine == "zoomout"
+    needs_net = cfg.init in ("learned", "onnx") or cfg.refine in ZOOMOUT
     if needs_net and model is None:
         raise EvalError(f"{sample.name}: init {cfg.init!r} / refine {cfg.refine!r} need a model file")
     init = initializer_for(model, cfg) if needs_net else None

@@ -52,11 +52,11 @@ import numpy as np
 
 from .mesh import Mesh
 from .operators import lumped_mass
-from .pipeline import PipelineConfig, PipelineError, area_ratio, localize_pair, mesh_area
+from .pipeline import ZOOMOUT, PipelineConfig, PipelineError, area_ratio, localize_pair, mesh_area, refine_defaults
 from .settings import load
 
 log = logging.getLogger(__name__)
-REFINE_CHOICES = ("dual", "lbo", "si", "zoomout", "off")
+REFINE_CHOICES = ("dual", "lbo", "si", "zoomout", "zoomout-dual", "off")
 INIT_CHOICES = ("network", "multistart")
 
 
@@ -373,7 +373,9 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
         out: output folder (must be absent or empty unless ``force``).
         model: ONNX file or checkpoint (default: :func:`mmpartial.inference.shipped_model`).
         refine: "dual", "lbo", "si" (refinement mode), "zoomout" (the network's features refined by
-            ZoomOut, :mod:`mmpartial.fmaps`; a checkpoint or an ONNX file exported with features) or "off";
+            ZoomOut, :mod:`mmpartial.fmaps`; a checkpoint or an ONNX file exported with features),
+            "zoomout-dual" (ZoomOut, then the dual refinement from its region, behind its cost safeguard;
+            ``refine_config`` / ``refine_overrides`` on top of :data:`mmpartial.pipeline.AFTER_ZOOMOUT`) or "off";
             None: the default pipeline's (:class:`mmpartial.pipeline.PipelineConfig`; "dual" with
             ``init="multistart"``).
         refine_config: YAML of :class:`mmpartial.align.RefineConfig` (default its default file);
@@ -402,13 +404,13 @@ def localize(partial_path, full_path, out, model=None, refine: str | None = None
     partial_scale = _check_options(refine, init, partial_scale)
     out = resolve_out(out)
     _prepare_out(out, force, reusable)
-    stages = Stages(4 if init == "network" or refine == "zoomout" else 3, quiet)
+    stages = Stages(4 if init == "network" or refine in ZOOMOUT else 3, quiet)
     caught = []
     partial, full, original = stages.run("read and validate meshes", _read_pair, partial_path, full_path,
                                          partial_scale, caught)
     ratio = check_pair(partial, full, max_area_ratio)
     gt_mask = None if gt is None else _ground_truth(gt, partial, full)
-    if init == "network" or refine == "zoomout":
+    if init == "network" or refine in ZOOMOUT:
         initializer = stages.run("load the network", _initializer, initializer, model, cache, threshold, threads,
                                  adapt)
         caught.extend(training_set_notes(getattr(initializer, "info", None) or {}, original, full))
@@ -443,7 +445,7 @@ def _check_options(refine: str, init: str, partial_scale) -> float:
         raise LocalizeError(f"refine must be one of {REFINE_CHOICES}, got {refine!r}")
     if init not in INIT_CHOICES:
         raise LocalizeError(f"init must be one of {INIT_CHOICES}, got {init!r}")
-    if init == "multistart" and refine in ("off", "zoomout"):
+    if init == "multistart" and refine in ("off", *ZOOMOUT):
         raise LocalizeError("--init multistart is a refinement: it needs --refine dual, lbo or si")
     try:
         partial_scale = float(partial_scale)
@@ -480,8 +482,9 @@ def _pipeline_config(init, refine, mask_rule, union, threshold, max_area_ratio, 
     from .align import RefineConfig  # torch: imported only when localizing
 
     try:
-        refinement = None if refine not in ("dual", "lbo", "si") else \
-            load(RefineConfig, refine_config, {**(refine_overrides or {}), "mode": refine})
+        after = refine_defaults(refine)
+        refinement = None if refine not in ("dual", "lbo", "si", "zoomout-dual") else \
+            load(RefineConfig, refine_config, {**(refine_overrides or {}), "mode": "dual" if after else refine}, first=after)
         return PipelineConfig(init=init, refine=refine, mask_rule=mask_rule, union=union, threshold=threshold,
                               max_area_ratio=max_area_ratio, refinement=refinement, views=views,
                               second_opinion=second_opinion)

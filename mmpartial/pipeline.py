@@ -31,7 +31,10 @@
    ``area_ratio`` of the full shape (:func:`mmpartial.graph.area_cut`), with a note;
 5. **refinement** (``config.refine``): ``dual`` / ``lbo`` / ``si`` (:func:`mmpartial.align.refine`,
    settings :class:`mmpartial.align.RefineConfig`), ``zoomout`` (the network's features + ZoomOut,
-   :mod:`mmpartial.fmaps`; an empty ZoomOut region keeps the initial mask, with a note) or ``off``;
+   :mod:`mmpartial.fmaps`; an empty ZoomOut region keeps the initial mask, with a note),
+   ``zoomout-dual`` (ZoomOut, then the dual refinement from ZoomOut's region with :data:`AFTER_ZOOMOUT`'s
+   settings unless ``config.refinement`` is given; its safeguard keeps ZoomOut's region unless the refined
+   one's binary cost is lower) or ``off``;
 6. **union** (``config.union``): the final region is the refined region together with the initial
    mask: a hedge where the two disagree (a missed part of the true region costs IoU more than an
    extra margin; measured in ``reports/generalisation/mask_rules.json``);
@@ -64,8 +67,21 @@ from .operators import face_areas, lumped_mass
 
 log = logging.getLogger(__name__)
 INITS = ("network", "multistart", "given")
-REFINES = ("dual", "lbo", "si", "zoomout", "off")
+REFINES = ("dual", "lbo", "si", "zoomout", "zoomout-dual", "off")
 SPECTRAL = ("dual", "lbo", "si")
+ZOOMOUT = ("zoomout", "zoomout-dual")  # the refinements that run ZoomOut on the network's features
+# The dual refinement's settings behind ZoomOut (refine "zoomout-dual"): k = 40 per metric on 4000
+# working vertices, ZoomOut's region kept unless the refined one costs less. Chosen on 48 validation pairs
+# (nested validation cuts of index 2-3 and 32 fresh engine cuts of the SHREC'16 null shapes, seed 8200;
+# no CUTS partial) over the default settings behind the same safeguard: 0.651 against ZoomOut's 0.636
+# (``experiments/dual_after_zoomout_fresh.py``, ``reports/eval/nested/dual_after_zoomout_fresh.json``).
+AFTER_ZOOMOUT = {"k": 40, "n_work": 4000, "safeguard": True}
+
+
+def refine_defaults(refine: str) -> dict | None:
+    """The RefineConfig settings refinement ``refine`` starts from before any file or override:
+    :data:`AFTER_ZOOMOUT` for ``zoomout-dual``, else None (RefineConfig's own defaults)."""
+    return dict(AFTER_ZOOMOUT) if refine == "zoomout-dual" else None
 MASK_RULES = ("threshold", "expected_iou")
 VIEWS = ("off", "single", "gated", "rigid")
 SECOND_OPINIONS = ("off", "proposals", "image")
@@ -88,7 +104,7 @@ class PipelineConfig:
     models on engine pairs of their training subjects and on procedural subjects); the spectral
     refinements (``dual`` / ``lbo`` / ``si``) and ``threshold`` stay available.
 
-    init: "network" | "multistart" | "given"; refine: "dual" | "lbo" | "si" | "zoomout" | "off";
+    init: "network" | "multistart" | "given"; refine: "dual" | "lbo" | "si" | "zoomout" | "zoomout-dual" | "off";
     mask_rule: "threshold" | "expected_iou" (how the network's probability becomes the initial mask);
     union: the final region is the refined one together with the initial mask (step 6);
     threshold: network probability of the ``threshold`` rule; max_area_ratio: largest accepted
@@ -152,9 +168,13 @@ class PipelineConfig:
         return "dual" if init == "multistart" else cls.refine
 
     def refine_config(self):
-        """The :class:`RefineConfig` of a spectral refinement, its mode set from ``refine``."""
+        """The :class:`RefineConfig` of a spectral refinement, its mode set from ``refine`` (``dual`` for
+        ``zoomout-dual``, whose defaults are :data:`AFTER_ZOOMOUT`'s)."""
         from .align import RefineConfig
 
+        if self.refine == "zoomout-dual":
+            base = self.refinement if self.refinement is not None else RefineConfig(**AFTER_ZOOMOUT)
+            return dataclasses.replace(base, mode="dual")
         base = self.refinement if self.refinement is not None else RefineConfig()
         return dataclasses.replace(base, mode=self.refine)
 
@@ -169,7 +189,7 @@ class PairResult:
     network probability or None; quality (n_full,) in [0, 1]: ``1 - u`` of the refined potential,
     else the network probability (None without either); area_ratio: area(partial)/area(full);
     scale: the normalisation factor c; init: the network's InitResult or None; refined: the
-    RefineResult or ZoomOutResult or :class:`mmpartial.views.ViewMatch` or
+    RefineResult (also of ``zoomout-dual``) or ZoomOutResult or :class:`mmpartial.views.ViewMatch` or
     :class:`mmpartial.articulate.Articulation` or None; notes: repairs made
     (fallback, empty ZoomOut) and the single-view step's decision; seconds: {"init", "refine"} wall
     times ({"views"} when that step ran); view_share: the partial's largest single-view share (None when
@@ -252,7 +272,7 @@ def _initial(partial, full, config, initializer, init_mask, mass, shared=None):
     if initializer is None:
         raise PipelineError("init 'network' needs an initializer (mmpartial.inference.make_initializer)")
     reuse = shared is not None and shared.result is not None and shared.initializer is initializer
-    if config.refine == "zoomout":  # one network pass gives the probabilities and ZoomOut's features
+    if config.refine in ZOOMOUT:  # one network pass gives the probabilities and ZoomOut's features
         pair, feats = shared.result if reuse else (initializer.prepare(partial, full), None)
         res, feats = initializer.predict_with_features(pair, feats)
         return res, network_mask(res.prob_full, mass, config), (pair, feats)
@@ -468,7 +488,8 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
 
     Args:
         partial, full: meshes in the same units (any unit).
-        initializer: an :class:`mmpartial.inference.Initializer` (init "network", refine "zoomout"), or
+        initializer: an :class:`mmpartial.inference.Initializer` (init "network", refine "zoomout" /
+            "zoomout-dual"), or
             a :class:`mmpartial.adapt.TemplateAdapter`: the network adapted to ``full`` (after the view
             step, so a pair the view step places costs no adaptation; ``seconds["adapt"]``).
         init_mask: (n_full,) bool, the initial mask of init "given".
@@ -497,7 +518,7 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
                               area_ratio=ratio, scale=c, refined=fitted, notes=notes, seconds=seconds,
                               view_share=share, views_region=placed, view_fit_score=fit_score,
                               view_agreement=agreement)
-    if getattr(initializer, "adapts", False) and (config.init == "network" or config.refine == "zoomout"):
+    if getattr(initializer, "adapts", False) and (config.init == "network" or config.refine in ZOOMOUT):
         # a TemplateAdapter: the network adapted to this full shape
         t0 = time.perf_counter()
         initializer = initializer.initializer(full)
@@ -515,13 +536,20 @@ def localize_pair(partial: Mesh, full: Mesh, config: PipelineConfig | None = Non
         log.warning(notes[-1])
     t0 = time.perf_counter()
     mask, quality, refined = start, prob, None
-    if config.refine == "zoomout":
+    if config.refine in ZOOMOUT:
         refined = _zoomout(partial, full, config, initializer, prepared)
         if refined.mask.any():
             mask = refined.mask
         else:
             notes.append("ZoomOut gave an empty region: the network mask is kept")
             log.warning(notes[-1])
+        if config.refine == "zoomout-dual" and mask.any():
+            from .align import refine
+
+            refined = refine(partial_n, full_n, mask, config.refine_config(), gt_mask=gt_mask, prob=prob)
+            if refined.kept_init:
+                notes.append("dual refinement after ZoomOut: ZoomOut's region kept (the refined region costs no less)")
+            mask, quality = refined.mask, 1.0 - refined.u_full
     elif config.refine in SPECTRAL:
         from .align import refine
         from .multistart import multistart

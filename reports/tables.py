@@ -1334,6 +1334,37 @@ def session21_fit() -> str:
     return "\n".join(rows)
 
 
+def after_zoomout() -> str:
+    """Session 23: the dual refinement after ZoomOut behind its cost safeguard (dual_after_zoomout_fresh.json): the
+    validation that chose it and the test readings, each beside the network, ZoomOut and the trivial baselines."""
+    d = _load("reports/eval/nested/dual_after_zoomout_fresh.json")
+    pick, per = d.get("pick", "zo_dual_fine_safeguard"), d["per_set"]
+    rows = ["| pairs (`dual_after_zoomout_fresh.py`; rule: the better variant >= ZoomOut + 0.01 on the 48 validation "
+            "pairs, better by 0.01 on more pairs than worse) | n | network (threshold) | + ZoomOut | + ZoomOut + dual, k 20, "
+            "safeguarded | **+ ZoomOut + dual, k 40 on 4000 vertices, safeguarded** | the same unguarded | better / worse "
+            "than ZoomOut by 0.01 (k 40) | all-ones / random region |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    fine, plain = "zo_dual_fine_safeguard", "zo_dual_safeguard"
+    blocks = [("validation: nested validation cuts, index 2-3 (nested fold-0 checkpoint)", per.get("nested23")),
+              ("validation: fresh engine cuts of the null shapes, seed 8200", per.get("clean42")),
+              ("validation, both (chooses)", d["validation"]),
+              ("SHREC'16 CUTS, 120 shapes, each fold's nested checkpoint (a test reading)", per.get("cuts")),
+              ("leave-one-subject-out protocol, each subject's committed model (a test reading)", per.get("loso"))]
+    for label, b in blocks:
+        if not b:
+            continue
+        rows.append(f"| {label} | {b['n']} | {_f(b['network'])} | {_f(b['zoomout'])} | {_f(b[plain])} | {_f(b[fine])} | "
+                    f"{_f(b[fine + '_unguarded'])} | {b[fine + '_better_by_0.01']} / {b[fine + '_worse_by_0.01']} | {_baselines(b)} |")
+    for f, b in (d.get("cuts_per_fold") or {}).items():
+        rows.append(f"| CUTS fold {f} | {b['n']} | {_f(b['network'])} | {_f(b['zoomout'])} | {_f(b[plain])} | {_f(b[fine])} | "
+                    f"{_f(b[fine + '_unguarded'])} | {b[fine + '_better_by_0.01']} / {b[fine + '_worse_by_0.01']} | {_baselines(b)} |")
+    for k, b in (d.get("loso_per_kind") or {}).items():
+        rows.append(f"| leave-one-subject-out, kind {k} | {b['n']} | {_f(b['network'])} | {_f(b['zoomout'])} | {_f(b[plain])} | "
+                    f"{_f(b[fine])} | {_f(b[fine + '_unguarded'])} | {b[fine + '_better_by_0.01']} / "
+                    f"{b[fine + '_worse_by_0.01']} | {_baselines(b)} |")
+    rows.append(f"| verdict of the validation rule: {pick} | | | | | passed: {'yes' if d.get('passed') else 'no'} | | | |")
+    return "\n".join(rows)
+
+
 def session23() -> str:
     """Session 23: a loose single view's camera by the dual Dirichlet spectra of each hypothesis' region
     (views_spectra.json), on fresh validation pairs and, after the verdict, the protocol's loose views."""
@@ -1581,7 +1612,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"after_zoomout": after_zoomout, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,

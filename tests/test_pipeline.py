@@ -243,3 +243,45 @@ def test_view_step_and_network_path_share_one_network_pass(sample, ckpt):
     fresh = localize_pair(sample.partial, sample.full, PipelineConfig(second_opinion="off", view=NO_AGREEMENT),
                           initializer=TorchInitializer(ckpt))
     assert np.array_equal(r.mask, fresh.mask)
+
+
+def test_zoomout_dual_refines_zoomouts_region_behind_the_safeguard(sample, ckpt):
+    """refine "zoomout-dual" is ZoomOut, then the dual refinement started from ZoomOut's region: the same
+    region as the two steps run apart (ZoomOut, then init "given" with its mask), and with the safeguard
+    the region is ZoomOut's unless the refined one's binary cost is lower."""
+    from mmpartial.pipeline import AFTER_ZOOMOUT
+
+    init = TorchInitializer(ckpt)
+    plain = dict(mask_rule="threshold", union=False, views="off", second_opinion="off")
+    fast = RefineConfig(max_iter=6, n_work=400, k=8, safeguard=True)
+    assert PipelineConfig(refine="zoomout-dual").refine_config() == RefineConfig(**AFTER_ZOOMOUT, mode="dual")
+    zo = localize_pair(sample.partial, sample.full, PipelineConfig(refine="zoomout", **plain), initializer=init)
+    both = localize_pair(sample.partial, sample.full, PipelineConfig(refine="zoomout-dual", refinement=fast, **plain),
+                         initializer=init)
+    apart = localize_pair(sample.partial, sample.full, PipelineConfig(init="given", refine="dual", refinement=fast, **plain),
+                          init_mask=zo.mask)
+    assert np.array_equal(both.start, zo.init_mask) and np.array_equal(both.mask, apart.mask)
+    rf = both.refined
+    assert rf.config["mode"] == "dual" and both.spectral is rf
+    assert np.array_equal(both.mask, zo.mask) == (not rf.mask_cost < rf.init_mask_cost)
+
+
+def test_zoomout_dual_settings_in_localize_and_evaluation(sample, ckpt, tmp_path):
+    """Both callers start zoomout-dual from AFTER_ZOOMOUT, overrides on top, and get the same mask."""
+    from mmpartial.evaluation import refine_config
+
+    overrides = {"max_iter": 4, "n_work": 400, "k": 8}
+    summ = localize(sample.partial, sample.full, tmp_path / "loc", model=ckpt, refine="zoomout-dual",
+                    mask_rule="threshold", union=False, views="off", second_opinion="off", refine_overrides=overrides,
+                    gt=sample.gt_full, cache=None, quiet=True)
+    argv = ["--init", "learned", "--refine", "zoomout-dual", "--cache", "none", "--baselines.n_draws", "0",
+            "--zoomout.k_full_max", "24"]  # localize fits ZoomOut's basis to the small network's 24 eigenfunctions
+    for k, v in overrides.items():
+        argv += [f"--refine_settings.{k}", str(v)]
+    cfg = load_settings(None, argv)
+    rc = refine_config(cfg)
+    assert (rc.mode, rc.safeguard, rc.k, rc.n_work, rc.max_iter) == ("dual", True, 8, 400, 4)
+    rec = evaluate_sample(sample, cfg, model=ckpt)
+    assert rec["iou"] == pytest.approx(summ["iou"], abs=1e-12)
+    with pytest.raises(Exception, match="zoomout-dual refines the network"):
+        load_settings(None, ["--init", "multistart", "--refine", "zoomout-dual"])
