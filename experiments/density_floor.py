@@ -58,12 +58,9 @@ def items(which: str):
         for s in pairs():
             yield s, CHECKPOINT
     elif which == "cuts":
-        from mmpartial.data.shrec16 import list_cuts, load_sample
+        from experiments.pair_sets import cuts_items
 
-        root = REPO.parent / "shared" / "data" / "shrec16"
-        for n in list_cuts(root):
-            s = load_sample(root, n)
-            yield s, REPO / "checkpoints" / f"nested_fold{s.fold}.ckpt"
+        yield from cuts_items()
     else:
         raise ValueError(f"unknown set {which!r}; known: {SETS}")
 

@@ -58,14 +58,20 @@ def samples(which: str):
         for s in pairs():
             yield s.name, "cut", CHECKPOINT, s.partial, s.full, s.gt_full
     elif which == "cuts":
-        from mmpartial.data.shrec16 import list_cuts, load_sample
-
-        root = REPO.parent / "shared" / "data" / "shrec16"
-        for n in list_cuts(root):
-            s = load_sample(root, n)
-            yield n, "cut", REPO / "checkpoints" / f"nested_fold{s.fold}.ckpt", s.partial, s.full, s.gt_full
+        for s, ckpt in cuts_items():
+            yield s.name, "cut", ckpt, s.partial, s.full, s.gt_full
     else:
         raise ValueError(f"unknown pair set {which!r}; known: {SETS}")
+
+
+def cuts_items():
+    """(Sample, its fold's nested checkpoint) of the 120 SHREC'16 CUTS shapes, in ``list_cuts`` order (a test set)."""
+    from mmpartial.data.shrec16 import list_cuts, load_sample
+
+    root = REPO.parent / "shared" / "data" / "shrec16"
+    for n in list_cuts(root):
+        s = load_sample(root, n)
+        yield s, REPO / "checkpoints" / f"nested_fold{s.fold}.ckpt"
 
 
 def distinct_samples(which: str) -> list:
