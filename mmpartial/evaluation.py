@@ -444,7 +444,6 @@ def refine_config(cfg: EvalSettings) -> RefineConfig:
     return load(RefineConfig, path, over, error=EvalError, first=after)
 
 
-
 def _prefixed(scores: dict, prefix: str) -> dict:
     return {f"{prefix}{k}": v for k, v in scores.items() if k != "best"}
 

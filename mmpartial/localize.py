@@ -482,9 +482,10 @@ def _pipeline_config(init, refine, mask_rule, union, threshold, max_area_ratio, 
     from .align import RefineConfig  # torch: imported only when localizing
 
     try:
-        after = refine_defaults(refine)
+        after = refine_defaults(refine)  # zoomout-dual: its own defaults, then the file, then the overrides
+        over = {**(refine_overrides or {}), "mode": "dual" if after else refine}
         refinement = None if refine not in ("dual", "lbo", "si", "zoomout-dual") else \
-            load(RefineConfig, refine_config, {**(refine_overrides or {}), "mode": "dual" if after else refine}, first=after)
+            load(RefineConfig, refine_config, over, first=after)
         return PipelineConfig(init=init, refine=refine, mask_rule=mask_rule, union=union, threshold=threshold,
                               max_area_ratio=max_area_ratio, refinement=refinement, views=views,
                               second_opinion=second_opinion)

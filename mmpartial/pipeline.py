@@ -73,18 +73,18 @@ ZOOMOUT = ("zoomout", "zoomout-dual")  # the refinements that run ZoomOut on the
 # The dual refinement's settings behind ZoomOut (refine "zoomout-dual"): k = 40 per metric on 4000
 # working vertices, ZoomOut's region kept unless the refined one costs less. Chosen on 48 validation pairs
 # (nested validation cuts of index 2-3 and 32 fresh engine cuts of the SHREC'16 null shapes, seed 8200;
-# no CUTS partial) over the default settings behind the same safeguard: 0.651 against ZoomOut's 0.636
+# no CUTS partial): 0.651 against ZoomOut's 0.636, the default settings behind the same safeguard 0.640
 # (``experiments/dual_after_zoomout_fresh.py``, ``reports/eval/nested/dual_after_zoomout_fresh.json``).
 AFTER_ZOOMOUT = {"k": 40, "n_work": 4000, "safeguard": True}
+MASK_RULES = ("threshold", "expected_iou")
+VIEWS = ("off", "single", "gated", "rigid")
+SECOND_OPINIONS = ("off", "proposals", "image")
 
 
 def refine_defaults(refine: str) -> dict | None:
     """The RefineConfig settings refinement ``refine`` starts from before any file or override:
     :data:`AFTER_ZOOMOUT` for ``zoomout-dual``, else None (RefineConfig's own defaults)."""
     return dict(AFTER_ZOOMOUT) if refine == "zoomout-dual" else None
-MASK_RULES = ("threshold", "expected_iou")
-VIEWS = ("off", "single", "gated", "rigid")
-SECOND_OPINIONS = ("off", "proposals", "image")
 
 
 class PipelineError(ValueError):
