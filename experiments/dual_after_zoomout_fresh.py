@@ -3,6 +3,7 @@
     python experiments/dual_after_zoomout_fresh.py run --set nested23|clean42 [--shard i/n]   # resumable
     python experiments/dual_after_zoomout_fresh.py summary     # -> reports/eval/nested/dual_after_zoomout_fresh.json
     python experiments/dual_after_zoomout_fresh.py run --set cuts|loso   # test readings, only after the verdict
+    python experiments/dual_after_zoomout_fresh.py pictures  # -> reports/eval/nested/dual_after_zoomout_fresh_<set>.png
 
 Issue 13 asks the dual refinement to improve what it is given. From the network's mask it does not (CUTS,
 nested: 0.771 against the network's 0.787 and ZoomOut's 0.820); from the true region it holds 0.90-0.93
@@ -206,5 +207,24 @@ def allowed(which: str):
     return f"{which} runs only after the validation's rule passed (run {VALIDATION}, then summary)"
 
 
+def pictures() -> None:
+    """Cumulative IoU per set (validation, CUTS, leave-one-subject-out) -> ``dual_after_zoomout_fresh_<set>.png``:
+    network, ZoomOut and the chosen chain, the trivial baselines dashed."""
+    from mmpartial.scores import plot_cumulative_iou
+
+    rows = [json.loads(line) for line in LINES.open()]
+    pick = json.loads(SUMMARY.read_text()).get("pick", "zo_dual_fine_safeguard")
+    for name, sets in (("validation", VALIDATION), ("cuts", ("cuts",)), ("loso", ("loso",))):
+        rs = [r for r in rows if r["set"] in sets]
+        if not rs:
+            continue
+        curves = {"network": [r["network"] for r in rs], "+ ZoomOut": [r["zoomout"] for r in rs],
+                  "+ ZoomOut + dual (guarded)": [r[pick] for r in rs],
+                  "all-ones": [r["all_ones"] for r in rs], "random region": [r["random_region"] for r in rs]}
+        plot_cumulative_iou(OUT / f"dual_after_zoomout_fresh_{name}.png", curves,
+                            title=f"{name}: {len(rs)} pairs (dual_after_zoomout_fresh.py)",
+                            panels=[["network", "+ ZoomOut", "+ ZoomOut + dual (guarded)"]])
+
+
 if __name__ == "__main__":
-    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, allowed=allowed))
+    raise SystemExit(run_summary_main(__doc__, run, summary, sets=SETS, allowed=allowed, extra={"pictures": pictures}))
