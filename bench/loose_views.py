@@ -77,7 +77,8 @@ def time_configs(names: list, samples: list, configs: dict, init, repeats: int) 
             rows.append(row)
             print(json.dumps(row), flush=True)
     keys = [f"{k}{t}" for k in configs for t in ("_s", "_views_s")]
-    return rows, {k: float(np.median([r[k] for r in rows])) for k in keys}
+    return rows, {k: float(np.median([r[k] for r in rows])) for k in keys   # no view step: no views_s
+                  if all(r[k] is not None for r in rows)}
 
 
 def machine(load_before) -> dict:

@@ -1361,6 +1361,14 @@ def after_zoomout() -> str:
         rows.append(f"| leave-one-subject-out, kind {k} | {b['n']} | {_f(b['network'])} | {_f(b['zoomout'])} | {_f(b[plain])} | "
                     f"{_f(b[fine])} | {_f(b[fine + '_unguarded'])} | {b[fine + '_better_by_0.01']} / "
                     f"{b[fine + '_worse_by_0.01']} | {_baselines(b)} |")
+    bp = REPO / "bench/results/zoomout_dual.json"
+    if bp.is_file():
+        b = json.loads(bp.read_text())
+        m = b["median"]
+        rows.append(f"| seconds a CUTS pair (`{b['command']}`: {len(b['shapes'])} fold-0 shapes, one thread, the three in "
+                    f"one run; medians, ratio to ZoomOut) | {len(b['rows'])} runs | | {m['zoomout_s']:.1f} s | "
+                    f"{m['zoomout_dual_k20_s']:.1f} s ({b['ratio_zoomout_dual_k20_over_zoomout']:.1f}x) | "
+                    f"{m['zoomout_dual_s']:.1f} s ({b['ratio_zoomout_dual_over_zoomout']:.1f}x) | | | |")
     rows.append(f"| verdict of the validation rule: {pick} | | | | | passed: {'yes' if d.get('passed') else 'no'} | | | |")
     return "\n".join(rows)
 
