@@ -428,14 +428,16 @@ def _articulated(p_w: Mesh, f_w: Mesh, found, vc, tight: bool):
 def search_and_fits(partial_n: Mesh, full_n: Mesh, mask: np.ndarray, config: PipelineConfig):
     """Step 7's measurements: ``(search region (n_full,) bool, fit score of mask, RigidFit onto the
     search region)``: the axiomatic search (:func:`mmpartial.multistart.multistart`, the dual refinement's
-    settings of ``config``) and the rigid fits (:class:`mmpartial.region_fit.RegionFitter`, 300 points,
+    settings of ``config``; RefineConfig's defaults under ``zoomout-dual``, whose settings are the refinement
+    after ZoomOut's, not the search's) and the rigid fits (:class:`mmpartial.region_fit.RegionFitter`, 300 points,
     seed 0) of the partial onto ``mask`` and onto the search's region, on the normalised pair. Raises
     :class:`mmpartial.spectra.SpectralError`, ValueError or LinAlgError where the search cannot run."""
     from .align import RefineConfig
     from .multistart import multistart
     from .region_fit import RegionFitter
 
-    base = config.refinement if config.refinement is not None else RefineConfig()
+    own = config.refinement is not None and config.refine != "zoomout-dual"
+    base = config.refinement if own else RefineConfig()
     found = multistart(partial_n, full_n, dataclasses.replace(base, mode="dual"))
     fitter = RegionFitter(partial_n, full_n, seed=0)
     fit_network = fitter.score(mask)

@@ -285,3 +285,24 @@ def test_zoomout_dual_settings_in_localize_and_evaluation(sample, ckpt, tmp_path
     assert rec["iou"] == pytest.approx(summ["iou"], abs=1e-12)
     with pytest.raises(Exception, match="zoomout-dual refines the network"):
         load_settings(None, ["--init", "multistart", "--refine", "zoomout-dual"])
+
+
+def test_second_opinion_search_keeps_its_settings_under_zoomout_dual(sample, monkeypatch):
+    """Step 7's search runs with RefineConfig's defaults under zoomout-dual (AFTER_ZOOMOUT is the refinement
+    after ZoomOut's), and with the given refinement settings under dual, as before."""
+    import mmpartial.multistart as ms
+    from mmpartial.pipeline import AFTER_ZOOMOUT, normalize_pair, search_and_fits
+
+    seen = []
+
+    def fake(partial, full, cfg, **kw):
+        seen.append(cfg)
+        raise ValueError("stop")
+
+    monkeypatch.setattr(ms, "multistart", fake)
+    p_n, f_n, _ = normalize_pair(sample.partial, sample.full)
+    mask = np.ones(f_n.n_vertices, bool)
+    for refine in ("zoomout-dual", "dual"):
+        with pytest.raises(ValueError, match="stop"):
+            search_and_fits(p_n, f_n, mask, PipelineConfig(refine=refine, refinement=RefineConfig(**AFTER_ZOOMOUT)))
+    assert seen[0] == RefineConfig(mode="dual") and seen[1] == RefineConfig(**AFTER_ZOOMOUT, mode="dual")
