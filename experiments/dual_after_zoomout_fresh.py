@@ -44,6 +44,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "reports" / "generalisation"))
 
+from experiments.pair_sets import KINDS, kind_of  # noqa: E402  (the protocol pairs' records written before
+# kind_of was used say "cut" whatever their kind; summary() reads every kind from the name)
 from experiments.records import run_pairs, run_summary_main  # noqa: E402
 
 OUT = REPO / "reports" / "eval" / "nested"
@@ -80,31 +82,11 @@ def items(which: str):
 
         yield from cuts_items()
     elif which == "loso":
+        from experiments.pair_sets import loso_items
+
         yield from loso_items()
     else:
         raise ValueError(f"unknown set {which!r}; known: {SETS}")
-
-
-def loso_items():
-    """The protocol's 128 test pairs (``runs/ood/<subject>``), each with its subject's committed model
-    (restored to ``runs/loso_v5/ckpt/`` by ``reports/generalisation/loso_checkpoints.py restore``)."""
-    from mmpartial.data.pairs import load_pairs
-    from mmpartial.data.sources import SUBJECTS
-
-    for subject in SUBJECTS:
-        ckpt = REPO / "runs" / "loso_v5" / "ckpt" / f"loso_{subject}.ckpt"
-        for s in load_pairs(REPO / "runs" / "ood" / subject):
-            yield s, ckpt
-
-
-KINDS = ("cut", "holes", "scan", "mixed")
-
-
-def kind_of(name: str) -> str:
-    """The partiality kind a pair's name carries (``<subject>_t6000_<kind><i>_s<seed>``, engine cuts
-    ``<class>_cut<i>_s<seed>``); CUTS shapes are cuts. (The protocol pairs' records written before this
-    function say "cut" whatever their kind; :func:`summary` reads every kind from the name.)"""
-    return next((k for k in KINDS if f"_{k}" in name), "cut")
 
 
 def record(which: str, s, ckpt) -> dict:

@@ -74,6 +74,27 @@ def cuts_items():
         yield s, REPO / "checkpoints" / f"nested_fold{s.fold}.ckpt"
 
 
+KINDS = ("cut", "holes", "scan", "mixed")
+
+
+def kind_of(name: str) -> str:
+    """The partiality kind a pair's name carries (``<subject>_t6000_<kind><i>_s<seed>``, engine cuts
+    ``<class>_cut<i>_s<seed>``); anything else (a CUTS shape) is a cut."""
+    return next((k for k in KINDS if f"_{k}" in name), "cut")
+
+
+def loso_items():
+    """(Sample, its subject's leave-one-subject-out model) of the protocol's 128 test pairs
+    (``runs/ood/<subject>``, subjects in alphabetical order; the models restored to ``runs/loso_v5/ckpt/`` by
+    ``reports/generalisation/loso_checkpoints.py restore``). A test set."""
+    from mmpartial.data.pairs import load_pairs
+
+    for sub in sorted(p.name for p in (REPO / "runs" / "ood").iterdir() if p.is_dir()):
+        ckpt = REPO / "runs" / "loso_v5" / "ckpt" / f"loso_{sub}.ckpt"
+        for s in load_pairs(REPO / "runs" / "ood" / sub):
+            yield s, ckpt
+
+
 def distinct_samples(which: str) -> list:
     """The pairs of ``which`` (:func:`samples`); for ``noisy`` without its repeats of ``procedural`` pairs."""
     twice = {it[0] for it in samples("procedural")} if which == "noisy" else set()

@@ -91,14 +91,11 @@ def pairs(which: str):
 
 def loso_pairs():
     """The protocol's test scans and mixtures (``runs/ood/<subject>``), each with its subject's model."""
-    from mmpartial.data.pairs import load_pairs
+    from experiments.pair_sets import kind_of, loso_items
 
-    for sub in sorted(p.name for p in (REPO / "runs" / "ood").iterdir() if p.is_dir()):
-        ck = REPO / "runs" / "loso_v5" / "ckpt" / f"loso_{sub}.ckpt"
-        for s in load_pairs(REPO / "runs" / "ood" / sub):
-            kind = next((k for k in ("scan", "mixed") if f"_{k}" in s.name), None)
-            if kind is not None:
-                yield s.name, kind, ck, s.partial, s.full, s.gt_full
+    for s, ck in loso_items():
+        if kind_of(s.name) in ("scan", "mixed"):
+            yield s.name, kind_of(s.name), ck, s.partial, s.full, s.gt_full
 
 
 def soft_iou(region: np.ndarray, prob: np.ndarray, mass: np.ndarray) -> float:

@@ -127,9 +127,16 @@ def choose(hyps: list, key: str) -> int:
     return int(np.argmin(fit + own[key.split("+")[1]] + 1e-3 * fit))
 
 
-def measure(name, kind, checkpoint, partial, full, gt) -> dict:
+def own_scores(lf, partial, full, feat_p, feat_f) -> tuple[list, dict]:
+    """(per hypothesis this study's scores, no extra record fields): :func:`measure`'s default ``scores``."""
+    return hypothesis_scores(lf, partial, full, feat_p, feat_f), {}
+
+
+def measure(name, kind, checkpoint, partial, full, gt, scores=own_scores, choices=CHOICES, pick=None) -> dict:
     """One record: where the view step places the pair and, for a loose single view, every hypothesis'
-    IoU and scores, each choice's IoU and the trivial baselines."""
+    IoU and scores, each choice's IoU and the trivial baselines. ``scores(lf, partial, full, feat_p, feat_f)
+    -> (per hypothesis a dict of scores, extra record fields)``; ``pick(hyps, choice) -> index`` (default
+    :func:`choose`) for each of ``choices`` (``views_spectra.py`` measures its own scores and choices here)."""
     from experiments.loose_views import loose_fits, record_head
     from experiments.pair_sets import as_sample, initializer
     from mmpartial.operators import lumped_mass
@@ -142,13 +149,14 @@ def measure(name, kind, checkpoint, partial, full, gt) -> dict:
         return early
     feat_p, feat_f = vertex_features(initializer(checkpoint), partial, full)
     mass = lumped_mass(full.V, full.F)
-    hyps = [{"iou": iou(r, gt, mass), "fit": m.score, **s}
-            for m, r, s in zip(lf.fits, lf.regions, hypothesis_scores(lf, partial, full, feat_p, feat_f))]
+    per, extra = scores(lf, partial, full, feat_p, feat_f)
+    hyps = [{"iou": iou(r, gt, mass), "fit": m.score, **s} for m, r, s in zip(lf.fits, lf.regions, per)]
     base = trivial_baselines(as_sample(name, kind, partial, full, gt), mass=mass, n_draws=5)
+    pick = pick or choose
     return {**row, "placed": "view", "fit_score": lf.fit_score, "hyps": hyps,
-            **{k: hyps[choose(hyps, k)]["iou"] for k in CHOICES}, "best": max(h["iou"] for h in hyps),
+            **{k: hyps[pick(hyps, k)]["iou"] for k in choices}, "best": max(h["iou"] for h in hyps),
             "all_ones": base["all_ones_iou"], "random_region": base["random_region_iou"],
-            "seconds": time.perf_counter() - lf.started}
+            **extra, "seconds": time.perf_counter() - lf.started}
 
 
 def run(which: str, spec: str) -> None:

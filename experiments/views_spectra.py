@@ -134,35 +134,27 @@ def choose(hyps: list, key: str) -> int:
     return int(np.argmin(total + 1e-3 * fit))
 
 
+def scores(lf, partial, full, feat_p, feat_f) -> tuple[list, dict]:
+    """(per hypothesis its ``cos`` and spectral errors, {"spectra_seconds": their time}) for
+    :func:`experiments.views_features.measure`."""
+    from experiments.views_features import hypothesis_scores
+    from mmpartial.pipeline import normalize_pair
+
+    p_n, f_n, _ = normalize_pair(partial, full)
+    t0 = time.perf_counter()
+    spec = region_errors(p_n, f_n, lf.regions)
+    seconds = time.perf_counter() - t0
+    cos = hypothesis_scores(lf, partial, full, feat_p, feat_f)
+    return [{"cos": c["cos"], **e} for c, e in zip(cos, spec)], {"spectra_seconds": seconds}
+
+
 def measure(name, kind, checkpoint, partial, full, gt) -> dict:
     """One record: where the view step places the pair and, for a loose single view, every hypothesis'
-    IoU and scores, each choice's IoU and the trivial baselines."""
-    from experiments.loose_views import loose_fits, record_head
-    from experiments.pair_sets import as_sample, initializer
-    from experiments.views_features import hypothesis_scores
-    from mmpartial.operators import lumped_mass
-    from mmpartial.pipeline import normalize_pair
-    from mmpartial.scores import iou, trivial_baselines
-    from mmpartial.view_choice import vertex_features
+    IoU and scores, each choice's IoU and the trivial baselines (``views_features.measure`` with
+    :func:`scores` and this study's choices)."""
+    from experiments.views_features import measure as features_measure
 
-    lf = loose_fits(partial, full)
-    row, early = record_head(lf, name, kind, checkpoint)
-    if early is not None:
-        return early
-    feat_p, feat_f = vertex_features(initializer(checkpoint), partial, full)
-    p_n, f_n, _ = normalize_pair(partial, full)
-    mass = lumped_mass(full.V, full.F)
-    t_spec = time.perf_counter()
-    spec = region_errors(p_n, f_n, lf.regions)
-    t_spec = time.perf_counter() - t_spec
-    cos = hypothesis_scores(lf, partial, full, feat_p, feat_f)
-    hyps = [{"iou": iou(r, gt, mass), "fit": m.score, "cos": c["cos"], **s}
-            for m, r, c, s in zip(lf.fits, lf.regions, cos, spec)]
-    base = trivial_baselines(as_sample(name, kind, partial, full, gt), mass=mass, n_draws=5)
-    return {**row, "placed": "view", "fit_score": lf.fit_score, "hyps": hyps,
-            **{k: hyps[choose(hyps, k)]["iou"] for k in CHOICES}, "best": max(h["iou"] for h in hyps),
-            "all_ones": base["all_ones_iou"], "random_region": base["random_region_iou"],
-            "spectra_seconds": t_spec, "seconds": time.perf_counter() - lf.started}
+    return features_measure(name, kind, checkpoint, partial, full, gt, scores=scores, choices=CHOICES, pick=choose)
 
 
 def run(which: str, spec: str) -> None:

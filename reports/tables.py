@@ -1349,18 +1349,13 @@ def after_zoomout() -> str:
               ("validation, both (chooses)", d["validation"]),
               ("SHREC'16 CUTS, 120 shapes, each fold's nested checkpoint (a test reading)", per.get("cuts")),
               ("leave-one-subject-out protocol, each subject's committed model (a test reading)", per.get("loso"))]
+    blocks += [(f"CUTS fold {f}", b) for f, b in (d.get("cuts_per_fold") or {}).items()]
+    blocks += [(f"leave-one-subject-out, kind {k}", b) for k, b in (d.get("loso_per_kind") or {}).items()]
     for label, b in blocks:
-        if not b:
-            continue
-        rows.append(f"| {label} | {b['n']} | {_f(b['network'])} | {_f(b['zoomout'])} | {_f(b[plain])} | {_f(b[fine])} | "
-                    f"{_f(b[fine + '_unguarded'])} | {b[fine + '_better_by_0.01']} / {b[fine + '_worse_by_0.01']} | {_baselines(b)} |")
-    for f, b in (d.get("cuts_per_fold") or {}).items():
-        rows.append(f"| CUTS fold {f} | {b['n']} | {_f(b['network'])} | {_f(b['zoomout'])} | {_f(b[plain])} | {_f(b[fine])} | "
-                    f"{_f(b[fine + '_unguarded'])} | {b[fine + '_better_by_0.01']} / {b[fine + '_worse_by_0.01']} | {_baselines(b)} |")
-    for k, b in (d.get("loso_per_kind") or {}).items():
-        rows.append(f"| leave-one-subject-out, kind {k} | {b['n']} | {_f(b['network'])} | {_f(b['zoomout'])} | {_f(b[plain])} | "
-                    f"{_f(b[fine])} | {_f(b[fine + '_unguarded'])} | {b[fine + '_better_by_0.01']} / "
-                    f"{b[fine + '_worse_by_0.01']} | {_baselines(b)} |")
+        if b:
+            rows.append(f"| {label} | {b['n']} | {_f(b['network'])} | {_f(b['zoomout'])} | {_f(b[plain])} | {_f(b[fine])} | "
+                        f"{_f(b[fine + '_unguarded'])} | {b[fine + '_better_by_0.01']} / {b[fine + '_worse_by_0.01']} | "
+                        f"{_baselines(b)} |")
     bp = REPO / "bench/results/zoomout_dual.json"
     if bp.is_file():
         b = json.loads(bp.read_text())
