@@ -393,11 +393,39 @@ class Refiner:
                                             area=self.partial_area, area_weight=self.cfg.area_weight)
         self.setup_seconds = time.perf_counter() - t0
         self.full_mass = None
+        self._stages = None
+
+    def stage_modules(self) -> list:
+        """The cost of each stage of ``k_schedule`` (the first ``k_s`` targets per metric, the final
+        module's area term and prior), then :attr:`module` itself (all ``k``)."""
+        c = self.cfg
+        if self._stages is None:
+            self._stages = []
+            for k_s in c.k_schedule or ():
+                targets = {m: t[: k_s * (t.size // c.k)] for m, t in self.targets.items()}
+                module = DualSpectralAlignment(self.work.bundle, targets, c.c, c.eig_tol, area=self.partial_area,
+                                               area_weight=c.area_weight)
+                self._stages.append(module)
+        for module in self._stages:
+            module.prior_weight, module.prior_u = self.module.prior_weight, self.module.prior_u
+        return [*self._stages, self.module]
 
     def optimise(self, x0: np.ndarray, max_iter: int | None = None, free=None) -> OptResult:
+        """Minimise the cost from ``x0``: one run, or one per stage of ``k_schedule`` (each from the
+        best x of the stage before; iterations, evaluations and seconds summed, the last stage's cost)."""
         c = self.cfg
-        return optimize(self.module, x0, c.optimizer, max_iter or c.max_iter, c.max_seconds, c.gtol, c.adam_lr,
-                        free, c.stall_window, c.stall_rtol)
+        runs = []
+        x = x0
+        for module in self.stage_modules():
+            runs.append(optimize(module, x, c.optimizer, max_iter or c.max_iter, c.max_seconds, c.gtol, c.adam_lr,
+                                 free, c.stall_window, c.stall_rtol))
+            x = runs[-1].x
+        if len(runs) == 1:
+            return runs[0]
+        last = runs[-1]
+        return dataclasses.replace(last, n_iter=sum(r.n_iter for r in runs), n_eval=sum(r.n_eval for r in runs),
+                                   seconds=sum(r.seconds for r in runs),
+                                   eigen_seconds=sum(r.eigen_seconds for r in runs))
 
     def band(self, work_mask: np.ndarray) -> np.ndarray | None:
         """(n_work,) bool: working vertices within ``band * sqrt(partial area)`` (edge-path length) of

@@ -68,6 +68,10 @@ class RefineConfig:
     alpha, eps: SI metric.
     curvature_smoothing: K is diffused over about sqrt(this) vertex spacings before the SI factor, on
         both shapes (:func:`mmpartial.operators.smoothed_curvature`; 0: the paper's K).
+    k_schedule: a spectral continuation: increasing eigenvalue counts below ``k`` (per metric, as ``k``)
+        optimised first, each stage from the one before, the last stage with all ``k`` (e.g. ``(5, 10)``:
+        the first 5, then 10, then 20 eigenvalues; each stage has the caps and stopping rule of one run);
+        None: one stage with ``k``. Fewer eigenvalues see only the region's coarse shape, a smoother cost.
     """
 
     mode: str = "dual"
@@ -111,6 +115,7 @@ class RefineConfig:
     alpha: float = 0.33
     eps: float = 1e-8
     curvature_smoothing: float = 0.0
+    k_schedule: tuple | None = None
     n_jobs: int = 1
 
     def __post_init__(self):
@@ -148,6 +153,12 @@ class RefineConfig:
         if self.search == "proposals" and self.proposal_directions * len(self.proposal_dims) + self.proposal_balls < 1:
             raise ValueError("search 'proposals' needs at least one proposal (directions or balls)")
         self.widths = tuple(self.widths)
+        if self.k_schedule is not None:
+            ks = tuple(int(k) for k in self.k_schedule)
+            if not ks or any(b <= a for a, b in zip(ks, ks[1:])) or ks[0] < 1 or ks[-1] >= self.k:
+                raise ValueError(f"k_schedule must be increasing eigenvalue counts in [1, k={self.k}), "
+                                 f"got {self.k_schedule!r}")
+            self.k_schedule = ks
 
     def metric_counts(self) -> dict:
         """{metric: number of eigenvalues} for the mode."""

@@ -86,7 +86,9 @@ CORRUPTIONS = ("dilate", "erode", "blob")
 
 
 # RefineConfig fields added after records were first written; absent from the settings key at their default
-LATER_REFINE_DEFAULTS = {"start": "mask", "prior_weight": 0.0, "curvature_smoothing": 0.0}
+LATER_REFINE_DEFAULTS = {"start": "mask", "prior_weight": 0.0, "curvature_smoothing": 0.0, "k_schedule": None}
+# settings added after refine "zoomout-dual" (session 23), at their default: its keys unchanged
+LATER_THAN_ZOOMOUT_DUAL = {"k_schedule": None}
 # the proposal search's choice (session 15; "fit-refined" the default): "cost", the session-10 search, given
 # explicitly or not, keeps the key its records had before the settings existed
 PROPOSAL_SELECT_BEFORE = {"proposal_select": "cost", "proposal_shortlist": 10}
@@ -332,7 +334,9 @@ def settings_key(cfg: EvalSettings) -> str:
         if keep["zoomout"]["init"] == "features":  # the initial map before session 21: earlier records' key
             keep["zoomout"].pop("init")
     if cfg.refine == "zoomout-dual":
-        keep["refine_settings"] = dataclasses.asdict(refine_config(cfg))  # resolved: AFTER_ZOOMOUT + overrides
+        resolved = dataclasses.asdict(refine_config(cfg))  # resolved: AFTER_ZOOMOUT + overrides
+        keep["refine_settings"] = {k: v for k, v in resolved.items()
+                                   if not (k in LATER_THAN_ZOOMOUT_DUAL and LATER_THAN_ZOOMOUT_DUAL[k] == v)}
     elif cfg.refine not in ("off", "zoomout"):
         # the resolved settings, so that an edited refine_config file is not taken for the old one
         resolved = dataclasses.asdict(refine_config(cfg))

@@ -235,3 +235,28 @@ def test_full_search_keeps_every_start_to_convergence():
     cfg = full_search(RefineConfig(n_centres=3, widths=(0.5,)))
     assert n_starts(cfg) == 3 * 1 * 2 + 1 == cfg.n_keep
     assert cfg.screen_iter == cfg.max_iter and cfg.ms_max_iter == 1
+
+
+def test_k_schedule_stages_truncate_the_targets_and_chain_their_starts(pair):
+    """A spectral continuation: each stage's cost is the first k_s targets per metric, the last stage the
+    plain refinement's own module, and it starts where the stage before ended."""
+    full, partial, region = pair
+    mass = lumped_mass(full.V, full.F)
+    cfg = RefineConfig(k=8, n_work=None, max_iter=40, k_schedule=(3, 5))
+    r = Refiner(partial, full, cfg)
+    stages = r.stage_modules()
+    assert [int(m.mu("lbo").numel()) for m in stages] == [3, 5, 8] and stages[-1] is r.module
+    for m in stages[:-1]:
+        assert torch.equal(m.mu("si"), r.module.mu("si")[: m.mu("si").numel()])
+    x0 = x_from_mask(shrink(full.F, region, 2), cfg.x_in, cfg.x_out)
+    first = optimize(stages[0], x0, "lbfgs", max_iter=40, max_seconds=60, stall_window=cfg.stall_window)
+    res = r.optimise(x0)
+    assert res.n_iter > first.n_iter  # the later stages ran on top of the first
+    with torch.no_grad():  # the reported cost is the full cost at the returned x
+        assert abs(float(r.module(torch.tensor(res.x))) - res.cost) < 1e-8 * max(1.0, res.cost)
+    out = refine(partial, full, shrink(full.F, region, 2), cfg)
+    assert iou(out.mask, region, mass) > iou(shrink(full.F, region, 2), region, mass)
+    assert RefineConfig(k_schedule=[5, 10]).k_schedule == (5, 10)
+    for bad in ((), (10, 5), (0, 5), (5, 20)):
+        with pytest.raises(ValueError, match="k_schedule"):
+            RefineConfig(k=20, k_schedule=bad)

@@ -44,3 +44,4 @@ band: null            # trust region: only the potential within band * sqrt(part
 start: mask           # mask | probability: x starts from the binary initial mask or a blend by the network's probability
 prior_weight: 0.0     # w * mean_A (u - (1 - p))^2 keeps the potential near the network's probability (0: off)
 curvature_smoothing: 0.0  # diffuse K over about sqrt(this) vertex spacings before the SI factor (noisy scans; 0: the paper's K)
+k_schedule: null      # spectral continuation: e.g. [5, 10] optimises 5, then 10, then k eigenvalues (null: k only)
