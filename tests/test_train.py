@@ -155,3 +155,23 @@ def test_fold_split_all_trains_on_everything():
     assert all(s.fold != 1 for s in train) and all(s.fold == 1 for s in test) and len(train) + len(test) == 9
     train, test = fold_split(samples, "all")
     assert len(train) == 9 and [s.fold for s in test] == [0, 0, 0]
+
+
+def test_last_checkpoint_is_the_newest_epoch_whatever_the_validation(data, tmp_path):
+    """``last.ckpt`` (what ``--resume auto`` continues from) follows every epoch, also after validation stopped
+    improving (a validation IoU that falls each epoch: the best stays at epoch 0)."""
+    from mmpartial.models.training import checkpoint_callbacks
+
+    class Falling(pl.Callback):
+        def on_validation_epoch_end(self, trainer, module):
+            trainer.callback_metrics["val_iou"] = torch.tensor(1.0 - 0.1 * trainer.current_epoch)
+
+    pl.seed_everything(0)
+    best, latest = checkpoint_callbacks(tmp_path / "ck")
+    t = _trainer(tmp_path, max_epochs=3, callbacks=[Falling(), best, latest])
+    t.fit(OverlapModule(MODEL, LOSS, OPTIM, AUG), make_loader(data, True), make_loader(data, False))
+    last = torch.load(tmp_path / "ck" / "last.ckpt", map_location="cpu", weights_only=False)
+    kept = torch.load(best.best_model_path, map_location="cpu", weights_only=False)
+    assert last["global_step"] == 3 * len(data) and kept["global_step"] == len(data)
+    names = sorted(p.name for p in (tmp_path / "ck").iterdir())
+    assert len(names) == 2 and names[0].startswith("best-epoch=000-") and names[1] == "last.ckpt"

@@ -131,16 +131,29 @@ def _describe(cfg: TrainConfig, fold, dm: PairDataModule) -> dict:
     }
 
 
+def checkpoint_callbacks(dirpath: Path):
+    """(best, latest): the best epoch by validation IoU (``best-<epoch>-<val_iou>.ckpt``, exported) and the
+    newest epoch (``last.ckpt``, what ``--resume auto`` continues from). Two callbacks, because Lightning's
+    ``save_last`` (2.x) writes ``last.ckpt`` only when the best checkpoint is saved, so after the last
+    improvement it would stay at the best epoch and a resumed run would repeat the epochs after it."""
+    from pytorch_lightning.callbacks import ModelCheckpoint
+
+    best = ModelCheckpoint(dirpath=dirpath, filename="best-{epoch:03d}-{val_iou:.4f}", monitor="val_iou",
+                           mode="max", save_top_k=1)
+    latest = ModelCheckpoint(dirpath=dirpath, filename="last", save_top_k=1, every_n_epochs=1,
+                             enable_version_counter=False)
+    return best, latest
+
+
 def _trainer(cfg: TrainConfig, out_dir: Path, fold, progress: bool):
     import pytorch_lightning as pl
-    from pytorch_lightning.callbacks import ModelCheckpoint, TQDMProgressBar
+    from pytorch_lightning.callbacks import TQDMProgressBar
     from pytorch_lightning.loggers import CSVLogger
 
     fold_dir = out_dir / f"fold{fold}"
-    ck = ModelCheckpoint(dirpath=fold_dir / "checkpoints", filename="best-{epoch:03d}-{val_iou:.4f}",
-                         monitor="val_iou", mode="max", save_last=True, save_top_k=1)
+    ck, latest = checkpoint_callbacks(fold_dir / "checkpoints")
     trainer = pl.Trainer(**cfg.trainer.kwargs(), logger=CSVLogger(out_dir, name=f"fold{fold}", version=0),
-                         callbacks=[ck] + ([TQDMProgressBar(refresh_rate=10)] if progress else []),
+                         callbacks=[ck, latest] + ([TQDMProgressBar(refresh_rate=10)] if progress else []),
                          enable_progress_bar=progress, default_root_dir=fold_dir)
     return trainer, ck
 
