@@ -1368,6 +1368,53 @@ def after_zoomout() -> str:
     return "\n".join(rows)
 
 
+def session24_probe() -> str:
+    """Session 24: the over-fitting probe (overfit_probe.json): 8 engine pairs, their own and other draws."""
+    o = _load("reports/generalisation/overfit_probe.json")
+    rows = ["| over-fitting probe (`overfit_probe.py`: the engine recipe on 8 engine pairs of cat and wolf, 40 epochs) | "
+            "pairs | last epoch's weights | best-validation epoch's weights (the exported checkpoint) | all-ones |",
+            "| --- | --- | --- | --- | --- |"]
+    for role, label in (("train", "its own 8 training pairs"), ("validation", "other draws of the same subjects")):
+        b = o[role]
+        rows.append(f"| {label} | {b['n']} | {_f(b['last_epoch'])} | {_f(b['best_validation_epoch'])} "
+                    f"(epoch {o['best_validation_epoch']}) | {_f(b['all_ones'])} |")
+    return "\n".join(rows)
+
+
+def session24() -> str:
+    """Session 24: the over-fitting probe (overfit_probe.json), the eighth recipe's training-side validation
+    (recipe_v8.json) and, once every subject's model is in, the protocol read with it (loso_v8_committed.json)
+    beside the fifth recipe's committed reading (loso_committed.json)."""
+    v = _load("reports/generalisation/recipe_v8.json")
+    rows = ["| what (session 24) | pairs | fifth recipe (24 draws a subject, 12 epochs) | eighth recipe (72 draws, 5 epochs) | "
+            "all-ones / random region |", "| --- | --- | --- | --- | --- |"]
+    for s, b in v["per_set"].items():
+        val = v["best_validation"][s]
+        rows.append(f"| validation, {s} held out: fresh procedural pairs, network alone (expected-IoU mask) | {b['n']} | "
+                    f"{_f(b['v5'])} ({_f(b['v5_expected_iou'])}) | {_f(b['v8'])} ({_f(b['v8_expected_iou'])}) | {_baselines(b)} |")
+        rows.append(f"| validation, {s} held out: best IoU on its training subjects' validation draws | | {_f(val['v5'])} | "
+                    f"{_f(val.get('v8'))} | |")
+    b = v["pooled"]
+    rows.append(f"| validation pooled (rule: procedural +0.02, validation draws >= -0.01) | {b['n']} | {_f(b['v5'])} | "
+                f"{_f(b['v8'])} | {_baselines(b)} |")
+    rows.append(f"| verdict | | | passed: {'yes' if v.get('passed') else 'no'} | |")
+    path = REPO / "reports" / "generalisation" / "loso_v8_committed.json"
+    if path.is_file():
+        new, old = json.loads(path.read_text()), _load("reports/generalisation/loso_committed.json")
+        blocks = [("all", "all")] + [(f"held-out {k}", ("per_subject", k)) for k in new["per_subject"]] \
+            + [(f"kind {k}", ("per_kind", k)) for k in new["per_kind"]]
+        for label, key in blocks:
+            a, c = (d["all"] if key == "all" else d[key[0]][key[1]] for d in (old, new))
+            for what in ("default", "network", "dual", "zoomout"):
+                name = {"default": "default pipeline", "network": "network alone", "dual": "network + dual",
+                        "zoomout": "network + ZoomOut"}[what]
+                if label != "all" and what in ("dual", "zoomout"):
+                    continue
+                rows.append(f"| protocol (test reading), {label}: {name} | {c['n']} | {_f(a[what])} | {_f(c[what])} | "
+                            f"{_baselines(c)} |")
+    return "\n".join(rows)
+
+
 def session23() -> str:
     """Session 23: a loose single view's camera by the dual Dirichlet spectra of each hypothesis' region
     (views_spectra.json), on fresh validation pairs and, after the verdict, the protocol's loose views."""
@@ -1615,7 +1662,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"after_zoomout": after_zoomout, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"after_zoomout": after_zoomout, "session24": session24, "session24_probe": session24_probe, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
