@@ -26,17 +26,22 @@ sys.path.insert(0, str(REPO))
 OUT = REPO / "reports" / "generalisation"
 RUN = REPO / "runs" / "overfit_probe"
 KEEP, PAIRS, VAL_PAIRS, EPOCHS = ("cat", "wolf"), 4, 2, 40
-OVERRIDES = ["--data.sources.shrec16", "null", "--data.sources.pairs_per_subject", str(PAIRS),
-             "--data.sources.validation_pairs_per_subject", str(VAL_PAIRS),
-             "--data.holdout_subjects", "[" + ",".join(s for s in ("cat", "centaur", "david", "dog", "horse", "michael",
-                                                                    "victoria", "wolf") if s not in KEEP) + "]"]
+
+
+def overrides() -> list:
+    """train.py flags of the probe: no CUTS, ``PAIRS`` / ``VAL_PAIRS`` draws a subject, every subject but ``KEEP`` out."""
+    from mmpartial.data.sources import SUBJECTS
+
+    return ["--data.sources.shrec16", "null", "--data.sources.pairs_per_subject", str(PAIRS),
+            "--data.sources.validation_pairs_per_subject", str(VAL_PAIRS),
+            "--data.holdout_subjects", "[" + ",".join(s for s in SUBJECTS if s not in KEEP) + "]"]
 
 
 def train() -> None:
     if (RUN / "ckpt" / "best.ckpt").is_file():
         return
     subprocess.run([sys.executable, str(REPO / "train.py"), "--config", str(REPO / "configs/train/engine.yaml"),
-                    "--fold", "all", "--no-progress", *OVERRIDES, "--trainer.max_epochs", str(EPOCHS),
+                    "--fold", "all", "--no-progress", *overrides(), "--trainer.max_epochs", str(EPOCHS),
                     "--checkpoint.export_dir", str(RUN / "ckpt"), "--checkpoint.name", "best.ckpt",
                     "--output.dir", str(RUN / "train")], check=True, cwd=REPO)
 
@@ -60,7 +65,7 @@ def pairs():
     from mmpartial.models.datamodule import repo_path
     from mmpartial.models.train_settings import load_settings
 
-    cfg = load_settings(REPO / "configs" / "train" / "engine.yaml", OVERRIDES)
+    cfg = load_settings(REPO / "configs" / "train" / "engine.yaml", overrides())
     src = cfg.data.sources
     subjects = load_subjects(repo_path(src.tosca), None, int(src.template_vertices), OperatorCache(), list(KEEP))
     for role, n, seed in (("train", PAIRS, int(src.seed)), ("validation", VAL_PAIRS, int(src.seed) + 1000)):
@@ -83,8 +88,9 @@ def main() -> dict:
             row[key] = iou(net.predict(s.partial, s.full).prob_full >= 0.5, s.gt_full, mass)
         rows.append(row)
     report = json.loads((RUN / "train" / "foldall" / "report.json").read_text())
+    val_curve = curve(RUN)
     out = {"command": "python experiments/overfit_probe.py", "subjects": list(KEEP), "epochs": EPOCHS,
-           "best_validation_epoch": int(np.argmax(curve(RUN))), "validation_curve": curve(RUN),
+           "best_validation_epoch": int(np.argmax(val_curve)), "validation_curve": val_curve,
            "global_step": report["global_step"]}
     for role in ("train", "validation"):
         rs = [r for r in rows if r["role"] == role]

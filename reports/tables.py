@@ -1403,13 +1403,11 @@ def session24() -> str:
         new, old = json.loads(path.read_text()), _load("reports/generalisation/loso_committed.json")
         blocks = [("all", "all")] + [(f"held-out {k}", ("per_subject", k)) for k in new["per_subject"]] \
             + [(f"kind {k}", ("per_kind", k)) for k in new["per_kind"]]
+        names = {"default": "default pipeline", "network": "network alone", "dual": "network + dual",
+                 "zoomout": "network + ZoomOut"}
         for label, key in blocks:
             a, c = (d["all"] if key == "all" else d[key[0]][key[1]] for d in (old, new))
-            for what in ("default", "network", "dual", "zoomout"):
-                name = {"default": "default pipeline", "network": "network alone", "dual": "network + dual",
-                        "zoomout": "network + ZoomOut"}[what]
-                if label != "all" and what in ("dual", "zoomout"):
-                    continue
+            for what, name in list(names.items())[: 4 if key == "all" else 2]:
                 rows.append(f"| protocol (test reading), {label}: {name} | {c['n']} | {_f(a[what])} | {_f(c[what])} | "
                             f"{_baselines(c)} |")
     return "\n".join(rows)
