@@ -175,3 +175,48 @@ def test_last_checkpoint_is_the_newest_epoch_whatever_the_validation(data, tmp_p
     assert last["global_step"] == 3 * len(data) and kept["global_step"] == len(data)
     names = sorted(p.name for p in (tmp_path / "ck").iterdir())
     assert len(names) == 2 and names[0].startswith("best-epoch=000-") and names[1] == "last.ckpt"
+
+
+@pytest.mark.slow
+def test_redraw_trains_each_epoch_on_new_engine_pairs_and_stamps_them_all(tmp_path):
+    """``data.sources.redraw``: epoch e trains on draws e*n .. (e+1)*n - 1 (procedural subjects here, one
+    pair each an epoch), a resumed run draws the epoch it continues from, and the exported checkpoint's
+    training-set stamp holds every epoch's meshes."""
+    import json
+    import subprocess
+    import sys
+
+    from mmpartial.cache import mesh_hash
+    from mmpartial.data.partiality import PartialitySettings
+    from mmpartial.data.sources import engine_pairs, synthetic_subjects
+    from mmpartial.inference import load_checkpoint
+    from mmpartial.models.training import training_set
+
+    cmd = [sys.executable, str(REPO / "train.py"), "--config", str(REPO / "configs/train/engine.yaml"), "--fold", "all",
+           "--no-progress", "--data.cache", str(tmp_path / "cache"), "--data.sources.tosca", "null",
+           "--data.sources.shrec16", "null", "--data.sources.synthetic_train_seeds", "[11]",
+           "--data.sources.synthetic_pairs_per_subject", "1", "--data.sources.redraw", "true",
+           "--data.sources.validation", "synthetic", "--data.sources.synthetic_seed", "12",
+           "--data.sources.validation_pairs_per_subject", "1", "--data.sources.partiality", "{n_vertices: [300, 500]}",
+           "--data.n_full", "300", "--data.n_partial", "200", "--data.k", "16", "--data.n_samples", "32",
+           "--model.width", "16", "--model.n_blocks", "1", "--model.head_blocks", "1", "--model.n_attention", "1",
+           "--trainer.max_epochs", "2", "--output.dir", str(tmp_path / "runs"), "--checkpoint.export_dir",
+           str(tmp_path / "ck")]
+    subprocess.run(cmd, check=True, cwd=REPO, capture_output=True, timeout=900)
+    report = json.loads((tmp_path / "runs/foldall/report.json").read_text())
+    assert report["global_step"] == 2 * 6 and report["n_train"] == 6
+    settings = load_settings(cmd[3], cmd[cmd.index("--no-progress") + 1:]).data.sources.partiality
+    assert isinstance(settings, PartialitySettings) and tuple(settings.n_vertices) == (300, 500)
+    draws = engine_pairs(synthetic_subjects(11), 3, 0, settings=settings)
+    by_epoch = [draws[e::3] for e in range(3)]  # three draws a subject, subject by subject: epoch e's is the e-th
+    stamps = [set(training_set(d)) for d in by_epoch]
+    partials = [{mesh_hash(s.partial.V, s.partial.F) for s in d} for d in by_epoch]
+    assert all(len(p) == 6 for p in partials) and not partials[0] & partials[1]  # new draws, not the same again
+    _, _, info = load_checkpoint(tmp_path / "ck/engine.ckpt")
+    assert set(info["training_set"]) == stamps[0] | stamps[1]
+    subprocess.run(cmd + ["--resume", "auto", "--trainer.max_epochs", "3"], check=True, cwd=REPO,
+                   capture_output=True, timeout=900)
+    report = json.loads((tmp_path / "runs/foldall/report.json").read_text())
+    assert report["global_step"] == 3 * 6 and report["resumed_from"].endswith("last.ckpt")
+    _, _, info = load_checkpoint(tmp_path / "ck/engine.ckpt")
+    assert set(info["training_set"]) == stamps[0] | stamps[1] | stamps[2]

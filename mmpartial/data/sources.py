@@ -120,8 +120,10 @@ def stretched(mesh: Mesh, rng: np.random.Generator, amount: float) -> Mesh:
 
 
 def engine_pairs(subjects: dict, n_pairs: int, seed: int, kinds=KINDS, settings: PartialitySettings | None = None,
-                 cross_pose: bool = True, null_share: float = 0.2, stretch: float = 0.0) -> list:
-    """Engine samples, ``n_pairs`` per subject, deterministic for ``seed``.
+                 cross_pose: bool = True, null_share: float = 0.2, stretch: float = 0.0, first: int = 0) -> list:
+    """Engine samples, ``n_pairs`` per subject, deterministic for ``seed``: draws ``first`` to
+    ``first + n_pairs - 1`` of each subject's stream (a draw depends on its index, never on how many
+    are asked for, so ``first=N`` continues where ``n_pairs=N`` stopped).
 
     Args:
         subjects: as returned by :func:`load_subjects`.
@@ -141,7 +143,7 @@ def engine_pairs(subjects: dict, n_pairs: int, seed: int, kinds=KINDS, settings:
         poses, null = subjects[subject]["poses"], subjects[subject]["null"]
         si = subject_index(subject)  # draws of a subject do not depend on which others are loaded
         rng = np.random.default_rng([seed, si])
-        for i in range(n_pairs):
+        for i in range(first + n_pairs):
             kind = kinds[i % len(kinds)]
             use_null = bool(null) and (not poses or rng.random() < null_share)
             if use_null:
@@ -152,6 +154,8 @@ def engine_pairs(subjects: dict, n_pairs: int, seed: int, kinds=KINDS, settings:
                 if cross_pose and len(poses) > 1:
                     b = int(rng.choice([j for j in range(len(poses)) if j != a]))
                 source, full = poses[a], poses[b]
+            if i < first:  # the pose choices above advance the stream; the partial is not made
+                continue
             if stretch > 0:
                 srng = np.random.default_rng([seed, si, i, 7])
                 source, full = stretched(source, srng, stretch), stretched(full, srng, stretch)

@@ -16,6 +16,7 @@ training-set stamp, ``--stamp`` and ``--summarize``.
 """
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import pytorch_lightning as pl
@@ -25,6 +26,7 @@ from .dataset import PairDataset
 from .train_settings import ConfigError, DataConfig
 
 REPO = Path(__file__).resolve().parents[2]
+log = logging.getLogger(__name__)
 
 
 def repo_path(p) -> Path:
@@ -61,32 +63,60 @@ def load_sources(data: DataConfig, progress: bool = True):
     """(training samples, validation samples) of ``dataset: sources`` (see ``configs/train/engine.yaml``
     and :class:`~mmpartial.models.train_settings.SourcesSettings`). ``data.holdout_subjects``: subjects
     left out of *both* sets (every source of theirs). CUTS samples keep their fold; engine samples have none.
+    The engine training pairs are epoch 0's (:func:`engine_training_pairs` gives any epoch's).
     """
-    from ..data.sources import SUBJECTS, engine_pairs, load_subjects, synthetic_subjects
+    from ..data.sources import engine_pairs, synthetic_subjects
 
     src = data.sources
-    keep = [s for s in SUBJECTS if s not in set(data.holdout_subjects)]
     train = []
     if src.shrec16:
         from ..data.shrec16 import list_cuts, load_shrec16
 
         root = repo_path(src.shrec16)
-        names = [n for n in list_cuts(root) if n.split("_")[1] in keep]
+        names = [n for n in list_cuts(root) if n.split("_")[1] in training_subjects(data)]
         train += load_shrec16(root, names, progress=progress)
-    subjects = load_subjects(repo_path(src.tosca) if src.tosca else None, repo_path(src.null) if src.null else None,
-                             int(src.template_vertices), operator_cache(data), keep)
-    seed = int(src.seed)
-    train += engine_pairs(subjects, int(src.pairs_per_subject), seed, settings=src.partiality,
-                          stretch=float(src.stretch))
-    for s in src.synthetic_train_seeds:  # procedural training subjects: more shapes to match, none real
-        train += engine_pairs(synthetic_subjects(int(s)), int(src.synthetic_pairs_per_subject), seed,
-                              settings=src.partiality, stretch=float(src.stretch))
-    n_val = int(src.validation_pairs_per_subject)
+    subjects = source_subjects(data)
+    train += engine_training_pairs(data, subjects, 0)
+    n_val, seed = int(src.validation_pairs_per_subject), int(src.seed)
     if src.validation == "synthetic":  # procedural subjects: no real subject is touched
         val = engine_pairs(synthetic_subjects(int(src.synthetic_seed)), n_val, seed + 1000, settings=src.partiality)
     else:
         val = engine_pairs(subjects, n_val, seed + 1000, settings=src.partiality)
     return train, val
+
+
+def training_subjects(data: DataConfig) -> list[str]:
+    """The real subjects a ``sources`` training draws from: all but ``data.holdout_subjects``."""
+    from ..data.sources import SUBJECTS
+
+    return [s for s in SUBJECTS if s not in set(data.holdout_subjects)]
+
+
+def source_subjects(data: DataConfig) -> dict:
+    """The training subjects' shapes (:func:`mmpartial.data.sources.load_subjects`) of a ``sources`` config."""
+    from ..data.sources import load_subjects
+
+    src = data.sources
+    return load_subjects(repo_path(src.tosca) if src.tosca else None, repo_path(src.null) if src.null else None,
+                         int(src.template_vertices), operator_cache(data), training_subjects(data))
+
+
+def engine_training_pairs(data: DataConfig, subjects: dict, epoch: int) -> list:
+    """The engine training pairs of ``epoch``: draws ``epoch * n`` to ``(epoch + 1) * n - 1`` of the
+    seeded streams (``n`` pairs a subject) of ``subjects`` (:func:`source_subjects`) and of the
+    procedural training subjects; ``epoch`` > 0 only with ``data.sources.redraw``."""
+    from ..data.sources import engine_pairs, synthetic_subjects
+
+    src = data.sources
+    if epoch and not src.redraw:
+        raise ConfigError(f"engine training pairs of epoch {epoch} without data.sources.redraw: every epoch trains on epoch 0's")
+    n, seed = int(src.pairs_per_subject), int(src.seed)
+    out = engine_pairs(subjects, n, seed, settings=src.partiality, stretch=float(src.stretch), first=epoch * n)
+    n_syn = int(src.synthetic_pairs_per_subject)
+    for s in src.synthetic_train_seeds:  # procedural training subjects: more shapes to match, none real
+        out += engine_pairs(synthetic_subjects(int(s)), n_syn, seed, settings=src.partiality,
+                            stretch=float(src.stretch), first=epoch * n_syn)
+    return out
 
 
 def fold_split(samples, fold):
@@ -156,6 +186,19 @@ def nested_validation(data: DataConfig, progress: bool = True):
                         settings=nested.partiality)
 
 
+def training_set(samples) -> list[str]:
+    """Sorted short hashes (16 hex digits of :func:`mmpartial.cache.mesh_hash`) of every partial and
+    full mesh a model trained on: stored in its checkpoint and ONNX metadata, so that inference can
+    warn when it is given a training shape."""
+    from ..cache import mesh_hash
+
+    hashes = set()
+    for s in samples:
+        hashes.add(mesh_hash(s.partial.V, s.partial.F)[:16])
+        hashes.add(mesh_hash(s.full.V, s.full.F)[:16])
+    return sorted(hashes)
+
+
 def unwrap(batch):
     """collate_fn for one pair per batch."""
     return batch[0]
@@ -178,6 +221,11 @@ class PairDataModule(pl.LightningDataModule):
     Where the validation samples are the test samples (``test_fold``, ``synthetic``, ``sources`` with
     ``--fold all``), ``val`` *is* ``test``. Under DDP every process builds its own (Lightning's
     distributed sampler splits the loaders).
+
+    With ``data.sources.redraw`` the training loader of epoch ``e`` (the trainer must reload it every
+    epoch: :attr:`reloads`) holds the fold's CUTS pairs and epoch ``e``'s engine pairs
+    (:func:`engine_training_pairs`); ``train`` / ``train_samples`` are the current epoch's, and
+    :meth:`training_set` covers every epoch trained.
     """
 
     def __init__(self, data: DataConfig, fold, seed: int = 0, progress: bool = True):
@@ -185,6 +233,14 @@ class PairDataModule(pl.LightningDataModule):
         self.data, self.fold, self.seed, self.progress = data, fold, int(seed), progress
         self.train_samples = self.val_samples = self.test_samples = None
         self.train = self.val = self.test = None
+        self.epoch = 0  # whose engine pairs ``train`` holds
+        self._subjects = None
+        self._hashes = {}  # epoch -> training-set hashes (redraw)
+
+    @property
+    def reloads(self) -> bool:
+        """Whether the training loader changes every epoch (``data.sources.redraw``)."""
+        return self.data.dataset == "sources" and bool(self.data.sources.redraw)
 
     def setup(self, stage: str | None = None) -> None:
         if self.train is not None:
@@ -198,9 +254,40 @@ class PairDataModule(pl.LightningDataModule):
                           desc=f"fold {fold} validation operators") if self.val_samples is not self.test_samples else None
         self.test = PairDataset(self.test_samples, settings, cache, progress=progress, desc=f"fold {fold} test operators")
         self.val = self.test if val is None else val
+        if self.reloads:
+            self._hashes[0] = set(training_set(self.train_samples))
+
+    def _epoch_samples(self, epoch: int) -> list:
+        """The fold's CUTS training pairs and ``epoch``'s engine pairs."""
+        if self._subjects is None:
+            self._subjects = source_subjects(self.data)
+        cuts = [s for s in self.train_samples if s.fold is not None]
+        return cuts + engine_training_pairs(self.data, self._subjects, epoch)
 
     def train_dataloader(self):
-        return make_loader(self.train, True, int(self.data.num_workers), self.seed)
+        epoch = int(self.trainer.current_epoch) if self.reloads and self.trainer is not None else 0
+        if epoch != self.epoch:
+            log.info("fold %s epoch %d: new engine training pairs", self.fold, epoch)
+            self.train_samples = self._epoch_samples(epoch)
+            self.train = None  # the previous epoch's operators go before the next are built
+            self.train = PairDataset(self.train_samples, self.data.working(), operator_cache(self.data),
+                                     progress=self.progress, desc=f"fold {self.fold} epoch {epoch} train operators")
+            self.epoch = epoch
+            self._hashes[epoch] = set(training_set(self.train_samples))
+        return make_loader(self.train, True, int(self.data.num_workers), self.seed + epoch)
+
+    def training_set(self, epochs: int | None = None) -> list[str]:
+        """Sorted short hashes of every mesh trained on (:func:`mmpartial.models.training.training_set`):
+        of ``train_samples``, or with ``redraw`` of epochs ``0 .. epochs - 1`` (those not built in
+        this process, after a resume, are drawn again without their operators)."""
+        if not self.reloads:
+            return training_set(self.train_samples)
+        out = set()
+        for e in range(max(1, int(epochs or 1))):
+            if e not in self._hashes:
+                self._hashes[e] = set(training_set(self._epoch_samples(e)))
+            out |= self._hashes[e]
+        return sorted(out)
 
     def val_dataloader(self):
         return make_loader(self.val, False, int(self.data.num_workers))

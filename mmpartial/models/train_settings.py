@@ -51,7 +51,11 @@ class SourcesSettings:
     0: off), so partial and full differ in proportions as two subjects do; ``synthetic_train_seeds``:
     procedural subjects (:func:`mmpartial.data.sources.synthetic_subjects`, six per seed) added to the
     training subjects, ``synthetic_pairs_per_subject`` engine pairs each (a validation seed
-    ``synthetic_seed`` is refused). Paths are relative to the repository root.
+    ``synthetic_seed`` is refused); ``redraw``: each epoch trains on new engine draws, epoch ``e`` on
+    draws ``e * pairs_per_subject`` to ``(e + 1) * pairs_per_subject - 1`` of the same seeded streams
+    (epoch 0's are those of ``redraw: false``; the CUTS pairs stay; validation pairs never change), so
+    that no engine pair is seen twice; the trainer then reloads its training loader every epoch.
+    Paths are relative to the repository root.
     """
 
     shrec16: str | None = None
@@ -67,9 +71,12 @@ class SourcesSettings:
     stretch: float = 0.0
     synthetic_train_seeds: list = field(default_factory=list)
     synthetic_pairs_per_subject: int = 0
+    redraw: bool = False
 
     def __post_init__(self):
         _one_of("validation", self.validation, SOURCE_VALIDATION)
+        if not isinstance(self.redraw, bool):
+            raise ConfigError(f"data.sources.redraw must be true or false, got {self.redraw!r}")
         seeds = [int(x) for x in self.synthetic_train_seeds]
         if int(self.synthetic_seed) in seeds:
             raise ConfigError(f"data.sources.synthetic_train_seeds {seeds} contains the validation seed "

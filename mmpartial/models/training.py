@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from ..settings import to_dict
-from .datamodule import (REPO, PairDataModule, fold_split, load_samples, load_sources, make_loader,  # noqa: F401
+from .datamodule import (REPO, PairDataModule, fold_split, load_samples, load_sources, make_loader, training_set,  # noqa: F401
                          nested_validation, operator_cache, repo_path, split_roles, unwrap, validation_mode)
 from .dataset import PairDataset
 from .train_settings import ConfigError, TrainConfig, load_settings  # noqa: F401
@@ -78,19 +78,6 @@ def export_checkpoint(ckpt_path, out_path, extra: dict) -> int:
     out_path.parent.mkdir(parents=True, exist_ok=True)
     torch.save(small, out_path)
     return out_path.stat().st_size
-
-
-def training_set(samples) -> list[str]:
-    """Sorted short hashes (16 hex digits of :func:`mmpartial.cache.mesh_hash`) of every partial and
-    full mesh a model trained on: stored in its checkpoint and ONNX metadata, so that inference can
-    warn when it is given a training shape."""
-    from ..cache import mesh_hash
-
-    hashes = set()
-    for s in samples:
-        hashes.add(mesh_hash(s.partial.V, s.partial.F)[:16])
-        hashes.add(mesh_hash(s.full.V, s.full.F)[:16])
-    return sorted(hashes)
 
 
 def stamp_checkpoint(path, samples, recipe: str | None = None) -> None:
@@ -152,7 +139,10 @@ def _trainer(cfg: TrainConfig, out_dir: Path, fold, progress: bool):
 
     fold_dir = out_dir / f"fold{fold}"
     ck, latest = checkpoint_callbacks(fold_dir / "checkpoints")
-    trainer = pl.Trainer(**cfg.trainer.kwargs(), logger=CSVLogger(out_dir, name=f"fold{fold}", version=0),
+    kwargs = cfg.trainer.kwargs()
+    if cfg.data.dataset == "sources" and cfg.data.sources.redraw:  # new engine pairs every epoch
+        kwargs["reload_dataloaders_every_n_epochs"] = 1
+    trainer = pl.Trainer(**kwargs, logger=CSVLogger(out_dir, name=f"fold{fold}", version=0),
                          callbacks=[ck, latest] + ([TQDMProgressBar(refresh_rate=10)] if progress else []),
                          enable_progress_bar=progress, default_root_dir=fold_dir)
     return trainer, ck
@@ -207,7 +197,7 @@ def run_fold(cfg: TrainConfig, fold, resume: str | None = None, progress: bool =
         dest = repo_path(cfg.checkpoint.export_dir) / cfg.checkpoint.filename(fold)
         size = export_checkpoint(ck.best_model_path, dest,
                                  {"fold": fold, "mean_iou": report["mean_iou"], "commit": report["commit"],
-                                  "data": to_dict(cfg.data), "training_set": training_set(dm.train_samples),
+                                  "data": to_dict(cfg.data), "training_set": dm.training_set(trainer.current_epoch),
                                   "recipe": cfg.recipe})
         report["exported_checkpoint"] = str(dest)
         report["exported_checkpoint_bytes"] = size
