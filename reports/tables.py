@@ -1385,28 +1385,44 @@ def session24() -> str:
     """Session 24: the over-fitting probe (overfit_probe.json), the eighth recipe's training-side validation
     (recipe_v8.json) and, once every subject's model is in, the protocol read with it (loso_v8_committed.json)
     beside the fifth recipe's committed reading (loso_committed.json)."""
-    v = _load("reports/generalisation/recipe_v8.json")
-    rows = ["| what (session 24) | pairs | fifth recipe (24 draws a subject, 12 epochs) | eighth recipe (72 draws, 5 epochs) | "
-            "all-ones / random region |", "| --- | --- | --- | --- | --- |"]
+    return _recipe_table(24, ("v5", "fifth recipe (24 draws a subject, 12 epochs)", "loso_committed.json"),
+                         ("v8", "eighth recipe (72 draws, 5 epochs)", "loso_v8_committed.json"))
+
+
+def session25() -> str:
+    """Session 25: the ninth recipe's training-side validation (recipe_v9.json: new engine draws every epoch)
+    and, once every subject's model is in, the protocol read with it (loso_v9_committed.json) beside the
+    eighth recipe's (loso_v8_committed.json)."""
+    return _recipe_table(25, ("v8", "eighth recipe (72 draws a subject, seen in each of 5 epochs)", "loso_v8_committed.json"),
+                         ("v9", "ninth recipe (72 new draws every epoch, 360 in all)", "loso_v9_committed.json"))
+
+
+def _recipe_table(session: int, old: tuple, new: tuple) -> str:
+    """A recipe's validation (``recipe_<new>.json``) and protocol reading against the committed recipe's;
+    ``old`` / ``new``: (recipe key, column title, protocol JSON under reports/generalisation)."""
+    (o, o_title, o_json), (n, n_title, n_json) = old, new
+    v = _load(f"reports/generalisation/recipe_{n}.json")
+    rows = [f"| what (session {session}) | pairs | {o_title} | {n_title} | all-ones / random region |",
+            "| --- | --- | --- | --- | --- |"]
     for s, b in v["per_set"].items():
         val = v["best_validation"][s]
         rows.append(f"| validation, {s} held out: fresh procedural pairs, network alone (expected-IoU mask) | {b['n']} | "
-                    f"{_f(b['v5'])} ({_f(b['v5_expected_iou'])}) | {_f(b['v8'])} ({_f(b['v8_expected_iou'])}) | {_baselines(b)} |")
-        rows.append(f"| validation, {s} held out: best IoU on its training subjects' validation draws | | {_f(val['v5'])} | "
-                    f"{_f(val.get('v8'))} | |")
+                    f"{_f(b[o])} ({_f(b[f'{o}_expected_iou'])}) | {_f(b[n])} ({_f(b[f'{n}_expected_iou'])}) | {_baselines(b)} |")
+        rows.append(f"| validation, {s} held out: best IoU on its training subjects' validation draws | | {_f(val[o])} | "
+                    f"{_f(val.get(n))} | |")
     b = v["pooled"]
-    rows.append(f"| validation pooled (rule: procedural +0.02, validation draws >= -0.01) | {b['n']} | {_f(b['v5'])} | "
-                f"{_f(b['v8'])} | {_baselines(b)} |")
+    rows.append(f"| validation pooled (rule: procedural +0.02, validation draws >= -0.01) | {b['n']} | {_f(b[o])} | "
+                f"{_f(b[n])} | {_baselines(b)} |")
     rows.append(f"| verdict | | | passed: {'yes' if v.get('passed') else 'no'} | |")
-    path = REPO / "reports" / "generalisation" / "loso_v8_committed.json"
+    path = REPO / "reports" / "generalisation" / n_json
     if path.is_file():
-        new, old = json.loads(path.read_text()), _load("reports/generalisation/loso_committed.json")
-        blocks = [("all", "all")] + [(f"held-out {k}", ("per_subject", k)) for k in new["per_subject"]] \
-            + [(f"kind {k}", ("per_kind", k)) for k in new["per_kind"]]
+        new_r, old_r = json.loads(path.read_text()), _load(f"reports/generalisation/{o_json}")
+        blocks = [("all", "all")] + [(f"held-out {k}", ("per_subject", k)) for k in new_r["per_subject"]] \
+            + [(f"kind {k}", ("per_kind", k)) for k in new_r["per_kind"]]
         names = {"default": "default pipeline", "network": "network alone", "dual": "network + dual",
                  "zoomout": "network + ZoomOut"}
         for label, key in blocks:
-            a, c = (d["all"] if key == "all" else d[key[0]][key[1]] for d in (old, new))
+            a, c = (d["all"] if key == "all" else d[key[0]][key[1]] for d in (old_r, new_r))
             for what, name in list(names.items())[: 4 if key == "all" else 2]:
                 rows.append(f"| protocol (test reading), {label}: {name} | {c['n']} | {_f(a[what])} | {_f(c[what])} | "
                             f"{_baselines(c)} |")
