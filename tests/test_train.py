@@ -220,3 +220,14 @@ def test_redraw_trains_each_epoch_on_new_engine_pairs_and_stamps_them_all(tmp_pa
     assert report["global_step"] == 3 * 6 and report["resumed_from"].endswith("last.ckpt")
     _, _, info = load_checkpoint(tmp_path / "ck/engine.ckpt")
     assert set(info["training_set"]) == stamps[0] | stamps[1] | stamps[2]
+
+
+def test_pairs_built_in_two_processes_are_the_ones_built_in_one(tmp_path):
+    from mmpartial.cache import OperatorCache
+
+    samples, settings = toy_samples(3), DataSettings(n_full=400, n_partial=300, k=24, n_samples=48)
+    one = PairDataset(samples, settings, OperatorCache(tmp_path / "a"))
+    two = PairDataset(samples, settings, OperatorCache(tmp_path / "b"), jobs=2)
+    assert len(two) == len(one) == 3 and two.names == one.names
+    for a, b in zip(one.items, two.items):
+        assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a), [k for k in a if not torch.equal(a[k], b[k])]

@@ -247,12 +247,13 @@ class PairDataModule(pl.LightningDataModule):
             return
         data, fold, progress = self.data, self.fold, self.progress
         self.train_samples, self.val_samples, self.test_samples = split_roles(data, fold, progress)
-        cache, settings = operator_cache(data), data.working()
+        cache, settings, jobs = operator_cache(data), data.working(), int(data.precompute_jobs)
         self.train = PairDataset(self.train_samples, settings, cache, progress=progress,
-                                 desc=f"fold {fold} train operators")
-        val = PairDataset(self.val_samples, settings, cache, progress=progress,
-                          desc=f"fold {fold} validation operators") if self.val_samples is not self.test_samples else None
-        self.test = PairDataset(self.test_samples, settings, cache, progress=progress, desc=f"fold {fold} test operators")
+                                 desc=f"fold {fold} train operators", jobs=jobs)
+        val = PairDataset(self.val_samples, settings, cache, progress=progress, desc=f"fold {fold} validation operators",
+                          jobs=jobs) if self.val_samples is not self.test_samples else None
+        self.test = PairDataset(self.test_samples, settings, cache, progress=progress, desc=f"fold {fold} test operators",
+                                jobs=jobs)
         self.val = self.test if val is None else val
         if self.reloads:
             self._hashes[0] = set(training_set(self.train_samples))
@@ -271,7 +272,8 @@ class PairDataModule(pl.LightningDataModule):
             self.train_samples = self._epoch_samples(epoch)
             self.train = None  # the previous epoch's operators go before the next are built
             self.train = PairDataset(self.train_samples, self.data.working(), operator_cache(self.data),
-                                     progress=self.progress, desc=f"fold {self.fold} epoch {epoch} train operators")
+                                     progress=self.progress, desc=f"fold {self.fold} epoch {epoch} train operators",
+                                     jobs=int(self.data.precompute_jobs))
             self.epoch = epoch
             self._hashes[epoch] = set(training_set(self.train_samples))
         return make_loader(self.train, True, int(self.data.num_workers), self.seed + epoch)

@@ -157,10 +157,20 @@ class PairDataset(torch.utils.data.Dataset):
     ``index``. ``names[i]`` and ``classes[i]`` label item ``i``.
     """
 
-    def __init__(self, samples, settings: DataSettings, cache=None, progress: bool = False, desc="operators"):
+    def __init__(self, samples, settings: DataSettings, cache=None, progress: bool = False, desc="operators",
+                 jobs: int = 1):
+        """``jobs`` > 1: the items are built in that many processes (a :class:`torch.utils.data.DataLoader`
+        over the samples, in order; the same items as ``jobs=1``)."""
         self.settings = settings
         self.names = [s.name for s in samples]
         self.classes = [s.cls for s in samples]
+        if int(jobs) > 1 and len(samples) > 1:
+            loader = torch.utils.data.DataLoader(_Build(samples, settings, cache), batch_size=None,
+                                                 num_workers=int(jobs))
+            it = tqdm(loader, total=len(samples), desc=desc, disable=not progress, dynamic_ncols=True)
+            # copies out of the workers' shared memory: one open file per shared tensor otherwise
+            self.items = [{k: v.clone() for k, v in item.items()} for item in it]
+            return
         self.items = []
         full_cache = {}
         it = tqdm(samples, desc=desc, disable=not progress, dynamic_ncols=True)
@@ -195,6 +205,20 @@ class PairDataset(torch.utils.data.Dataset):
 
     def __getitem__(self, i):
         return self.items[i]
+
+
+class _Build(torch.utils.data.Dataset):
+    """Item ``i`` of a :class:`PairDataset` of ``samples``, built on demand (its parallel construction)."""
+
+    def __init__(self, samples, settings: DataSettings, cache):
+        self.samples, self.settings, self.cache = samples, settings, cache
+
+    def __len__(self):
+        return len(self.samples)
+
+    def __getitem__(self, i):
+        s = self.samples[i]
+        return PairDataset._item(i, s, working_pair(s.partial, s.full, self.settings, self.cache))
 
 
 def to_fine(prob_coarse: torch.Tensor, fine_idx: torch.Tensor, fine_w: torch.Tensor) -> torch.Tensor:

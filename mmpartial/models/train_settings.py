@@ -119,7 +119,9 @@ class DataConfig:
     validation alike. ``cache``: OperatorCache folder (None: ``$MMPARTIAL_CACHE`` or
     ``~/.cache/mmpartial``). ``n_full`` / ``n_partial``: working resolution (decimated); ``k``:
     eigenbasis size; ``n_samples``: farthest-point samples per shape for cross-attention;
-    ``prescale``: unit full area before decimation (decimation is not scale-equivariant).
+    ``prescale``: unit full area before decimation (decimation is not scale-equivariant);
+    ``num_workers``: the loaders' worker processes; ``precompute_jobs``: processes that build the pairs'
+    operators before training (and, with ``sources.redraw``, before each epoch).
     """
 
     dataset: str = "shrec16"
@@ -131,6 +133,7 @@ class DataConfig:
     k: int = 64
     n_samples: int = 256
     num_workers: int = 0
+    precompute_jobs: int = 1
     classes: list | None = None
     validation: str = "engine"
     nested: NestedSettings = field(default_factory=NestedSettings)
@@ -144,6 +147,8 @@ class DataConfig:
         _one_of("dataset", self.dataset, DATASETS)
         _one_of("validation", self.validation, VALIDATION_MODES)
         self.holdout_subjects = list(self.holdout_subjects or [])
+        if int(self.precompute_jobs) < 1:
+            raise ConfigError(f"data.precompute_jobs must be >= 1, got {self.precompute_jobs!r}")
         unknown = set(self.holdout_subjects) - set(SUBJECTS)
         if unknown:
             raise ValueError(f"holdout_subjects: unknown subjects {sorted(unknown)}; known: {SUBJECTS}")
