@@ -10,7 +10,7 @@ import pytest
 from mmpartial.inference import load_checkpoint
 
 CHECKPOINTS = Path(__file__).resolve().parents[1] / "checkpoints"
-EPOCHS = {"loso_v5": 12, "loso_v8": 5}  # the recipes' epochs
+EPOCHS = {"loso_v5": 12, "loso_v8": 5, "loso_v9": 5}  # the recipes' epochs
 RECIPES = [r for r in EPOCHS if (CHECKPOINTS / r / "MANIFEST.json").is_file()]
 
 

@@ -3,6 +3,7 @@
     python reports/generalisation/loso_checkpoints.py install   # runs/loso_v5 -> checkpoints/loso_v5/ + MANIFEST.json
     python reports/generalisation/loso_checkpoints.py restore   # checkpoints/loso_v5/ -> runs/loso_v5/ckpt/
     ... --recipe loso_v8 install|restore                        # the eighth recipe's models (session 24)
+    ... --recipe loso_v9 install|restore                        # the ninth recipe's (session 25: new draws every epoch)
 
 The protocol's default rows use the fifth recipe's eight models (one per held-out subject,
 ``loso_retrain.sh``, about 18 min each, two at once on 2 cores). Until session 21 they lived under
@@ -30,7 +31,7 @@ from pathlib import Path
 from mmpartial.inference import sha256
 
 REPO = Path(__file__).resolve().parents[2]
-EPOCHS = {"loso_v5": 12, "loso_v8": 5}  # recipe -> epochs of a finished training
+EPOCHS = {"loso_v5": 12, "loso_v8": 5, "loso_v9": 5}  # recipe -> epochs of a finished training
 CURVES = REPO / "reports" / "generalisation" / "validation_curves.json"
 
 
