@@ -272,3 +272,15 @@ def test_procedural_training_subjects_are_added_to_the_sources():
     assert sorted(s.cls for s in train) == [f"syn11_{c}" for c in
                                             ("biped", "hexapod", "quadruped", "snake", "star", "tripod")]
     assert val == [] and all(s.gt_full.any() for s in train)
+
+
+def test_redraw_blocks_follow_the_epochs_and_cycle():
+    from mmpartial.models.train_settings import SourcesSettings
+
+    assert [SourcesSettings().draw_block(e) for e in range(3)] == [0, 0, 0]
+    assert [SourcesSettings(redraw=True).draw_block(e) for e in range(3)] == [0, 1, 2]
+    assert [SourcesSettings(redraw=True, redraw_cycle=2).draw_block(e) for e in range(5)] == [0, 1, 0, 1, 0]
+    with pytest.raises(ConfigError, match="redraw_cycle"):
+        SourcesSettings(redraw_cycle=2)
+    with pytest.raises(ConfigError, match="redraw must be true or false"):
+        SourcesSettings(redraw="yes")

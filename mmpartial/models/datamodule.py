@@ -63,7 +63,7 @@ def load_sources(data: DataConfig, progress: bool = True):
     """(training samples, validation samples) of ``dataset: sources`` (see ``configs/train/engine.yaml``
     and :class:`~mmpartial.models.train_settings.SourcesSettings`). ``data.holdout_subjects``: subjects
     left out of *both* sets (every source of theirs). CUTS samples keep their fold; engine samples have none.
-    The engine training pairs are epoch 0's (:func:`engine_training_pairs` gives any epoch's).
+    The engine training pairs are block 0's (:func:`engine_training_pairs` gives any block's).
     """
     from ..data.sources import engine_pairs, synthetic_subjects
 
@@ -101,21 +101,22 @@ def source_subjects(data: DataConfig) -> dict:
                          int(src.template_vertices), operator_cache(data), training_subjects(data))
 
 
-def engine_training_pairs(data: DataConfig, subjects: dict, epoch: int) -> list:
-    """The engine training pairs of ``epoch``: draws ``epoch * n`` to ``(epoch + 1) * n - 1`` of the
+def engine_training_pairs(data: DataConfig, subjects: dict, block: int) -> list:
+    """Block ``block`` of the engine training pairs: draws ``block * n`` to ``(block + 1) * n - 1`` of the
     seeded streams (``n`` pairs a subject) of ``subjects`` (:func:`source_subjects`) and of the
-    procedural training subjects; ``epoch`` > 0 only with ``data.sources.redraw``."""
+    procedural training subjects. Epoch ``e`` trains on block ``data.sources.draw_block(e)`` (0 unless
+    ``data.sources.redraw``)."""
     from ..data.sources import engine_pairs, synthetic_subjects
 
     src = data.sources
-    if epoch and not src.redraw:
-        raise ConfigError(f"engine training pairs of epoch {epoch} without data.sources.redraw: every epoch trains on epoch 0's")
+    if block and not src.redraw:
+        raise ConfigError(f"engine training pairs of block {block} without data.sources.redraw: every epoch trains on block 0")
     n, seed = int(src.pairs_per_subject), int(src.seed)
-    out = engine_pairs(subjects, n, seed, settings=src.partiality, stretch=float(src.stretch), first=epoch * n)
+    out = engine_pairs(subjects, n, seed, settings=src.partiality, stretch=float(src.stretch), first=block * n)
     n_syn = int(src.synthetic_pairs_per_subject)
     for s in src.synthetic_train_seeds:  # procedural training subjects: more shapes to match, none real
         out += engine_pairs(synthetic_subjects(int(s)), n_syn, seed, settings=src.partiality,
-                            stretch=float(src.stretch), first=epoch * n_syn)
+                            stretch=float(src.stretch), first=block * n_syn)
     return out
 
 
@@ -223,9 +224,9 @@ class PairDataModule(pl.LightningDataModule):
     distributed sampler splits the loaders).
 
     With ``data.sources.redraw`` the training loader of epoch ``e`` (the trainer must reload it every
-    epoch: :attr:`reloads`) holds the fold's CUTS pairs and epoch ``e``'s engine pairs
-    (:func:`engine_training_pairs`); ``train`` / ``train_samples`` are the current epoch's, and
-    :meth:`training_set` covers every epoch trained.
+    epoch: :attr:`reloads`) holds the fold's CUTS pairs and the engine pairs of epoch ``e``'s block
+    (:func:`engine_training_pairs`, ``data.sources.draw_block``); ``train`` / ``train_samples`` are the
+    current block's, and :meth:`training_set` covers every epoch trained.
     """
 
     def __init__(self, data: DataConfig, fold, seed: int = 0, progress: bool = True):
@@ -233,9 +234,9 @@ class PairDataModule(pl.LightningDataModule):
         self.data, self.fold, self.seed, self.progress = data, fold, int(seed), progress
         self.train_samples = self.val_samples = self.test_samples = None
         self.train = self.val = self.test = None
-        self.epoch = 0  # whose engine pairs ``train`` holds
+        self.block = 0  # whose engine pairs ``train`` holds (:meth:`SourcesSettings.draw_block`)
         self._subjects = None
-        self._hashes = {}  # epoch -> training-set hashes (redraw)
+        self._hashes = {}  # block -> training-set hashes (redraw)
 
     @property
     def reloads(self) -> bool:
@@ -258,37 +259,38 @@ class PairDataModule(pl.LightningDataModule):
         if self.reloads:
             self._hashes[0] = set(training_set(self.train_samples))
 
-    def _epoch_samples(self, epoch: int) -> list:
-        """The fold's CUTS training pairs and ``epoch``'s engine pairs."""
+    def _block_samples(self, block: int) -> list:
+        """The fold's CUTS training pairs and block ``block``'s engine pairs."""
         if self._subjects is None:
             self._subjects = source_subjects(self.data)
         cuts = [s for s in self.train_samples if s.fold is not None]
-        return cuts + engine_training_pairs(self.data, self._subjects, epoch)
+        return cuts + engine_training_pairs(self.data, self._subjects, block)
 
     def train_dataloader(self):
         epoch = int(self.trainer.current_epoch) if self.reloads and self.trainer is not None else 0
-        if epoch != self.epoch:
-            log.info("fold %s epoch %d: new engine training pairs", self.fold, epoch)
-            self.train_samples = self._epoch_samples(epoch)
-            self.train = None  # the previous epoch's operators go before the next are built
+        block = self.data.sources.draw_block(epoch) if self.reloads else 0
+        if block != self.block:
+            log.info("fold %s epoch %d: engine training pairs of block %d", self.fold, epoch, block)
+            self.train_samples = self._block_samples(block)
+            self.train = None  # the previous block's operators go before the next are built
             self.train = PairDataset(self.train_samples, self.data.working(), operator_cache(self.data),
                                      progress=self.progress, desc=f"fold {self.fold} epoch {epoch} train operators",
                                      jobs=int(self.data.precompute_jobs))
-            self.epoch = epoch
-            self._hashes[epoch] = set(training_set(self.train_samples))
+            self.block = block
+            self._hashes[block] = set(training_set(self.train_samples))
         return make_loader(self.train, True, int(self.data.num_workers), self.seed + epoch)
 
     def training_set(self, epochs: int | None = None) -> list[str]:
-        """Sorted short hashes of every mesh trained on (:func:`mmpartial.models.training.training_set`):
-        of ``train_samples``, or with ``redraw`` of epochs ``0 .. epochs - 1`` (those not built in
-        this process, after a resume, are drawn again without their operators)."""
+        """Sorted short hashes of every mesh trained on (:func:`training_set`): of ``train_samples``, or
+        with ``redraw`` of the blocks of epochs ``0 .. epochs - 1`` (those not built in this process,
+        after a resume, are drawn again without their operators)."""
         if not self.reloads:
             return training_set(self.train_samples)
         out = set()
-        for e in range(max(1, int(epochs or 1))):
-            if e not in self._hashes:
-                self._hashes[e] = set(training_set(self._epoch_samples(e)))
-            out |= self._hashes[e]
+        for block in sorted({self.data.sources.draw_block(e) for e in range(max(1, int(epochs or 1)))}):
+            if block not in self._hashes:
+                self._hashes[block] = set(training_set(self._block_samples(block)))
+            out |= self._hashes[block]
         return sorted(out)
 
     def val_dataloader(self):

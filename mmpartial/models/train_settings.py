@@ -54,7 +54,9 @@ class SourcesSettings:
     ``synthetic_seed`` is refused); ``redraw``: each epoch trains on new engine draws, epoch ``e`` on
     draws ``e * pairs_per_subject`` to ``(e + 1) * pairs_per_subject - 1`` of the same seeded streams
     (epoch 0's are those of ``redraw: false``; the CUTS pairs stay; validation pairs never change), so
-    that no engine pair is seen twice; the trainer then reloads its training loader every epoch.
+    that no engine pair is seen twice; the trainer then reloads its training loader every epoch;
+    ``redraw_cycle`` (with ``redraw``; 0: never): epoch ``e`` trains on block ``e mod redraw_cycle``, so
+    ``redraw_cycle`` blocks of draws are seen in turn (each ``max_epochs / redraw_cycle`` times).
     Paths are relative to the repository root.
     """
 
@@ -72,11 +74,20 @@ class SourcesSettings:
     synthetic_train_seeds: list = field(default_factory=list)
     synthetic_pairs_per_subject: int = 0
     redraw: bool = False
+    redraw_cycle: int = 0
 
     def __post_init__(self):
         _one_of("validation", self.validation, SOURCE_VALIDATION)
         if not isinstance(self.redraw, bool):
             raise ConfigError(f"data.sources.redraw must be true or false, got {self.redraw!r}")
+        if int(self.redraw_cycle) < 0 or (int(self.redraw_cycle) and not self.redraw):
+            raise ConfigError(f"data.sources.redraw_cycle {self.redraw_cycle!r}: >= 0, and > 0 only with redraw: true")
+
+    def draw_block(self, epoch: int) -> int:
+        """Which block of engine draws epoch ``epoch`` trains on (0 without ``redraw``)."""
+        if not self.redraw:
+            return 0
+        return int(epoch) % int(self.redraw_cycle) if int(self.redraw_cycle) else int(epoch)
         seeds = [int(x) for x in self.synthetic_train_seeds]
         if int(self.synthetic_seed) in seeds:
             raise ConfigError(f"data.sources.synthetic_train_seeds {seeds} contains the validation seed "
