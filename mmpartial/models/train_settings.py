@@ -82,12 +82,6 @@ class SourcesSettings:
             raise ConfigError(f"data.sources.redraw must be true or false, got {self.redraw!r}")
         if int(self.redraw_cycle) < 0 or (int(self.redraw_cycle) and not self.redraw):
             raise ConfigError(f"data.sources.redraw_cycle {self.redraw_cycle!r}: >= 0, and > 0 only with redraw: true")
-
-    def draw_block(self, epoch: int) -> int:
-        """Which block of engine draws epoch ``epoch`` trains on (0 without ``redraw``)."""
-        if not self.redraw:
-            return 0
-        return int(epoch) % int(self.redraw_cycle) if int(self.redraw_cycle) else int(epoch)
         seeds = [int(x) for x in self.synthetic_train_seeds]
         if int(self.synthetic_seed) in seeds:
             raise ConfigError(f"data.sources.synthetic_train_seeds {seeds} contains the validation seed "
@@ -96,6 +90,12 @@ class SourcesSettings:
             raise ConfigError("data.sources.synthetic_train_seeds needs synthetic_pairs_per_subject >= 1")
         if not 0.0 <= float(self.stretch) <= 1.0:
             raise ConfigError(f"data.sources.stretch must be in [0, 1] (a log-scale per axis), got {self.stretch!r}")
+
+    def draw_block(self, epoch: int) -> int:
+        """Which block of engine draws epoch ``epoch`` trains on (0 without ``redraw``)."""
+        if not self.redraw:
+            return 0
+        return int(epoch) % int(self.redraw_cycle) if int(self.redraw_cycle) else int(epoch)
 
 
 @dataclass
