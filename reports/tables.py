@@ -1403,6 +1403,12 @@ def session25_lr() -> str:
                          ("v10", "tenth recipe (lr 3e-3)", "loso_v10_committed.json"))
 
 
+def session25_long() -> str:
+    """Session 25: the eleventh recipe's training-side validation (recipe_v11.json: twice the budget)."""
+    return _recipe_table(25, ("v8", "eighth recipe (5 epochs, 72 draws a subject)", "loso_v8_committed.json"),
+                         ("v11", "eleventh recipe (10 epochs, 360 draws each seen twice)", "loso_v11_committed.json"))
+
+
 def _recipe_table(session: int, old: tuple, new: tuple) -> str:
     """A recipe's validation (``recipe_<new>.json``) and protocol reading against the committed recipe's;
     ``old`` / ``new``: (recipe key, column title, protocol JSON under reports/generalisation)."""
@@ -1682,7 +1688,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"after_zoomout": after_zoomout, "session25": session25, "session25_lr": session25_lr, "session24": session24, "session24_probe": session24_probe, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"after_zoomout": after_zoomout, "session25": session25, "session25_lr": session25_lr, "session25_long": session25_long, "session24": session24, "session24_probe": session24_probe, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
