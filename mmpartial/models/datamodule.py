@@ -59,11 +59,12 @@ def load_samples(data: DataConfig, progress: bool = True):
     return train
 
 
-def load_sources(data: DataConfig, progress: bool = True):
+def load_sources(data: DataConfig, progress: bool = True, subjects: dict | None = None):
     """(training samples, validation samples) of ``dataset: sources`` (see ``configs/train/engine.yaml``
     and :class:`~mmpartial.models.train_settings.SourcesSettings`). ``data.holdout_subjects``: subjects
     left out of *both* sets (every source of theirs). CUTS samples keep their fold; engine samples have none.
-    The engine training pairs are block 0's (:func:`engine_training_pairs` gives any block's).
+    The engine training pairs are block 0's (:func:`engine_training_pairs` gives any block's). ``subjects``:
+    :func:`source_subjects` when the caller already has them (else loaded here).
     """
     from ..data.sources import engine_pairs, synthetic_subjects
 
@@ -75,7 +76,7 @@ def load_sources(data: DataConfig, progress: bool = True):
         root = repo_path(src.shrec16)
         names = [n for n in list_cuts(root) if n.split("_")[1] in training_subjects(data)]
         train += load_shrec16(root, names, progress=progress)
-    subjects = source_subjects(data)
+    subjects = source_subjects(data) if subjects is None else subjects
     train += engine_training_pairs(data, subjects, 0)
     n_val, seed = int(src.validation_pairs_per_subject), int(src.seed)
     if src.validation == "synthetic":  # procedural subjects: no real subject is touched
@@ -140,7 +141,7 @@ def validation_mode(data: DataConfig) -> str:
     return data.validation if data.dataset == "shrec16" else "test_fold"
 
 
-def split_roles(data: DataConfig, fold, progress: bool = True):
+def split_roles(data: DataConfig, fold, progress: bool = True, subjects: dict | None = None):
     """(train, validation, test) samples for ``fold``.
 
     ``shrec16``: train = the other folds, test = fold ``fold``; validation per ``data.validation``:
@@ -150,14 +151,14 @@ def split_roles(data: DataConfig, fold, progress: bool = True):
     validation = test = fold ``fold`` always. ``sources``: train = engine pairs +
     CUTS of the other folds (all folds for ``"all"``); validation = engine validation pairs of the
     training subjects (never a test shape); test = CUTS fold ``fold`` (for ``"all"``: the validation
-    pairs again, labelled so).
+    pairs again, labelled so). ``subjects`` (``sources``): passed on to :func:`load_sources`.
     """
     if data.dataset != "sources":
         train, test = fold_split(load_samples(data, progress=progress), fold)
         if validation_mode(data) == "engine":
             return train, nested_validation(data, progress), test
         return train, test, test
-    train, val = load_sources(data, progress)
+    train, val = load_sources(data, progress, subjects)
     if fold == "all":
         return train, val, val
     test = [s for s in train if s.fold == fold]
@@ -198,6 +199,12 @@ def training_set(samples) -> list[str]:
         hashes.add(mesh_hash(s.partial.V, s.partial.F)[:16])
         hashes.add(mesh_hash(s.full.V, s.full.F)[:16])
     return sorted(hashes)
+
+
+def reloads(data: DataConfig) -> bool:
+    """Whether a training's loader changes every epoch (``data.sources.redraw`` of a ``sources`` config):
+    the trainer must then reload it (``reload_dataloaders_every_n_epochs=1``)."""
+    return data.dataset == "sources" and bool(data.sources.redraw)
 
 
 def unwrap(batch):
@@ -241,13 +248,15 @@ class PairDataModule(pl.LightningDataModule):
     @property
     def reloads(self) -> bool:
         """Whether the training loader changes every epoch (``data.sources.redraw``)."""
-        return self.data.dataset == "sources" and bool(self.data.sources.redraw)
+        return reloads(self.data)
 
     def setup(self, stage: str | None = None) -> None:
         if self.train is not None:
             return
         data, fold, progress = self.data, self.fold, self.progress
-        self.train_samples, self.val_samples, self.test_samples = split_roles(data, fold, progress)
+        if self.reloads:  # kept for the later blocks' draws (the TOSCA archive is read once)
+            self._subjects = source_subjects(data)
+        self.train_samples, self.val_samples, self.test_samples = split_roles(data, fold, progress, self._subjects)
         cache, settings, jobs = operator_cache(data), data.working(), int(data.precompute_jobs)
         self.train = PairDataset(self.train_samples, settings, cache, progress=progress,
                                  desc=f"fold {fold} train operators", jobs=jobs)

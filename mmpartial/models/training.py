@@ -23,7 +23,7 @@ import torch
 
 from ..settings import to_dict
 from .datamodule import (REPO, PairDataModule, fold_split, load_samples, load_sources, make_loader, training_set,  # noqa: F401
-                         nested_validation, operator_cache, repo_path, split_roles, unwrap, validation_mode)
+                         nested_validation, operator_cache, reloads, repo_path, split_roles, unwrap, validation_mode)
 from .dataset import PairDataset
 from .train_settings import ConfigError, TrainConfig, load_settings  # noqa: F401
 
@@ -140,7 +140,7 @@ def _trainer(cfg: TrainConfig, out_dir: Path, fold, progress: bool):
     fold_dir = out_dir / f"fold{fold}"
     ck, latest = checkpoint_callbacks(fold_dir / "checkpoints")
     kwargs = cfg.trainer.kwargs()
-    if cfg.data.dataset == "sources" and cfg.data.sources.redraw:  # new engine pairs every epoch
+    if reloads(cfg.data):  # new engine pairs every epoch
         kwargs["reload_dataloaders_every_n_epochs"] = 1
     trainer = pl.Trainer(**kwargs, logger=CSVLogger(out_dir, name=f"fold{fold}", version=0),
                          callbacks=[ck, latest] + ([TQDMProgressBar(refresh_rate=10)] if progress else []),
