@@ -26,6 +26,5 @@ trainer:
   check_val_every_n_epoch: 1
 checkpoint:
   name: engine_v3.ckpt
-  export_dir: checkpoints
 output:
   dir: runs/train-engine-v3

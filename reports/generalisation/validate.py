@@ -59,9 +59,10 @@ def score(model, samples, cache, pipeline: bool = False) -> list[dict]:
     for s in samples:
         mass = lumped_mass(s.full.V, s.full.F)
         b = trivial_baselines(s, mass=mass, n_draws=5)
-        # with the pipeline, its own network pass gives the network's mask too (PairResult.init)
+        # with the pipeline, its own network pass gives the network's mask too (PairResult.init), unless
+        # the view step placed the pair before the network was asked (init None; since session 11)
         found = localize_pair(s.partial, s.full, PipelineConfig(second_opinion="off"), initializer=init) if pipeline else None
-        r = found.init if pipeline else init.predict(s.partial, s.full)
+        r = found.init if pipeline and found.init is not None else init.predict(s.partial, s.full)
         row = {"name": s.name, "subject": s.cls, "kind": s.meta["kind"], "iou": iou(r.mask, s.gt_full, mass),
                "all_ones_iou": b["all_ones_iou"], "random_region_iou": b["random_region_iou"]}
         if pipeline:
