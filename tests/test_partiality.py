@@ -180,3 +180,29 @@ def test_stretch_changes_proportions_and_keeps_the_ground_truth(blob):
         assert b.gt_full[b.corr].all()  # the map by vertex index stays exact
     again = engine_pairs(subjects, 4, seed=5, stretch=0.2)
     assert all(np.array_equal(a.full.V, b.full.V) for a, b in zip(pairs, again))
+
+
+def test_warp_changes_proportions_part_by_part_and_keeps_the_ground_truth(blob):
+    from mmpartial.data.sources import engine_pairs, warped
+
+    s = warped(blob, np.random.default_rng(0), 0.3)
+    assert np.array_equal(s.F, blob.F) and s.V.shape == blob.V.shape
+    e = lambda V: np.linalg.norm(V[blob.F[:, 0]] - V[blob.F[:, 1]], axis=1)  # noqa: E731
+    ratio = e(s.V) / e(blob.V)
+    # local lengths change by up to about the amount (the Jacobian's norm is bounded at the vertices)
+    assert 0.6 < ratio.min() and ratio.max() < 1.4 and ratio.std() > 0.02
+    # no triangle flips over: the warp is invertible, so oriented normals keep their side
+    n0 = np.cross(blob.V[blob.F[:, 1]] - blob.V[blob.F[:, 0]], blob.V[blob.F[:, 2]] - blob.V[blob.F[:, 0]])
+    n1 = np.cross(s.V[blob.F[:, 1]] - s.V[blob.F[:, 0]], s.V[blob.F[:, 2]] - s.V[blob.F[:, 0]])
+    assert ((n0 * n1).sum(axis=1) > 0).all()
+    assert np.array_equal(warped(blob, np.random.default_rng(0), 0.3).V, s.V)
+    assert np.array_equal(warped(blob, np.random.default_rng(0), 0.0).V, blob.V)
+    with pytest.raises(ValueError, match="warp amount"):
+        warped(blob, np.random.default_rng(0), 1.0)
+    subjects = {"blob": {"poses": [blob, dataclasses.replace(blob, name="blob_b")], "null": []}}
+    plain = engine_pairs(subjects, 4, seed=5)
+    pairs = engine_pairs(subjects, 4, seed=5, warp=0.3)
+    for a, b in zip(plain, pairs):
+        assert a.meta["kind"] == b.meta["kind"] and a.name == b.name  # the same draws otherwise
+        assert not np.allclose(a.full.V, b.full.V)
+        assert b.gt_full[b.corr].all()

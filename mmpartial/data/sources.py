@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..mesh import Mesh
+from ..mesh import Mesh, face_areas
 from .partiality import KINDS, PartialitySettings, make_partial
 
 log = logging.getLogger(__name__)
@@ -119,8 +119,33 @@ def stretched(mesh: Mesh, rng: np.random.Generator, amount: float) -> Mesh:
     return dataclasses.replace(mesh, V=V)
 
 
+def warped(mesh: Mesh, rng: np.random.Generator, amount: float, n_bumps: int = 8, radius: float = 0.3) -> Mesh:
+    """``mesh`` moved by a smooth random warp of space: ``V + u(V)``, ``u(x) = s sum_k w_k exp(-|x - c_k|^2 /
+    (2 r^2))`` with ``n_bumps`` centres ``c_k`` at random vertices, random directions ``w_k`` (standard
+    normal), ``r = radius * sqrt(area)``, and ``s`` set so that the largest spectral norm of the warp's
+    Jacobian at the vertices is ``amount`` (< 1): local lengths change by up to about ``amount``, by
+    different amounts in different parts (longer legs, a larger head), as between two subjects, and
+    since ``I + du`` stays invertible the surface does not fold onto itself. Vertex order and faces are
+    kept, so a ground truth by vertex index stays exact (a spatially varying :func:`stretched`)."""
+    if not 0.0 <= amount < 1.0:
+        raise ValueError(f"warp amount must be in [0, 1), got {amount!r}")
+    V = np.asarray(mesh.V, float)
+    r = radius * np.sqrt(face_areas(V, mesh.F).sum())
+    c = V[rng.choice(len(V), size=n_bumps, replace=False)]
+    w = rng.normal(size=(n_bumps, 3))
+    d = V[:, None, :] - c[None, :, :]  # (n, K, 3)
+    phi = np.exp(-(d ** 2).sum(axis=2) / (2 * r * r))  # (n, K)
+    u = phi @ w
+    # Jacobian of u at each vertex: sum_k w_k (grad phi_k)^T, grad phi_k = -phi_k d_k / r^2
+    J = np.einsum("ka,nkb->nab", w, -(phi[:, :, None] * d) / (r * r))
+    top = float(np.linalg.norm(J, ord=2, axis=(1, 2)).max())
+    scale = amount / top if top > 0 else 0.0
+    return dataclasses.replace(mesh, V=V + scale * u)
+
+
 def engine_pairs(subjects: dict, n_pairs: int, seed: int, kinds=KINDS, settings: PartialitySettings | None = None,
-                 cross_pose: bool = True, null_share: float = 0.2, stretch: float = 0.0, first: int = 0) -> list:
+                 cross_pose: bool = True, null_share: float = 0.2, stretch: float = 0.0, first: int = 0,
+                 warp: float = 0.0) -> list:
     """Engine samples, ``n_pairs`` per subject, deterministic for ``seed``: draws ``first`` to
     ``first + n_pairs - 1`` of each subject's stream (a draw depends on its index, never on how many
     are asked for, so ``first=N`` continues where ``n_pairs=N`` stopped).
@@ -134,6 +159,9 @@ def engine_pairs(subjects: dict, n_pairs: int, seed: int, kinds=KINDS, settings:
             independently by up to ``exp(+-stretch)`` per axis, so the two differ in proportions as
             two subjects do (training augmentation; its own random stream, so the draws are otherwise
             those of ``stretch = 0``).
+        warp: when > 0, the source and the full shape of every draw are each :func:`warped`
+            independently (local lengths changed by up to about ``warp``, differently in each part;
+            after the stretch; its own random stream too).
 
     Returns:
         :class:`~mmpartial.data.Sample` list, ``cls`` = subject, named ``<source>_<kind><i>``.
@@ -159,6 +187,9 @@ def engine_pairs(subjects: dict, n_pairs: int, seed: int, kinds=KINDS, settings:
             if stretch > 0:
                 srng = np.random.default_rng([seed, si, i, 7])
                 source, full = stretched(source, srng, stretch), stretched(full, srng, stretch)
+            if warp > 0:
+                wrng = np.random.default_rng([seed, si, i, 11])
+                source, full = warped(source, wrng, warp), warped(full, wrng, warp)
             name = f"{source.name}_{kind}{i}_s{seed}"
             out.append(make_partial(source, kind, [seed, si, i], settings, full=full, name=name, cls=subject))
     return out

@@ -113,11 +113,12 @@ def engine_training_pairs(data: DataConfig, subjects: dict, block: int) -> list:
     if block and not src.redraw:
         raise ConfigError(f"engine training pairs of block {block} without data.sources.redraw: every epoch trains on block 0")
     n, seed = int(src.pairs_per_subject), int(src.seed)
-    out = engine_pairs(subjects, n, seed, settings=src.partiality, stretch=float(src.stretch), first=block * n)
+    shapes = dict(stretch=float(src.stretch), warp=float(src.warp))
+    out = engine_pairs(subjects, n, seed, settings=src.partiality, first=block * n, **shapes)
     n_syn = int(src.synthetic_pairs_per_subject)
     for s in src.synthetic_train_seeds:  # procedural training subjects: more shapes to match, none real
-        out += engine_pairs(synthetic_subjects(int(s)), n_syn, seed, settings=src.partiality,
-                            stretch=float(src.stretch), first=block * n_syn)
+        out += engine_pairs(synthetic_subjects(int(s)), n_syn, seed, settings=src.partiality, first=block * n_syn,
+                            **shapes)
     return out
 
 

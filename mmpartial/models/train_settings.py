@@ -48,7 +48,10 @@ class SourcesSettings:
     (procedural subjects of ``synthetic_seed``, no real subject touched); ``partiality``: how the
     engine draws its partial shapes; ``stretch``: training draws only, each shape of a pair stretched
     independently by up to ``exp(+-stretch)`` per random axis (:func:`mmpartial.data.sources.stretched`;
-    0: off), so partial and full differ in proportions as two subjects do; ``synthetic_train_seeds``:
+    0: off), so partial and full differ in proportions as two subjects do; ``warp``: training draws only,
+    each shape of a pair moved independently by a smooth random warp of space whose local length changes
+    reach about ``warp`` (:func:`mmpartial.data.sources.warped`; 0: off; below 1), so the proportions
+    differ part by part; ``synthetic_train_seeds``:
     procedural subjects (:func:`mmpartial.data.sources.synthetic_subjects`, six per seed) added to the
     training subjects, ``synthetic_pairs_per_subject`` engine pairs each (a validation seed
     ``synthetic_seed`` is refused); ``redraw``: each epoch trains on new engine draws, epoch ``e`` on
@@ -71,6 +74,7 @@ class SourcesSettings:
     synthetic_seed: int = 1
     partiality: PartialitySettings = field(default_factory=PartialitySettings)
     stretch: float = 0.0
+    warp: float = 0.0
     synthetic_train_seeds: list = field(default_factory=list)
     synthetic_pairs_per_subject: int = 0
     redraw: bool = False
@@ -90,6 +94,8 @@ class SourcesSettings:
             raise ConfigError("data.sources.synthetic_train_seeds needs synthetic_pairs_per_subject >= 1")
         if not 0.0 <= float(self.stretch) <= 1.0:
             raise ConfigError(f"data.sources.stretch must be in [0, 1] (a log-scale per axis), got {self.stretch!r}")
+        if not 0.0 <= float(self.warp) < 1.0:
+            raise ConfigError(f"data.sources.warp must be in [0, 1) (the warp's largest strain), got {self.warp!r}")
 
     def draw_block(self, epoch: int) -> int:
         """Which block of engine draws epoch ``epoch`` trains on (0 without ``redraw``)."""
