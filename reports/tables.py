@@ -1381,6 +1381,19 @@ def session24_probe() -> str:
     return "\n".join(rows)
 
 
+def session26_probe() -> str:
+    """Session 26: does the network's matching know the region better than its mask head? (pushforward_probe.json)"""
+    o = _load("reports/generalisation/pushforward_probe.json")
+    rows = ["| pushforward probe (`pushforward_probe.py`; eighth recipe's models; fresh procedural subjects 57-58) | pairs | "
+            "mask head (threshold 0.5) | partial's area pushed through the soft feature map | through the nearest-neighbour map | "
+            "all-ones / random region |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    blocks = [(f"{s} held out", b) for s, b in o["per_set"].items()] + [(f"kind {k}", b) for k, b in o["per_kind"].items()]
+    for label, b in blocks + [("pooled", o["pooled"])]:
+        rows.append(f"| {label} | {b['n']} | {_f(b['network'])} | {_f(b['push'])} | {_f(b['push_nn'])} | {_baselines(b)} |")
+    return "\n".join(rows)
+
+
 def session24() -> str:
     """Session 24: the over-fitting probe (overfit_probe.json), the eighth recipe's training-side validation
     (recipe_v8.json) and, once every subject's model is in, the protocol read with it (loso_v8_committed.json)
@@ -1688,7 +1701,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"after_zoomout": after_zoomout, "session25": session25, "session25_lr": session25_lr, "session25_long": session25_long, "session24": session24, "session24_probe": session24_probe, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"after_zoomout": after_zoomout, "session26_probe": session26_probe, "session25": session25, "session25_lr": session25_lr, "session25_long": session25_long, "session24": session24, "session24_probe": session24_probe, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
