@@ -11,13 +11,9 @@
 #   bash reports/generalisation/loso_v8.sh cat michael        (resumable: --resume auto)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-PY=${PY:-.venv/bin/python}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+source reports/generalisation/loso_common.sh
 for s in "$@"; do
-  ck=runs/loso_v8/ckpt/loso_$s.ckpt
-  [ -f "$ck" ] && continue
-  $PY train.py --config configs/train/engine.yaml --fold all --no-progress --resume auto \
-    --data.holdout_subjects "[$s]" --data.sources.null ../shared/data/shrec16/null --data.sources.stretch 0.15 \
-    --data.sources.pairs_per_subject 72 --trainer.max_epochs 5 \
-    --checkpoint.export_dir runs/loso_v8/ckpt --checkpoint.name "loso_$s.ckpt" --output.dir "runs/loso_v8/train/$s"
+  loso_train loso_v8 "$s" --data.sources.null ../shared/data/shrec16/null --data.sources.stretch 0.15 \
+    --data.sources.pairs_per_subject 72 --trainer.max_epochs 5
 done
