@@ -65,10 +65,21 @@ def descriptors() -> dict:
             "wks_1e-3_1e-1": wks_range(1e-3, 1e-1)}
 
 
+def matching_error(dp: np.ndarray, df: np.ndarray, Vf: np.ndarray, corr: np.ndarray, norm: str) -> tuple:
+    """(mean distance, fraction within RADIUS) of the descriptor nearest neighbours: ``dp`` (n_p, d) and
+    ``df`` (n_f, d) descriptors, ``Vf`` (n_f, 3) full-shape positions (normalised units), ``corr`` (n_p,)
+    the true full vertex of each partial vertex (-1: none); channels standardised as ``norm`` says."""
+    ok = corr >= 0
+    ref = (dp, df) if norm == "own" else (df, df)
+    a, b = ((x - r.mean(0)) / (r.std(0) + 1e-9) for x, r in zip((dp, df), ref))
+    d2 = (a[ok] ** 2).sum(1)[:, None] + (b ** 2).sum(1)[None, :] - 2 * a[ok] @ b.T
+    dist = np.linalg.norm(Vf[d2.argmin(1)] - Vf[corr[ok]], axis=1)
+    return float(dist.mean()), float((dist < RADIUS).mean())
+
+
 def pair_scores(item: dict, fns: dict) -> dict:
     """{descriptor: (mean distance, fraction within RADIUS)} for one PairDataset item."""
     corr = item["corr"].numpy()
-    ok = corr >= 0
     Vf = item["xyz_f"].numpy()
     out = {}
     for name, fn in fns.items():
@@ -76,11 +87,7 @@ def pair_scores(item: dict, fns: dict) -> dict:
             dp = fn(item["evals_p"], item["evecs_p"]).numpy()
             df = fn(item["evals_f"], item["evecs_f"]).numpy()
         for norm in NORMALISATIONS:
-            ref = (dp, df) if norm == "own" else (df, df)
-            a, b = ((x - r.mean(0)) / (r.std(0) + 1e-9) for x, r in zip((dp, df), ref))
-            d2 = (a[ok] ** 2).sum(1)[:, None] + (b ** 2).sum(1)[None, :] - 2 * a[ok] @ b.T
-            dist = np.linalg.norm(Vf[d2.argmin(1)] - Vf[corr[ok]], axis=1)
-            out[f"{name}/{norm}"] = (float(dist.mean()), float((dist < RADIUS).mean()))
+            out[f"{name}/{norm}"] = matching_error(dp, df, Vf, corr, norm)
     return out
 
 
