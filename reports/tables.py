@@ -1381,6 +1381,44 @@ def session24_probe() -> str:
     return "\n".join(rows)
 
 
+def descriptor_si() -> str:
+    """Session 26: the SI-LBO's heat kernel signature as the network's input (descriptor_si.json)."""
+    d = _load("reports/generalisation/descriptor_si.json")
+    sets = d["sets"]
+    rows = [f"| descriptor (each shape's channels standardised on their own) | procedural subjects ({sets['synthetic']['n']} pairs): "
+            f"mean distance | within {d['radius']} | real subjects' TOSCA poses ({sets['engine']['n']} pairs): mean distance | "
+            f"within {d['radius']} | chosen |", "| --- | --- | --- | --- | --- | --- |"]
+    for k in (k for k in sets["synthetic"] if k != "n"):
+        a, b = sets["synthetic"][k], sets["engine"][k]
+        rows.append(f"| {k} | {_f(a['mean_distance'])} | {_f(a['within'])} | {_f(b['mean_distance'])} | {_f(b['within'])} | "
+                    f"{'yes' if d['chosen'] == k else ''} |")
+    return "\n".join(rows)
+
+
+def session26_ship() -> str:
+    """Session 26: the shipped model against a candidate trained with the eighth recipe on all eight subjects,
+    by session 5's rule (validation_v3.json: validate.py --v2, both in today's pipeline)."""
+    d = _load("reports/generalisation/validation_v3.json")["models"]
+    sets = (("synthetic", "procedural subjects"), ("engine", "real subjects' TOSCA poses"), ("null", "SHREC'16 null shapes"))
+    rows = ["| model | " + " | ".join(f"{t}: default pipeline (network alone)" for _, t in sets) + " | rank (mean of the pipeline columns) |",
+            "| --- |" + " --- |" * (len(sets) + 1)]
+    for name, m in d.items():
+        rank = sum(m[k]["pipeline_iou"] for k, _ in sets) / len(sets)
+        rows.append(f"| {name} | " + " | ".join(f"{_f(m[k]['pipeline_iou'])} ({_f(m[k]['iou'])})" for k, _ in sets)
+                    + f" | {_f(rank)} |")
+    m = next(iter(d.values()))
+    rows.append("| all-ones / random region | " + " | ".join(f"{_f(m[k]['all_ones_iou'])} / {_f(m[k]['random_region_iou'])}"
+                                                         for k, _ in sets) + " | |")
+    rows.append("| pairs | " + " | ".join(str(m[k]["n"]) for k, _ in sets) + " | |")
+    return "\n".join(rows)
+
+
+def session26() -> str:
+    """Session 26: the twelfth recipe's training-side validation (recipe_v12.json: warped training draws)."""
+    return _recipe_table(26, ("v8", "eighth recipe", "loso_v8_committed.json"),
+                         ("v12", "twelfth recipe (every draw warped, data.sources.warp 0.3)", "loso_v12_committed.json"))
+
+
 def session26_probe() -> str:
     """Session 26: does the network's matching know the region better than its mask head? (pushforward_probe.json)"""
     o = _load("reports/generalisation/pushforward_probe.json")
@@ -1701,7 +1739,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"after_zoomout": after_zoomout, "session26_probe": session26_probe, "session25": session25, "session25_lr": session25_lr, "session25_long": session25_long, "session24": session24, "session24_probe": session24_probe, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"after_zoomout": after_zoomout, "session26_probe": session26_probe, "session26": session26, "session26_ship": session26_ship, "descriptor_si": descriptor_si, "session25": session25, "session25_lr": session25_lr, "session25_long": session25_long, "session24": session24, "session24_probe": session24_probe, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
