@@ -160,7 +160,7 @@ def test_tosca_poses_share_a_template_and_give_cross_pose_pairs(tosca_archive, t
 
 
 def test_stretch_changes_proportions_and_keeps_the_ground_truth(blob):
-    from mmpartial.data.sources import engine_pairs, stretched
+    from mmpartial.data.sources import stretched
 
     rng = np.random.default_rng(0)
     s = stretched(blob, rng, 0.2)
@@ -171,19 +171,27 @@ def test_stretch_changes_proportions_and_keeps_the_ground_truth(blob):
     ratio = e(s.V) / e(blob.V)
     assert ratio.std() / ratio.mean() > 0.01
     assert np.exp(-0.2) - 1e-9 <= ratio.min() and ratio.max() <= np.exp(0.2) + 1e-9
+    _same_draws_other_shapes(blob, stretch=0.2)
+
+
+def _same_draws_other_shapes(blob, **shape_change):
+    """engine_pairs with ``shape_change`` (stretch= or warp=): the draws of none (kinds, names), other
+    geometry, the map by vertex index exact, deterministic."""
+    from mmpartial.data.sources import engine_pairs
+
     subjects = {"blob": {"poses": [blob, dataclasses.replace(blob, name="blob_b")], "null": []}}
     plain = engine_pairs(subjects, 4, seed=5)
-    pairs = engine_pairs(subjects, 4, seed=5, stretch=0.2)
+    pairs = engine_pairs(subjects, 4, seed=5, **shape_change)
     for a, b in zip(plain, pairs):
         assert a.meta["kind"] == b.meta["kind"] and a.name == b.name  # the same draws otherwise
         assert not np.allclose(a.full.V, b.full.V)
         assert b.gt_full[b.corr].all()  # the map by vertex index stays exact
-    again = engine_pairs(subjects, 4, seed=5, stretch=0.2)
+    again = engine_pairs(subjects, 4, seed=5, **shape_change)
     assert all(np.array_equal(a.full.V, b.full.V) for a, b in zip(pairs, again))
 
 
 def test_warp_changes_proportions_part_by_part_and_keeps_the_ground_truth(blob):
-    from mmpartial.data.sources import engine_pairs, warped
+    from mmpartial.data.sources import warped
 
     s = warped(blob, np.random.default_rng(0), 0.3)
     assert np.array_equal(s.F, blob.F) and s.V.shape == blob.V.shape
@@ -199,10 +207,4 @@ def test_warp_changes_proportions_part_by_part_and_keeps_the_ground_truth(blob):
     assert np.array_equal(warped(blob, np.random.default_rng(0), 0.0).V, blob.V)
     with pytest.raises(ValueError, match="warp amount"):
         warped(blob, np.random.default_rng(0), 1.0)
-    subjects = {"blob": {"poses": [blob, dataclasses.replace(blob, name="blob_b")], "null": []}}
-    plain = engine_pairs(subjects, 4, seed=5)
-    pairs = engine_pairs(subjects, 4, seed=5, warp=0.3)
-    for a, b in zip(plain, pairs):
-        assert a.meta["kind"] == b.meta["kind"] and a.name == b.name  # the same draws otherwise
-        assert not np.allclose(a.full.V, b.full.V)
-        assert b.gt_full[b.corr].all()
+    _same_draws_other_shapes(blob, warp=0.3)
