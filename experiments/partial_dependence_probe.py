@@ -16,6 +16,10 @@ poses; seeds ``[9100, subject, i]``, the validation sets' partiality settings). 
 * ``predicted_alike``: the mean pairwise IoU of the 8 predicted regions, beside ``truth_alike`` for the
   true ones.
 
+Control (``seen``): the same on the real subjects each model *trained on* (its seven training subjects' TOSCA
+templates, first pose as the full shape, the partials cut from two other poses; seed 9100 draws, none a
+training or test draw): does the network condition its mask on the partial where it knows the shape?
+
 It chooses nothing; it says whether the next lever is the way the partial conditions the mask (the
 architecture) or what the features can tell apart.
 
@@ -73,26 +77,42 @@ def shape_record(init, full, samples) -> dict:
             "kinds": [s.meta["kind"] for s in samples]}
 
 
+def subjects():
+    """(role, subject name, subject) of the procedural subjects, then the real ones (role ``seen``)."""
+    from mmpartial.cache import OperatorCache
+    from mmpartial.data.sources import load_subjects, synthetic_subjects
+
+    for seed in PROCEDURAL:
+        for name, subject in sorted(synthetic_subjects(seed).items()):
+            yield "unseen", name, subject
+    real = load_subjects(REPO.parent / "shared" / "data" / "tosca" / "tosca_hires_76.tar.xz", None, 6000, OperatorCache())
+    for name, subject in sorted(real.items()):
+        yield "seen", name, subject
+
+
 def main() -> int:
     from experiments.pair_sets import initializer
-    from mmpartial.data.sources import subject_index, synthetic_subjects
+    from mmpartial.data.sources import subject_index
 
     done = {(r["set"], r["shape"]) for r in map(json.loads, LINES.open())} if LINES.is_file() else set()
     with LINES.open("a") as f:
-        for seed in PROCEDURAL:
-            for name, subject in sorted(synthetic_subjects(seed).items()):
-                full, samples = partials(subject, subject_index(name))
-                for which in SETS:
-                    if (which, name) in done:
-                        continue
-                    init = initializer(REPO / "checkpoints" / "loso_v8" / f"loso_{which}.ckpt")
-                    row = {"set": which, "shape": name, **shape_record(init, full, samples)}
-                    print(json.dumps(row), file=f, flush=True)
-                    print(which, name, {k: round(row[k], 3) for k in KEYS}, flush=True)
+        for role, name, subject in subjects():
+            full, samples = partials(subject, subject_index(name))
+            for which in SETS:
+                if (which, name) in done or which == name:  # a real subject only with the model that trained on it
+                    continue
+                init = initializer(REPO / "checkpoints" / "loso_v8" / f"loso_{which}.ckpt")
+                row = {"set": which, "role": role, "shape": name, **shape_record(init, full, samples)}
+                print(json.dumps(row), file=f, flush=True)
+                print(which, name, {k: round(row[k], 3) for k in KEYS}, flush=True)
     rows = [json.loads(line) for line in LINES.open()]
     block = lambda rs: {"n_shapes": len(rs), **{k: float(np.mean([r[k] for r in rs])) for k in KEYS}}  # noqa: E731
+    role = lambda r: r.get("role", "unseen")  # noqa: E731
     out = {"command": "python experiments/partial_dependence_probe.py",
-           "per_set": {w: block([r for r in rows if r["set"] == w]) for w in SETS}, "pooled": block(rows)}
+           "unseen": {"per_set": {w: block([r for r in rows if r["set"] == w and role(r) == "unseen"]) for w in SETS},
+                      "pooled": block([r for r in rows if role(r) == "unseen"])},
+           "seen": {"per_set": {w: block([r for r in rows if r["set"] == w and role(r) == "seen"]) for w in SETS},
+                    "pooled": block([r for r in rows if role(r) == "seen"])}}
     OUT.write_text(json.dumps(out, indent=1) + "\n")
     print(json.dumps(out, indent=1))
     return 0
