@@ -1419,6 +1419,27 @@ def session26() -> str:
                          ("v12", "twelfth recipe (every draw warped, data.sources.warp 0.3)", "loso_v12_committed.json"))
 
 
+def session26_dropout() -> str:
+    """Session 26: the thirteenth recipe's training-side validation (recipe_v13.json: dropout 0.5)."""
+    return _recipe_table(26, ("v8", "eighth recipe (no dropout)", "loso_v8_committed.json"),
+                         ("v13", "thirteenth recipe (dropout 0.5)", "loso_v13_committed.json"))
+
+
+def session26_dependence() -> str:
+    """Session 26: does the network's mask depend on its partial (partial_dependence_probe.json)?"""
+    d = _load("reports/generalisation/partial_dependence_probe.json")
+    rows = ["| 8 partials against one full shape (`partial_dependence_probe.py`; eighth recipe's models) | full shapes | "
+            "prediction against its own partial's truth | against the other partials' truths | specificity (own - others) | "
+            "the truths' own specificity | predicted regions alike (pairwise IoU) | true regions alike | all-ones |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for role, label in (("unseen", "unseen procedural subjects 63-64"), ("seen", "the model's own training subjects (TOSCA)")):
+        for s, b in [*d[role]["per_set"].items(), ("pooled", d[role]["pooled"])]:
+            who = f"{s} held out" if s != "pooled" else "both models"
+            rows.append(f"| {label}, {who} | {b['n_shapes']} | {_f(b['own'])} | {_f(b['others'])} | {_f(b['specificity'])} | "
+                        f"{_f(b['truth_specificity'])} | {_f(b['predicted_alike'])} | {_f(b['truth_alike'])} | {_f(b['all_ones'])} |")
+    return "\n".join(rows)
+
+
 def session26_probe() -> str:
     """Session 26: does the network's matching know the region better than its mask head? (pushforward_probe.json)"""
     o = _load("reports/generalisation/pushforward_probe.json")
@@ -1739,7 +1760,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"after_zoomout": after_zoomout, "session26_probe": session26_probe, "session26": session26, "session26_ship": session26_ship, "descriptor_si": descriptor_si, "session25": session25, "session25_lr": session25_lr, "session25_long": session25_long, "session24": session24, "session24_probe": session24_probe, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"after_zoomout": after_zoomout, "session26_probe": session26_probe, "session26_dropout": session26_dropout, "session26_dependence": session26_dependence, "session26": session26, "session26_ship": session26_ship, "descriptor_si": descriptor_si, "session25": session25, "session25_lr": session25_lr, "session25_long": session25_long, "session24": session24, "session24_probe": session24_probe, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
