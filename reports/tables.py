@@ -1440,6 +1440,20 @@ def session26_dependence() -> str:
     return "\n".join(rows)
 
 
+def session26_subjects() -> str:
+    """Session 26: the partial-dependence margin with 36 procedural training subjects (subjects_probe.json)."""
+    d = _load("reports/generalisation/subjects_probe.json")
+    names = {"v8": "eighth recipe, cat held out", "v8_procedural36": "the same + 36 procedural training subjects (seeds 65-70)"}
+    rows = ["| model (8 partials against each of 12 unseen procedural shapes, subjects 63-64) | prediction against its own "
+            "partial's truth | against the other partials' truths | specificity (own - others; reading: >= 0.10) | "
+            "predicted regions alike | true regions alike | all-ones |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for m, b in d["models"].items():
+        rows.append(f"| {names.get(m, m)} | {_f(b['own'])} | {_f(b['others'])} | {_f(b['specificity'])} | "
+                    f"{_f(b['predicted_alike'])} | {_f(b['truth_alike'])} | {_f(b['all_ones'])} |")
+    rows.append(f"| margin reached | | | {'yes' if d['margin_reached'] else 'no'} | | | |")
+    return "\n".join(rows)
+
+
 def session26_probe() -> str:
     """Session 26: does the network's matching know the region better than its mask head? (pushforward_probe.json)"""
     o = _load("reports/generalisation/pushforward_probe.json")
@@ -1760,7 +1774,7 @@ def onnx_reassociation() -> str:
         f"{ms(m['ort_per_block_s'])} | {m['ratio_per_block']:.2f} | {m['max_abs_logit_error_f32_per_block']:.1e} |"])
 
 
-TABLES = {"after_zoomout": after_zoomout, "session26_probe": session26_probe, "session26_dropout": session26_dropout, "session26_dependence": session26_dependence, "session26": session26, "session26_ship": session26_ship, "descriptor_si": descriptor_si, "session25": session25, "session25_lr": session25_lr, "session25_long": session25_long, "session24": session24, "session24_probe": session24_probe, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
+TABLES = {"after_zoomout": after_zoomout, "session26_probe": session26_probe, "session26_subjects": session26_subjects, "session26_dropout": session26_dropout, "session26_dependence": session26_dependence, "session26": session26, "session26_ship": session26_ship, "descriptor_si": descriptor_si, "session25": session25, "session25_lr": session25_lr, "session25_long": session25_long, "session24": session24, "session24_probe": session24_probe, "session23": session23, "session21": session21, "session21_views": session21_views, "session21_fit": session21_fit, "session22_loso": session22_loso, "session20": session20, "session19": session19, "session18": session18, "second_opinion_image": second_opinion_image, "loso_second_opinion": loso_second_opinion, "second_opinion": second_opinion, "second_opinion_speed": second_opinion_speed, "proposals_fit": proposals_fit, "proposals_fit_ood": proposals_fit_ood, "template_adapt": template_adapt, "onnx_reassociation": onnx_reassociation, "axiomatic_gated": axiomatic_gated, "session13": session13, "session12": session12, "stopping": stopping, "synthetic": synthetic, "tosca": tosca, "refinement": refinement, "density": density, "demo": demo, "solver": solver, "generalisation": generalisation, "generalisation_subjects": generalisation_subjects,
           "generalisation_recipes": generalisation_recipes, "symmetry_flips": symmetry_flips, "train_fit": train_fit, "refine_k": refine_k,
           "region_spectra": region_spectra,
           "cuts_nested": cuts_nested, "cuts_multistart": cuts_multistart, "cost_vs_truth": cost_vs_truth,
