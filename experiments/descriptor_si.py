@@ -50,19 +50,14 @@ def times(lo: float, hi: float, n: int = 16) -> torch.Tensor:
 
 def si_basis(mesh, k: int, area: float | None = None):
     """(evals (k,) times ``area`` (the full shape's SI area; this mesh's own when None), evecs (n, k),
-    SI area) of the SI-LBO of ``mesh`` (Neumann)."""
+    SI area) of the SI-LBO of ``mesh`` (Neumann, the default alpha and eps)."""
     from mmpartial.descriptors import SpectralShape
-
-    shape = SpectralShape(mesh)
-    evals, evecs = shape.eigenpairs(k, "si")
-    a = float(shape.bundle(shape_alpha()).mass_si.sum()) if area is None else area
-    return np.clip(evals, 0, None) * a, evecs, a
-
-
-def shape_alpha() -> float:
     from mmpartial.operators import DEFAULT_ALPHA
 
-    return DEFAULT_ALPHA
+    shape = SpectralShape(mesh)
+    evals, evecs = shape.eigenpairs(k, "si", DEFAULT_ALPHA)
+    a = float(shape.bundle(DEFAULT_ALPHA).mass_si.sum()) if area is None else area
+    return np.clip(evals, 0, None) * a, evecs, a
 
 
 def descriptors(item: dict, si_p, si_f) -> dict:
